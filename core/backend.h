@@ -1,0 +1,55 @@
+// The interface every rendering backend implements (raster, ray, reference).
+// Data flow (DESIGN.md): prepare() once per scene (BVH build, static geometry), then per
+// frame beginFrame() (camera-dependent work: vertex stage, binning), then renderTile() for
+// every tile in parallel (each writes only its own pixels of the framebuffer and counts
+// into its own Counters), then endFrame().
+#pragma once
+
+#include "camera.h"
+#include "effects.h"
+#include "framebuffer.h"
+#include "scheduler.h"
+#include "stats.h"
+
+#include <memory>
+
+namespace tegel {
+
+// Everything that steers a render: the scene's render/image blocks with command-line
+// overrides applied (resolveOptions), plus knobs that only exist on the command line.
+struct RenderOptions {
+  BackendKind backend = BackendKind::Ray;
+  ShadingModel shading = ShadingModel::Phong;
+  bool shadingForced = false;  // --shading given: overrides per-material shading keys
+  SpecularModel specular = SpecularModel::Blinn;
+  int maxDepth = 5;
+  int spp = 1;
+  bool cullBackfaces = true;
+  int width = 640, height = 360;
+  int threads = 0;  // 0: all cores
+  int tile = 32;
+  TileOrder tileOrder = TileOrder::RowMajor;
+  bool effectsAll = false;     // --effects all: the general kernel
+  MathMode math = MathMode::Exact;
+  double minWeight = 1.0 / 256.0;  // rays whose weight falls below this are not traced
+  int sahBins = 16;            // BVH build quality (ray backend)
+  int tessellation = -1;       // sphere tessellation override for the rasterizer (-1: per object)
+  bool hiz = true;             // hierarchical-z culling (raster); off only for testing
+  bool coverageDebug = false;  // raster: count coverage per pixel into Framebuffer::cost
+  bool terminatorFix = true;   // ray: shadow-terminator offset (Hanika 2021)
+};
+
+class Backend {
+ public:
+  virtual ~Backend() = default;
+  virtual const char* name() const = 0;
+  virtual void prepare(const Scene& scene, const RenderOptions& opt, EffectSet& effects,
+                       RenderStats& stats) = 0;
+  virtual void beginFrame(const CameraFrame& cam, Scheduler& sched, RenderStats& stats) {
+    (void)cam; (void)sched; (void)stats;
+  }
+  virtual void renderTile(const Tile& tile, Framebuffer& fb, Counters& counters) = 0;
+  virtual void endFrame(RenderStats& stats) { (void)stats; }
+};
+
+}  // namespace tegel

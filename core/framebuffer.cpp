@@ -1,0 +1,38 @@
+#include "framebuffer.h"
+
+#include <cmath>
+#include <limits>
+
+namespace tegel {
+
+void Framebuffer::resize(int w, int h) {
+  width = w;
+  height = h;
+  rgb.assign(size_t(3) * w * h, 0.f);
+  depth.assign(size_t(w) * h, std::numeric_limits<float>::infinity());
+  cost.assign(size_t(w) * h, 0u);
+}
+
+void Framebuffer::clear(const Vec3& bg) {
+  for (size_t i = 0; i < size_t(width) * height; ++i) {
+    rgb[3 * i + 0] = float(bg.x);
+    rgb[3 * i + 1] = float(bg.y);
+    rgb[3 * i + 2] = float(bg.z);
+  }
+  std::fill(depth.begin(), depth.end(), std::numeric_limits<float>::infinity());
+  std::fill(cost.begin(), cost.end(), 0u);
+}
+
+std::pair<int, int> Framebuffer::firstInvalidPixel() const {
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x) {
+      const float* p = pixel(x, y);
+      const float d = depth[size_t(y) * width + x];
+      if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !std::isfinite(p[2]) || std::isnan(d) ||
+          d == -std::numeric_limits<float>::infinity())
+        return {x, y};
+    }
+  return {-1, -1};
+}
+
+}  // namespace tegel

@@ -1,0 +1,31 @@
+// Framebuffer: linear RGB float colour plus view depth, and an optional per-pixel cost
+// channel (rays traced or traversal steps) for heatmaps. Row 0 is the top of the image.
+#pragma once
+
+#include "types.h"
+
+#include <vector>
+
+namespace tegel {
+
+struct Framebuffer {
+  int width = 0, height = 0;
+  std::vector<float> rgb;       // 3 * width * height, linear
+  std::vector<float> depth;     // width * height, distance along the view axis; +inf = none
+  std::vector<uint32_t> cost;   // width * height, backend-defined work units (0 if unused)
+
+  Framebuffer() = default;
+  Framebuffer(int w, int h) { resize(w, h); }
+  void resize(int w, int h);
+  void clear(const Vec3& background);
+  float* pixel(int x, int y) { return &rgb[3 * (size_t(y) * width + x)]; }
+  const float* pixel(int x, int y) const { return &rgb[3 * (size_t(y) * width + x)]; }
+  void set(int x, int y, const Vec3f& c) {
+    float* p = pixel(x, y);
+    p[0] = c.x; p[1] = c.y; p[2] = c.z;
+  }
+  // First pixel whose colour or depth is NaN/Inf-colour (depth may be +inf): {-1,-1} if none.
+  std::pair<int, int> firstInvalidPixel() const;
+};
+
+}  // namespace tegel

@@ -1,0 +1,122 @@
+#include "image_io.h"
+
+#include <OpenImageIO/imageio.h>
+
+#include <algorithm>
+#include <cmath>
+#include <unistd.h>
+
+namespace tegel {
+namespace fs = std::filesystem;
+
+float srgbEncode(float v) {
+  v = std::clamp(v, 0.f, 1.f);
+  return v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.f / 2.4f) - 0.055f;
+}
+float srgbDecode(float v) {
+  return v <= 0.04045f ? v / 12.92f : std::pow((v + 0.055f) / 1.055f, 2.4f);
+}
+uint8_t toSrgb8(float v) {
+  if (!(v == v)) v = 0.f;  // NaN -> black
+  return uint8_t(std::lround(srgbEncode(v) * 255.f));
+}
+
+static std::string lowerExt(const fs::path& p) {
+  std::string e = p.extension().string();
+  std::transform(e.begin(), e.end(), e.begin(), [](unsigned char c) { return std::tolower(c); });
+  return e;
+}
+
+bool isLinearFormat(const fs::path& p) {
+  const std::string e = lowerExt(p);
+  return e == ".exr" || e == ".tif" || e == ".tiff" || e == ".pfm" || e == ".hdr";
+}
+static bool is8bitFormat(const fs::path& p) {
+  const std::string e = lowerExt(p);
+  return e == ".png" || e == ".jpg" || e == ".jpeg" || e == ".ppm" || e == ".bmp";
+}
+
+void checkOutputPath(const fs::path& p) {
+  if (!isLinearFormat(p) && !is8bitFormat(p))
+    throw InputError(p.string() + ": unknown image format '" + p.extension().string() +
+                     "' (use .png, .jpg, .ppm, .exr, .tif, .pfm)");
+  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) throw InputError(p.string() + ": folder does not exist");
+}
+
+// Writes pixels through OIIO into a temporary file next to `p`, then renames it.
+static void writeRaw(const fs::path& p, int w, int h, OIIO::TypeDesc type, const void* data,
+                     bool srgb) {
+  checkOutputPath(p);
+  const fs::path tmp = p.parent_path() / ("." + p.filename().string() + ".tmp" +
+                                          std::to_string(::getpid()) + p.extension().string());
+  auto out = OIIO::ImageOutput::create(p.string());
+  if (!out) throw InputError(p.string() + ": cannot create a writer: " + OIIO::geterror());
+  OIIO::ImageSpec spec(w, h, 3, type);
+  if (srgb) spec.attribute("oiio:ColorSpace", "sRGB");
+  else spec.attribute("oiio:ColorSpace", "Linear");
+  bool ok = out->open(tmp.string(), spec) && out->write_image(type, data) && out->close();
+  if (!ok) {
+    std::string err = out->geterror();
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    throw InputError(p.string() + ": cannot write image: " + err);
+  }
+  std::error_code ec;
+  fs::rename(tmp, p, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw InputError(p.string() + ": cannot rename temporary file: " + ec.message());
+  }
+}
+
+void writeImage8(const fs::path& p, int w, int h, const std::vector<uint8_t>& rgb8) {
+  writeRaw(p, w, h, OIIO::TypeDesc::UINT8, rgb8.data(), true);
+}
+
+void writeImage(const fs::path& p, const Image& img) {
+  checkOutputPath(p);
+  if (isLinearFormat(p)) {
+    writeRaw(p, img.width, img.height, OIIO::TypeDesc::FLOAT, img.rgb.data(), false);
+  } else {
+    std::vector<uint8_t> px(img.rgb.size());
+    for (size_t i = 0; i < px.size(); ++i) px[i] = toSrgb8(img.rgb[i]);
+    writeImage8(p, img.width, img.height, px);
+  }
+}
+
+Image toImage(const Framebuffer& fb) {
+  Image img;
+  img.width = fb.width;
+  img.height = fb.height;
+  img.rgb = fb.rgb;
+  return img;
+}
+
+void writeImage(const fs::path& p, const Framebuffer& fb) { writeImage(p, toImage(fb)); }
+
+Image readImage(const fs::path& p) {
+  auto in = OIIO::ImageInput::open(p.string());
+  if (!in) throw InputError(p.string() + ": cannot read image: " + OIIO::geterror());
+  const OIIO::ImageSpec& spec = in->spec();
+  const int w = spec.width, h = spec.height, nc = spec.nchannels;
+  std::vector<float> buf(size_t(w) * h * nc);
+  if (!in->read_image(0, 0, 0, nc, OIIO::TypeDesc::FLOAT, buf.data()))
+    throw InputError(p.string() + ": cannot read pixels: " + in->geterror());
+  const bool encoded = spec.format.basetype == OIIO::TypeDesc::UINT8 ||
+                       spec.format.basetype == OIIO::TypeDesc::UINT16;
+  in->close();
+  Image img;
+  img.width = w;
+  img.height = h;
+  img.rgb.resize(size_t(w) * h * 3);
+  for (size_t i = 0; i < size_t(w) * h; ++i)
+    for (int c = 0; c < 3; ++c) {
+      float v = buf[i * nc + std::min(c, nc - 1)];
+      img.rgb[3 * i + c] = encoded ? srgbDecode(v) : v;
+    }
+  return img;
+}
+
+}  // namespace tegel

@@ -1,0 +1,138 @@
+// Scene description (DESIGN.md "Scene format"): camera, image, render settings, lights,
+// materials and geometry, all in world space and double precision after loading.
+// Meshes are triangle lists with per-vertex normals (from the file or computed,
+// area-weighted); analytic spheres stay analytic (the rasterizer tessellates them).
+#pragma once
+
+#include "types.h"
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace tegel {
+
+enum class ShadingModel : uint8_t { Flat, Gouraud, Phong };
+enum class SpecularModel : uint8_t { Phong, Blinn };
+enum class BackendKind : uint8_t { Raster, Ray, Reference };
+enum class MathMode : uint8_t { Exact, Fast };
+enum class TileOrder : uint8_t { RowMajor, Morton };
+
+const char* toString(ShadingModel);
+const char* toString(SpecularModel);
+const char* toString(BackendKind);
+const char* toString(MathMode);
+// Parse helpers: throw InputError naming `where` on unknown names.
+ShadingModel parseShading(const std::string& s, const std::string& where);
+SpecularModel parseSpecular(const std::string& s, const std::string& where);
+BackendKind parseBackend(const std::string& s, const std::string& where);
+MathMode parseMath(const std::string& s, const std::string& where);
+
+struct Camera {
+  Vec3 eye{0, 1, 5};
+  Vec3 target{0, 1, 0};
+  Vec3 up{0, 1, 0};
+  double fovY = 45.0;  // degrees, vertical, in (0, 180)
+};
+
+struct Checker {
+  Vec3 a{0.9, 0.9, 0.9};
+  Vec3 b{0.1, 0.1, 0.1};
+  double scale = 1.0;  // cell = floor(x/scale) + floor(z/scale); even -> a, odd -> b
+};
+
+struct Material {
+  std::string name;
+  Vec3 diffuse{0.8, 0.8, 0.8};
+  std::optional<Checker> checker;  // replaces diffuse when set
+  Vec3 specular{0, 0, 0};
+  double shininess = 1.0;
+  double reflect = 0.0;
+  double transmit = 0.0;
+  double ior = 1.5;
+  std::optional<double> ambient;         // replaces the scene ambient for this material
+  std::optional<ShadingModel> shading;   // per-material shading model override
+};
+
+struct Light {
+  enum class Type : uint8_t { Point, Directional };
+  Type type = Type::Point;
+  Vec3 position{0, 0, 0};   // point lights
+  Vec3 direction{0, -1, 0}; // directional lights: unit direction the light travels
+  Vec3 color{1, 1, 1};      // colour * intensity = cl
+  bool shadows = true;
+};
+
+// A triangle mesh in world space. normals has one entry per position (unit length, or
+// zero where the vertex normal is undefined; consumers fall back to the face normal).
+struct Mesh {
+  std::string name;  // e.g. "objects[2] (mesh meshes/bunny.obj)"
+  std::vector<Vec3> positions;
+  std::vector<Vec3> normals;
+  std::vector<std::array<uint32_t, 3>> indices;
+  uint32_t material = 0;
+  bool convex = false;  // generated convex solids (box, icosphere, quad): cannot shadow themselves
+};
+
+struct Sphere {
+  std::string name;
+  Vec3 center{0, 0, 0};
+  double radius = 1.0;
+  uint32_t material = 0;
+  int tessellation = 4;  // icosphere subdivision level used by the rasterizer
+};
+
+struct RenderSettings {
+  BackendKind backend = BackendKind::Ray;
+  ShadingModel shading = ShadingModel::Phong;
+  SpecularModel specular = SpecularModel::Blinn;
+  int maxDepth = 5;
+  int spp = 1;
+  bool cullBackfaces = true;
+};
+
+struct ImageSettings {
+  int width = 640;
+  int height = 360;
+  Vec3 background{0.05, 0.05, 0.08};
+};
+
+// Camera keyframes for batch rendering; eye/target interpolated linearly between keys.
+struct CameraKey {
+  double frame = 0;  // frame index the key applies at
+  Vec3 eye;
+  Vec3 target;
+};
+struct Animation {
+  int frames = 0;  // 0: a still image
+  std::vector<CameraKey> keys;
+};
+
+struct Scene {
+  std::filesystem::path file;  // where it was loaded from (for messages)
+  Camera camera;
+  ImageSettings image;
+  RenderSettings render;
+  double ambient = 0.1;
+  std::vector<Light> lights;
+  std::vector<Material> materials;
+  std::vector<Mesh> meshes;
+  std::vector<Sphere> spheres;
+  Animation animation;
+  size_t degenerateDropped = 0;  // zero-area triangles removed at load time
+  size_t invalidDropped = 0;     // triangles with NaN/Inf vertices removed at load time
+  std::vector<std::string> warnings;
+
+  size_t triangleCount() const;
+  uint32_t materialIndex(const std::string& name) const;  // UINT32_MAX when absent
+  Camera cameraAtFrame(int frame) const;                  // the animated camera
+};
+
+// Loads a scene file (DESIGN.md format, version 1). Throws InputError naming file and JSON
+// path. Warnings (unknown keys, dropped degenerate triangles) go to scene.warnings.
+Scene loadScene(const std::filesystem::path& file);
+// Same, from JSON text; `file` names the source in messages and anchors relative paths.
+Scene loadSceneFromString(const std::string& json, const std::filesystem::path& file);
+
+}  // namespace tegel
