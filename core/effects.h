@@ -41,7 +41,8 @@ struct EffectSet {
   void drop(Effect e, const std::string& why);
 };
 
+// maxDepth/spp are the resolved render settings (scene values with command-line overrides).
 // `forceAll` turns on every effect (the general kernel) while keeping the reasons.
-EffectSet analyzeEffects(const Scene& scene, bool forceAll = false);
+EffectSet analyzeEffects(const Scene& scene, int maxDepth, int spp, bool forceAll = false);
 
 }  // namespace tegel

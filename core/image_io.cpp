@@ -49,8 +49,12 @@ void checkOutputPath(const fs::path& p) {
 static void writeRaw(const fs::path& p, int w, int h, OIIO::TypeDesc type, const void* data,
                      bool srgb) {
   checkOutputPath(p);
-  const fs::path tmp = p.parent_path() / ("." + p.filename().string() + ".tmp" +
-                                          std::to_string(::getpid()) + p.extension().string());
+  std::string tmpName = ".";
+  tmpName += p.filename().string();
+  tmpName += ".tmp";
+  tmpName += std::to_string(::getpid());
+  tmpName += p.extension().string();  // OIIO picks the writer by extension
+  const fs::path tmp = p.parent_path() / tmpName;
   auto out = OIIO::ImageOutput::create(p.string());
   if (!out) throw InputError(p.string() + ": cannot create a writer: " + OIIO::geterror());
   OIIO::ImageSpec spec(w, h, 3, type);

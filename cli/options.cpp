@@ -1,0 +1,64 @@
+#include "options.h"
+
+namespace tegel {
+
+void CliRenderFlags::add(CLI::App& cmd) {
+  cmd.add_option("--backend", backend, "raster | ray | reference (default: the scene's)");
+  cmd.add_option("--shading", shading, "flat | gouraud | phong (overrides scene and materials)");
+  cmd.add_option("--specular", specular, "phong (reflection vector) | blinn (halfway vector)");
+  cmd.add_option("--threads", threads, "worker threads (default: all cores)");
+  cmd.add_option("--tile", tile, "tile size in pixels (default 32)");
+  cmd.add_option("--tile-order", tileOrder, "row | morton (default row)");
+  cmd.add_option("--spp", spp, "samples per pixel");
+  cmd.add_option("--max-depth", maxDepth, "recursion depth (0 = ray casting)");
+  cmd.add_option("--width", width, "image width");
+  cmd.add_option("--height", height, "image height");
+  cmd.add_option("--effects", effects, "auto (only what the scene needs) | all (general kernel)");
+  cmd.add_option("--math", math, "exact | fast (approximate rsqrt and pow in the lighting kernel)");
+  cmd.add_option("--min-weight", minWeight, "ray weight below which secondary rays stop (1/256)");
+  cmd.add_option("--sah-bins", sahBins, "BVH build quality: SAH bins (ray backend, default 16)");
+  cmd.add_option("--tessellation", tessellation, "sphere tessellation level for the rasterizer");
+  cmd.add_flag("--no-hiz", noHiz, "disable hierarchical-z culling (raster; for testing)");
+  cmd.add_flag("--no-cull", noCull, "disable back-face culling");
+  cmd.add_flag("--no-terminator-fix", noTerminatorFix, "disable the shadow-terminator fix (ray)");
+  cmd.add_flag("--coverage-debug", coverageDebug, "raster: count coverage per pixel (debug)");
+}
+
+RenderOptions CliRenderFlags::resolve(const Scene& scene) const {
+  RenderOptions o = optionsFromScene(scene);
+  if (backend) o.backend = parseBackend(*backend, "--backend");
+  if (shading) {
+    o.shading = parseShading(*shading, "--shading");
+    o.shadingForced = true;
+  }
+  if (specular) o.specular = parseSpecular(*specular, "--specular");
+  if (math) o.math = parseMath(*math, "--math");
+  if (effects) {
+    if (*effects == "all") o.effectsAll = true;
+    else if (*effects != "auto") throw InputError("--effects: unknown value '" + *effects + "' (auto, all)");
+  }
+  if (tileOrder) {
+    if (*tileOrder == "morton") o.tileOrder = TileOrder::Morton;
+    else if (*tileOrder != "row") throw InputError("--tile-order: unknown value '" + *tileOrder + "' (row, morton)");
+  }
+  if (threads) o.threads = *threads;
+  if (tile) o.tile = *tile;
+  if (spp) o.spp = *spp;
+  if (maxDepth) o.maxDepth = *maxDepth;
+  if (width) o.width = *width;
+  if (height) o.height = *height;
+  if (sahBins) o.sahBins = *sahBins;
+  if (tessellation) {
+    if (*tessellation < 0 || *tessellation > 8) throw InputError("--tessellation: must be in 0..8");
+    o.tessellation = *tessellation;
+  }
+  if (minWeight) o.minWeight = *minWeight;
+  o.hiz = !noHiz;
+  if (noCull) o.cullBackfaces = false;
+  o.terminatorFix = !noTerminatorFix;
+  o.coverageDebug = coverageDebug;
+  validateOptions(o, "command line");
+  return o;
+}
+
+}  // namespace tegel

@@ -1,0 +1,24 @@
+// Command-line render options shared by `render`, `bench` and `sweep`: flags that override
+// the scene's render and image blocks (DESIGN.md), plus knobs that exist only here.
+#pragma once
+
+#include "core/render.h"
+
+#include <CLI/CLI.hpp>
+#include <optional>
+#include <string>
+
+namespace tegel {
+
+struct CliRenderFlags {
+  std::optional<std::string> backend, shading, specular, math, effects, tileOrder;
+  std::optional<int> threads, tile, spp, maxDepth, width, height, sahBins, tessellation;
+  std::optional<double> minWeight;
+  bool noHiz = false, noCull = false, noTerminatorFix = false, coverageDebug = false;
+
+  void add(CLI::App& cmd);  // registers the flags on a subcommand
+  // Scene defaults with these overrides applied and validated (InputError names the flag).
+  RenderOptions resolve(const Scene& scene) const;
+};
+
+}  // namespace tegel
