@@ -42,6 +42,12 @@ struct ShadingSetup {
   std::vector<float> kdR, kdG, kdB, ksR, ksG, ksB, shininess, ambient;
   std::vector<float> chkAR, chkAG, chkAB, chkBR, chkBG, chkBB, chkInvScale, hasChecker;
   std::vector<float> lPX, lPY, lPZ, lDX, lDY, lDZ, lR, lG, lB, lIsPoint;
+  // Checker in shading space without losing float precision to a large origin: per
+  // material, origin/scale = integer + fraction; the kernel evaluates
+  // floor(p.x*inv + chkOffX) + floor(p.z*inv + chkOffZ) + chkParity (the integer parts,
+  // reduced mod 2), so only small numbers reach float.
+  std::vector<float> chkOffX, chkOffZ;
+  std::vector<int32_t> chkParity;
 
   static ShadingSetup make(const Scene& scene, SpecularModel spec, MathMode math, const Vec3& origin);
 };
