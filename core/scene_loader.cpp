@@ -1,9 +1,581 @@
-// Placeholder: the JSON scene loader lands with the foundation issue.
+// JSON scene loader (DESIGN.md "Scene format", version 1), with nlohmann-json; mesh files
+// through assimp (OBJ, PLY, glTF). Every error is an InputError "<file>: <json path>: <what>";
+// unknown keys and dropped triangles become warnings in Scene::warnings. Every number read
+// is checked with std::isfinite (JSON has no NaN literal, but 1e999 parses as inf).
+#include "geometry.h"
 #include "scene.h"
 
+#include <assimp/Importer.hpp>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <initializer_list>
+#include <sstream>
+
 namespace tegel {
-Scene loadSceneFromString(const std::string&, const std::filesystem::path& file) {
-  throw InputError(file.string() + ": scene loading is not available yet");
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+
+constexpr int kMaxImageSize = 16384;   // DESIGN.md: width/height in 1..16384
+constexpr int kMaxSpp = 4096;          // same limit as validateOptions (core/render.cpp)
+constexpr int kMaxDepthLimit = 64;     // same limit as validateOptions
+constexpr int kMaxLightCount = 32;     // = kMaxLights (core/shading.h): a 32-bit mask per sample
+constexpr int kMaxSubdivisions = 8;    // 20 * 4^8 = 1.3M triangles per icosphere
+constexpr int kMaxTerrainSize = 2048;  // 2 * 2048^2 = 8.4M triangles
+constexpr int kMaxFrames = 1000000;
+
+const char* typeName(const Json& j) { return j.type_name(); }
+
+class Loader {
+ public:
+  Loader(const fs::path& file, Scene& scene) : file_(file), scene_(scene) {
+    base_ = file.has_parent_path() ? file.parent_path() : fs::path(".");
+  }
+
+  void load(const Json& root);
+
+ private:
+  [[noreturn]] void fail(const std::string& path, const std::string& what) const {
+    throw InputError(file_.string() + ": " + path + ": " + what);
+  }
+  void warn(const std::string& path, const std::string& what) {
+    scene_.warnings.push_back(file_.string() + ": " + path + ": " + what);
+  }
+  static std::string key(const std::string& path, const std::string& k) {
+    return path.empty() ? k : path + "." + k;
+  }
+  static std::string idx(const std::string& path, size_t i) { return path + "[" + std::to_string(i) + "]"; }
+
+  // Value readers: `path` names j itself.
+  const Json& object(const Json& j, const std::string& path) const {
+    if (!j.is_object()) fail(path, std::string("must be an object, got ") + typeName(j));
+    return j;
+  }
+  const Json& array(const Json& j, const std::string& path) const {
+    if (!j.is_array()) fail(path, std::string("must be an array, got ") + typeName(j));
+    return j;
+  }
+  double number(const Json& j, const std::string& path) const {
+    if (!j.is_number()) fail(path, std::string("must be a number, got ") + typeName(j));
+    const double v = j.get<double>();
+    if (!std::isfinite(v)) fail(path, "must be a finite number");
+    return v;
+  }
+  int64_t integer(const Json& j, const std::string& path, int64_t lo, int64_t hi) const {
+    const double v = number(j, path);
+    if (v != std::floor(v)) fail(path, "must be an integer, got " + j.dump());
+    if (v < double(lo) || v > double(hi))
+      fail(path, "must be in " + std::to_string(lo) + ".." + std::to_string(hi) + ", got " + j.dump());
+    return int64_t(v);
+  }
+  std::string string(const Json& j, const std::string& path) const {
+    if (!j.is_string()) fail(path, std::string("must be a string, got ") + typeName(j));
+    return j.get<std::string>();
+  }
+  bool boolean(const Json& j, const std::string& path) const {
+    if (!j.is_boolean()) fail(path, std::string("must be true or false, got ") + typeName(j));
+    return j.get<bool>();
+  }
+  Vec3 vec3(const Json& j, const std::string& path) const {
+    if (!j.is_array() || j.size() != 3)
+      fail(path, std::string("must be an array of 3 numbers, got ") + (j.is_array() ? "an array of " + std::to_string(j.size()) : typeName(j)));
+    return {number(j[0], idx(path, 0)), number(j[1], idx(path, 1)), number(j[2], idx(path, 2))};
+  }
+  Vec3 color(const Json& j, const std::string& path) const {
+    const Vec3 c = vec3(j, path);
+    for (int i = 0; i < 3; ++i)
+      if (c[i] < 0) fail(idx(path, size_t(i)), "colour components must be >= 0");
+    return c;
+  }
+
+  // Member access on an object `o` at `path`.
+  const Json* find(const Json& o, const char* k) const {
+    auto it = o.find(k);
+    return it == o.end() ? nullptr : &*it;
+  }
+  const Json& require(const Json& o, const std::string& path, const char* k) const {
+    const Json* v = find(o, k);
+    if (!v) fail(key(path, k), "missing required key");
+    return *v;
+  }
+  void checkKeys(const Json& o, const std::string& path, std::initializer_list<const char*> allowed) {
+    for (auto it = o.begin(); it != o.end(); ++it) {
+      bool ok = false;
+      for (const char* a : allowed) ok = ok || it.key() == a;
+      if (!ok) warn(key(path, it.key()), "unknown key (ignored)");
+    }
+  }
+  double optNumber(const Json& o, const std::string& path, const char* k, double def) const {
+    const Json* v = find(o, k);
+    return v ? number(*v, key(path, k)) : def;
+  }
+
+  void loadCamera(const Json& j, const std::string& path);
+  void loadImage(const Json& j, const std::string& path);
+  void loadRender(const Json& j, const std::string& path);
+  void loadLight(const Json& j, const std::string& path);
+  void loadMaterial(const Json& j, const std::string& path, const std::string& name);
+  void loadObject(const Json& j, const std::string& path);
+  void loadAnimation(const Json& j, const std::string& path);
+  Mat4 loadTransform(const Json& o, const std::string& path, Vec3* uniformScale = nullptr);
+  uint32_t materialOf(const Json& o, const std::string& path);
+  Mesh loadMeshFile(const Json& o, const std::string& path);
+  Mesh loadTriangles(const Json& o, const std::string& path);
+  void addMesh(Mesh m, const std::string& path, const std::string& name);
+
+  fs::path file_;
+  fs::path base_;
+  Scene& scene_;
+};
+
+void Loader::load(const Json& root) {
+  object(root, "(top level)");
+  checkKeys(root, "", {"version", "description", "camera", "image", "render", "ambient", "lights",
+                       "materials", "objects", "animation"});
+  const int64_t version = integer(require(root, "", "version"), "version", INT32_MIN, INT32_MAX);
+  if (version != 1) fail("version", "unsupported version " + std::to_string(version) + " (this tegel reads version 1)");
+  if (const Json* d = find(root, "description")) string(*d, "description");
+  loadCamera(require(root, "", "camera"), "camera");
+  if (const Json* j = find(root, "image")) loadImage(*j, "image");
+  if (const Json* j = find(root, "render")) loadRender(*j, "render");
+  if (const Json* j = find(root, "ambient")) {
+    scene_.ambient = number(*j, "ambient");
+    if (scene_.ambient < 0) fail("ambient", "must be >= 0");
+  }
+  if (const Json* j = find(root, "lights")) {
+    array(*j, "lights");
+    if (j->size() > size_t(kMaxLightCount))
+      fail("lights", "at most " + std::to_string(kMaxLightCount) + " lights are supported, got " +
+                         std::to_string(j->size()));
+    for (size_t i = 0; i < j->size(); ++i) loadLight((*j)[i], idx("lights", i));
+  }
+  if (const Json* j = find(root, "materials")) {
+    object(*j, "materials");
+    for (auto it = j->begin(); it != j->end(); ++it) loadMaterial(it.value(), "materials." + it.key(), it.key());
+  }
+  const Json& objects = array(require(root, "", "objects"), "objects");
+  for (size_t i = 0; i < objects.size(); ++i) loadObject(objects[i], idx("objects", i));
+  if (objects.empty()) warn("objects", "the scene has no objects");
+  if (const Json* j = find(root, "animation")) loadAnimation(*j, "animation");
 }
-Scene loadScene(const std::filesystem::path& file) { return loadSceneFromString("", file); }
+
+void Loader::loadCamera(const Json& j, const std::string& path) {
+  object(j, path);
+  checkKeys(j, path, {"eye", "target", "up", "fov_y"});
+  Camera& c = scene_.camera;
+  c.eye = vec3(require(j, path, "eye"), key(path, "eye"));
+  c.target = vec3(require(j, path, "target"), key(path, "target"));
+  if (const Json* v = find(j, "up")) c.up = vec3(*v, key(path, "up"));
+  c.fovY = optNumber(j, path, "fov_y", c.fovY);
+  if (!(c.fovY > 0 && c.fovY < 180)) fail(key(path, "fov_y"), "must be in (0, 180) degrees");
+  const Vec3 view = c.target - c.eye;
+  if (glm::length(view) == 0) fail(key(path, "target"), "must differ from camera.eye");
+  if (glm::length(c.up) == 0) fail(key(path, "up"), "must not be the zero vector");
+  if (glm::length(glm::cross(glm::normalize(view), glm::normalize(c.up))) < 1e-9)
+    fail(key(path, "up"), "must not be parallel to the view direction (target - eye)");
+}
+
+void Loader::loadImage(const Json& j, const std::string& path) {
+  object(j, path);
+  checkKeys(j, path, {"width", "height", "background"});
+  ImageSettings& im = scene_.image;
+  if (const Json* v = find(j, "width")) im.width = int(integer(*v, key(path, "width"), 1, kMaxImageSize));
+  if (const Json* v = find(j, "height")) im.height = int(integer(*v, key(path, "height"), 1, kMaxImageSize));
+  if (const Json* v = find(j, "background")) im.background = color(*v, key(path, "background"));
+}
+
+void Loader::loadRender(const Json& j, const std::string& path) {
+  object(j, path);
+  checkKeys(j, path, {"backend", "shading", "specular", "max_depth", "spp", "cull_backfaces"});
+  RenderSettings& r = scene_.render;
+  const std::string where = file_.string() + ": ";
+  if (const Json* v = find(j, "backend")) r.backend = parseBackend(string(*v, key(path, "backend")), where + key(path, "backend"));
+  if (const Json* v = find(j, "shading")) r.shading = parseShading(string(*v, key(path, "shading")), where + key(path, "shading"));
+  if (const Json* v = find(j, "specular")) r.specular = parseSpecular(string(*v, key(path, "specular")), where + key(path, "specular"));
+  if (const Json* v = find(j, "max_depth")) r.maxDepth = int(integer(*v, key(path, "max_depth"), 0, kMaxDepthLimit));
+  if (const Json* v = find(j, "spp")) r.spp = int(integer(*v, key(path, "spp"), 1, kMaxSpp));
+  if (const Json* v = find(j, "cull_backfaces")) r.cullBackfaces = boolean(*v, key(path, "cull_backfaces"));
+}
+
+void Loader::loadLight(const Json& j, const std::string& path) {
+  object(j, path);
+  Light l;
+  const std::string type = string(require(j, path, "type"), key(path, "type"));
+  if (type == "point") {
+    checkKeys(j, path, {"type", "position", "intensity", "color", "shadows"});
+    l.type = Light::Type::Point;
+    l.position = vec3(require(j, path, "position"), key(path, "position"));
+  } else if (type == "directional") {
+    checkKeys(j, path, {"type", "direction", "intensity", "color", "shadows"});
+    l.type = Light::Type::Directional;
+    const Vec3 d = vec3(require(j, path, "direction"), key(path, "direction"));
+    const double len = glm::length(d);
+    if (!(len > 0) || !std::isfinite(len)) fail(key(path, "direction"), "must be a non-zero vector");
+    l.direction = d / len;
+  } else {
+    fail(key(path, "type"), "unknown light type '" + type + "' (point, directional)");
+  }
+  const double intensity = optNumber(j, path, "intensity", 1.0);
+  if (intensity < 0) fail(key(path, "intensity"), "must be >= 0");
+  Vec3 c(1, 1, 1);
+  if (const Json* v = find(j, "color")) c = color(*v, key(path, "color"));
+  l.color = c * intensity;
+  if (const Json* v = find(j, "shadows")) l.shadows = boolean(*v, key(path, "shadows"));
+  scene_.lights.push_back(l);
+}
+
+void Loader::loadMaterial(const Json& j, const std::string& path, const std::string& name) {
+  object(j, path);
+  checkKeys(j, path, {"diffuse", "specular", "shininess", "reflect", "transmit", "ior", "ambient", "shading"});
+  Material m;
+  m.name = name;
+  if (const Json* v = find(j, "diffuse")) {
+    const std::string p = key(path, "diffuse");
+    if (v->is_object()) {
+      checkKeys(*v, p, {"checker"});
+      const std::string cp = key(p, "checker");
+      const Json& c = object(require(*v, p, "checker"), cp);
+      checkKeys(c, cp, {"a", "b", "scale"});
+      Checker chk;
+      if (const Json* a = find(c, "a")) chk.a = color(*a, key(cp, "a"));
+      if (const Json* b = find(c, "b")) chk.b = color(*b, key(cp, "b"));
+      chk.scale = optNumber(c, cp, "scale", chk.scale);
+      if (!(chk.scale > 0)) fail(key(cp, "scale"), "must be > 0");
+      m.checker = chk;
+      m.diffuse = 0.5 * (chk.a + chk.b);
+    } else {
+      m.diffuse = color(*v, p);
+    }
+  }
+  if (const Json* v = find(j, "specular")) {
+    const std::string p = key(path, "specular");
+    if (v->is_number()) {
+      const double s = number(*v, p);
+      if (s < 0) fail(p, "must be >= 0");
+      m.specular = Vec3(s);
+    } else if (v->is_array()) {
+      m.specular = color(*v, p);
+    } else {
+      fail(p, std::string("must be a number or an RGB array, got ") + typeName(*v));
+    }
+  }
+  m.shininess = optNumber(j, path, "shininess", m.shininess);
+  if (m.shininess < 0) fail(key(path, "shininess"), "must be >= 0");
+  m.reflect = optNumber(j, path, "reflect", m.reflect);
+  if (m.reflect < 0 || m.reflect > 1) fail(key(path, "reflect"), "must be in [0, 1]");
+  m.transmit = optNumber(j, path, "transmit", m.transmit);
+  if (m.transmit < 0 || m.transmit > 1) fail(key(path, "transmit"), "must be in [0, 1]");
+  m.ior = optNumber(j, path, "ior", m.ior);
+  if (!(m.ior > 0)) fail(key(path, "ior"), "must be > 0");
+  if (const Json* v = find(j, "ambient")) {
+    const double a = number(*v, key(path, "ambient"));
+    if (a < 0) fail(key(path, "ambient"), "must be >= 0");
+    m.ambient = a;
+  }
+  if (const Json* v = find(j, "shading"))
+    m.shading = parseShading(string(*v, key(path, "shading")), file_.string() + ": " + key(path, "shading"));
+  scene_.materials.push_back(m);
+}
+
+uint32_t Loader::materialOf(const Json& o, const std::string& path) {
+  const Json* v = find(o, "material");
+  if (!v) {
+    // No material named: a shared default grey (DESIGN.md defaults), created on first use.
+    uint32_t i = scene_.materialIndex("default");
+    if (i == UINT32_MAX) {
+      Material m;
+      m.name = "default";
+      scene_.materials.push_back(m);
+      i = uint32_t(scene_.materials.size() - 1);
+    }
+    return i;
+  }
+  const std::string name = string(*v, key(path, "material"));
+  const uint32_t i = scene_.materialIndex(name);
+  if (i == UINT32_MAX) fail(key(path, "material"), "unknown material '" + name + "'");
+  return i;
+}
+
+Mat4 Loader::loadTransform(const Json& o, const std::string& objPath, Vec3* scaleOut) {
+  Vec3 translate(0), rotate(0), scale(1);
+  if (const Json* t = find(o, "transform")) {
+    const std::string path = key(objPath, "transform");
+    object(*t, path);
+    checkKeys(*t, path, {"translate", "rotate_deg", "scale"});
+    if (const Json* v = find(*t, "translate")) translate = vec3(*v, key(path, "translate"));
+    if (const Json* v = find(*t, "rotate_deg")) rotate = vec3(*v, key(path, "rotate_deg"));
+    if (const Json* v = find(*t, "scale")) {
+      const std::string p = key(path, "scale");
+      scale = v->is_number() ? Vec3(number(*v, p)) : vec3(*v, p);
+      if (scale.x == 0 || scale.y == 0 || scale.z == 0) fail(p, "must be non-zero");
+    }
+  }
+  if (scaleOut) *scaleOut = scale;
+  return makeTransform(translate, rotate, scale);
+}
+
+void Loader::addMesh(Mesh m, const std::string& path, const std::string& name) {
+  m.name = path + " (" + name + ")";
+  const auto [degenerate, invalid] = dropBadTriangles(m);
+  if (degenerate || invalid) {
+    std::string what = "dropped";
+    if (degenerate) what += " " + std::to_string(degenerate) + " degenerate (zero-area)";
+    if (degenerate && invalid) what += " and";
+    if (invalid) what += " " + std::to_string(invalid) + " invalid (non-finite vertex)";
+    what += (degenerate + invalid == 1) ? " triangle" : " triangles";
+    warn(path, what);
+    scene_.degenerateDropped += degenerate;
+    scene_.invalidDropped += invalid;
+  }
+  if (m.indices.empty()) warn(path, "object has no triangles left");
+  scene_.meshes.push_back(std::move(m));
+}
+
+Mesh Loader::loadTriangles(const Json& o, const std::string& path) {
+  Mesh m;
+  const std::string pp = key(path, "positions");
+  const Json& pos = array(require(o, path, "positions"), pp);
+  if (pos.size() > UINT32_MAX) fail(pp, "too many positions");
+  for (size_t i = 0; i < pos.size(); ++i) m.positions.push_back(vec3(pos[i], idx(pp, i)));
+  const std::string ip = key(path, "indices");
+  const Json& ind = array(require(o, path, "indices"), ip);
+  for (size_t i = 0; i < ind.size(); ++i) {
+    const std::string tp = idx(ip, i);
+    if (!ind[i].is_array() || ind[i].size() != 3) fail(tp, "must be an array of 3 vertex indices");
+    std::array<uint32_t, 3> t{};
+    for (size_t k = 0; k < 3; ++k) {
+      const std::string kp = idx(tp, k);
+      const double v = number(ind[i][k], kp);
+      if (v != std::floor(v) || v < 0) fail(kp, "must be a non-negative integer, got " + ind[i][k].dump());
+      if (v >= double(m.positions.size()))
+        fail(kp, "index " + ind[i][k].dump() + " out of range (" + std::to_string(m.positions.size()) +
+                     " positions)");
+      t[k] = uint32_t(v);
+    }
+    m.indices.push_back(t);
+  }
+  if (const Json* nj = find(o, "normals")) {
+    const std::string np = key(path, "normals");
+    array(*nj, np);
+    if (nj->size() != m.positions.size())
+      fail(np, "must have one normal per position (" + std::to_string(m.positions.size()) + "), got " +
+                   std::to_string(nj->size()));
+    for (size_t i = 0; i < nj->size(); ++i) {
+      const Vec3 n = vec3((*nj)[i], idx(np, i));
+      const double len = glm::length(n);
+      m.normals.push_back(len > 0 ? n / len : Vec3(0));
+    }
+  } else {
+    computeVertexNormals(m);
+  }
+  return m;
+}
+
+Mesh Loader::loadMeshFile(const Json& o, const std::string& path) {
+  const std::string fp = key(path, "file");
+  const std::string name = string(require(o, path, "file"), fp);
+  const fs::path p = fs::path(name).is_absolute() ? fs::path(name) : base_ / name;
+  std::error_code ec;
+  if (!fs::exists(p, ec)) fail(fp, "mesh file not found: " + p.string());
+  if (!fs::is_regular_file(p, ec)) fail(fp, "not a regular file: " + p.string());
+
+  Assimp::Importer importer;
+  // Keep only triangles: points and lines are removed by SortByPType.
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  const aiScene* as = importer.ReadFile(
+      p.string(), aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType);
+  if (!as || !as->mRootNode || (as->mFlags & AI_SCENE_FLAGS_INCOMPLETE))
+    fail(fp, "cannot read mesh " + p.string() + ": " + importer.GetErrorString());
+
+  Mesh out;
+  // Walk the node hierarchy so glTF node transforms are honoured.
+  struct Item {
+    const aiNode* node;
+    aiMatrix4x4 xf;
+  };
+  std::vector<Item> stack{{as->mRootNode, as->mRootNode->mTransformation}};
+  while (!stack.empty()) {
+    const Item it = stack.back();
+    stack.pop_back();
+    for (unsigned c = it.node->mNumChildren; c-- > 0;)
+      stack.push_back({it.node->mChildren[c], it.xf * it.node->mChildren[c]->mTransformation});
+    for (unsigned k = 0; k < it.node->mNumMeshes; ++k) {
+      const aiMesh* am = as->mMeshes[it.node->mMeshes[k]];
+      Mesh sub;
+      sub.positions.reserve(am->mNumVertices);
+      for (unsigned v = 0; v < am->mNumVertices; ++v)
+        sub.positions.push_back({am->mVertices[v].x, am->mVertices[v].y, am->mVertices[v].z});
+      for (unsigned f = 0; f < am->mNumFaces; ++f) {
+        const aiFace& face = am->mFaces[f];
+        if (face.mNumIndices != 3) continue;
+        bool ok = true;
+        for (int q = 0; q < 3; ++q) ok = ok && face.mIndices[q] < am->mNumVertices;
+        if (ok) sub.indices.push_back({face.mIndices[0], face.mIndices[1], face.mIndices[2]});
+      }
+      if (am->HasNormals()) {
+        sub.normals.reserve(am->mNumVertices);
+        for (unsigned v = 0; v < am->mNumVertices; ++v) {
+          const Vec3 n(am->mNormals[v].x, am->mNormals[v].y, am->mNormals[v].z);
+          const double len = glm::length(n);
+          sub.normals.push_back(len > 0 && std::isfinite(len) ? n / len : Vec3(0));
+        }
+      } else {
+        computeVertexNormals(sub);
+      }
+      Mat4 xf(1.0);  // aiMatrix4x4 is row-major (a1..a4 is the first row); glm is column-major
+      for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c) xf[c][r] = it.xf[r][c];
+      if (xf != Mat4(1.0)) transformMesh(sub, xf);
+      const uint32_t offset = uint32_t(out.positions.size());
+      out.positions.insert(out.positions.end(), sub.positions.begin(), sub.positions.end());
+      out.normals.insert(out.normals.end(), sub.normals.begin(), sub.normals.end());
+      for (auto t : sub.indices) out.indices.push_back({t[0] + offset, t[1] + offset, t[2] + offset});
+    }
+  }
+  if (out.indices.empty()) fail(fp, "mesh file " + p.string() + " contains no triangles");
+  return out;
+}
+
+void Loader::loadObject(const Json& o, const std::string& path) {
+  object(o, path);
+  const std::string type = string(require(o, path, "type"), key(path, "type"));
+  if (type == "sphere") {
+    checkKeys(o, path, {"type", "center", "radius", "material", "tessellation", "transform"});
+    Sphere s;
+    s.center = vec3(require(o, path, "center"), key(path, "center"));
+    s.radius = number(require(o, path, "radius"), key(path, "radius"));
+    if (!(s.radius > 0)) fail(key(path, "radius"), "must be > 0");
+    if (const Json* v = find(o, "tessellation"))
+      s.tessellation = int(integer(*v, key(path, "tessellation"), 0, kMaxSubdivisions));
+    s.material = materialOf(o, path);
+    Vec3 scale;
+    const Mat4 xf = loadTransform(o, path, &scale);
+    if (std::abs(scale.x) != std::abs(scale.y) || std::abs(scale.x) != std::abs(scale.z))
+      fail(key(key(path, "transform"), "scale"), "a sphere takes only a uniform scale");
+    s.center = Vec3(xf * glm::dvec4(s.center, 1.0));
+    s.radius *= std::abs(scale.x);
+    if (!std::isfinite(s.radius) || !std::isfinite(s.center.x) || !std::isfinite(s.center.y) ||
+        !std::isfinite(s.center.z))
+      fail(key(path, "transform"), "transformed sphere is not finite");
+    s.name = path + " (sphere)";
+    scene_.spheres.push_back(s);
+    return;
+  }
+
+  Mesh m;
+  std::string name = type;
+  if (type == "mesh") {
+    checkKeys(o, path, {"type", "file", "material", "transform"});
+    m = loadMeshFile(o, path);
+    name = "mesh " + o["file"].get<std::string>();
+  } else if (type == "icosphere") {
+    checkKeys(o, path, {"type", "center", "radius", "subdivisions", "material", "transform"});
+    Vec3 center(0);
+    if (const Json* v = find(o, "center")) center = vec3(*v, key(path, "center"));
+    const double radius = optNumber(o, path, "radius", 1.0);
+    if (!(radius > 0)) fail(key(path, "radius"), "must be > 0");
+    int sub = 3;
+    if (const Json* v = find(o, "subdivisions")) sub = int(integer(*v, key(path, "subdivisions"), 0, kMaxSubdivisions));
+    m = makeIcosphere(sub);
+    for (Vec3& p : m.positions) p = center + radius * p;
+  } else if (type == "box") {
+    checkKeys(o, path, {"type", "min", "max", "material", "transform"});
+    const Vec3 lo = vec3(require(o, path, "min"), key(path, "min"));
+    const Vec3 hi = vec3(require(o, path, "max"), key(path, "max"));
+    for (int i = 0; i < 3; ++i)
+      if (!(hi[i] > lo[i])) fail(key(path, "max"), "must be greater than min in every coordinate");
+    m = makeBox(lo, hi);
+  } else if (type == "quad") {
+    checkKeys(o, path, {"type", "corners", "material", "transform"});
+    const std::string cp = key(path, "corners");
+    const Json& c = array(require(o, path, "corners"), cp);
+    if (c.size() != 4) fail(cp, "must hold 4 corners, got " + std::to_string(c.size()));
+    std::array<Vec3, 4> corners;
+    for (size_t i = 0; i < 4; ++i) corners[i] = vec3(c[i], idx(cp, i));
+    m = makeQuad(corners);
+  } else if (type == "triangles") {
+    checkKeys(o, path, {"type", "positions", "indices", "normals", "material", "transform"});
+    m = loadTriangles(o, path);
+  } else if (type == "terrain") {
+    checkKeys(o, path, {"type", "size", "extent", "height", "seed", "material", "transform"});
+    const int size = int(integer(require(o, path, "size"), key(path, "size"), 1, kMaxTerrainSize));
+    const double extent = optNumber(o, path, "extent", 10.0);
+    if (!(extent > 0)) fail(key(path, "extent"), "must be > 0");
+    const double height = optNumber(o, path, "height", 2.0);
+    if (height < 0) fail(key(path, "height"), "must be >= 0");
+    uint32_t seed = 1;
+    if (const Json* v = find(o, "seed")) seed = uint32_t(integer(*v, key(path, "seed"), 0, UINT32_MAX));
+    m = makeTerrain(size, extent, height, seed);
+  } else {
+    fail(key(path, "type"), "unknown object type '" + type +
+                                "' (mesh, sphere, icosphere, box, quad, triangles, terrain)");
+  }
+  m.material = materialOf(o, path);
+  if (find(o, "transform")) transformMesh(m, loadTransform(o, path));
+  addMesh(std::move(m), path, name);
+}
+
+void Loader::loadAnimation(const Json& j, const std::string& path) {
+  object(j, path);
+  checkKeys(j, path, {"frames", "keys"});
+  Animation& a = scene_.animation;
+  a.frames = int(integer(require(j, path, "frames"), key(path, "frames"), 1, kMaxFrames));
+  const std::string kp = key(path, "keys");
+  const Json& keys = array(require(j, path, "keys"), kp);
+  if (keys.empty()) fail(kp, "must hold at least one key");
+  for (size_t i = 0; i < keys.size(); ++i) {
+    const std::string p = idx(kp, i);
+    object(keys[i], p);
+    checkKeys(keys[i], p, {"frame", "eye", "target"});
+    CameraKey k;
+    k.frame = number(require(keys[i], p, "frame"), key(p, "frame"));
+    if (k.frame < 0) fail(key(p, "frame"), "must be >= 0");
+    k.eye = find(keys[i], "eye") ? vec3(keys[i]["eye"], key(p, "eye")) : scene_.camera.eye;
+    k.target = find(keys[i], "target") ? vec3(keys[i]["target"], key(p, "target")) : scene_.camera.target;
+    if (k.eye == k.target) fail(p, "eye and target must differ");
+    a.keys.push_back(k);
+  }
+  std::stable_sort(a.keys.begin(), a.keys.end(),
+                   [](const CameraKey& x, const CameraKey& y) { return x.frame < y.frame; });
+}
+
+// "[json.exception.parse_error.101] parse error at line 2, column 3: ..." -> "parse error at ..."
+std::string stripJsonPrefix(const std::string& what) {
+  const auto p = what.find("] ");
+  return p == std::string::npos ? what : what.substr(p + 2);
+}
+
+}  // namespace
+
+Scene loadSceneFromString(const std::string& text, const fs::path& file) {
+  Json root;
+  try {
+    root = Json::parse(text);
+  } catch (const Json::parse_error& e) {
+    throw InputError(file.string() + ": (json): " + stripJsonPrefix(e.what()) + " (byte " +
+                     std::to_string(e.byte) + ")");
+  }
+  Scene scene;
+  scene.file = file;
+  Loader(file, scene).load(root);
+  return scene;
+}
+
+Scene loadScene(const fs::path& file) {
+  std::error_code ec;
+  if (!fs::exists(file, ec)) throw InputError(file.string() + ": scene file not found");
+  if (!fs::is_regular_file(file, ec)) throw InputError(file.string() + ": not a regular file");
+  std::ifstream f(file, std::ios::binary);
+  if (!f) throw InputError(file.string() + ": cannot open scene file");
+  std::ostringstream ss;
+  ss << f.rdbuf();
+  return loadSceneFromString(ss.str(), file);
+}
+
 }  // namespace tegel
