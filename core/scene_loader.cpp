@@ -551,15 +551,89 @@ std::string stripJsonPrefix(const std::string& what) {
   return p == std::string::npos ? what : what.substr(p + 2);
 }
 
+// SAX handler that builds the DOM (nlohmann's own json_sax_dom_parser) and tracks the JSON
+// path of the current value, so that a number overflowing to inf (nlohmann error 406, e.g.
+// 1e999) can be reported with its path like every other bad value.
+class PathTrackingSax {
+ public:
+  struct Overflow {
+    std::string path, token;
+  };
+  explicit PathTrackingSax(Json& root) : dom_(root, true) {}
+
+  bool null() { return step(), dom_.null(); }
+  bool boolean(bool v) { return step(), dom_.boolean(v); }
+  bool number_integer(Json::number_integer_t v) { return step(), dom_.number_integer(v); }
+  bool number_unsigned(Json::number_unsigned_t v) { return step(), dom_.number_unsigned(v); }
+  bool number_float(Json::number_float_t v, const std::string& s) { return step(), dom_.number_float(v, s); }
+  bool string(std::string& v) { return step(), dom_.string(v); }
+  bool binary(Json::binary_t& v) { return step(), dom_.binary(v); }
+  bool start_object(std::size_t n) {
+    step();
+    frames_.push_back({false, 0, {}});
+    return dom_.start_object(n);
+  }
+  bool key(std::string& k) {
+    frames_.back().key = k;
+    return dom_.key(k);
+  }
+  bool end_object() {
+    frames_.pop_back();
+    return dom_.end_object();
+  }
+  bool start_array(std::size_t n) {
+    step();
+    frames_.push_back({true, -1, {}});
+    return dom_.start_array(n);
+  }
+  bool end_array() {
+    frames_.pop_back();
+    return dom_.end_array();
+  }
+  template <class Exception>
+  bool parse_error(std::size_t pos, const std::string& token, const Exception& ex) {
+    if (ex.id == 406) {  // number overflow: the value whose event never came
+      step();
+      throw Overflow{path(), token};
+    }
+    return dom_.parse_error(pos, token, ex);  // throws ex
+  }
+
+ private:
+  struct Frame {
+    bool isArray;
+    long index;
+    std::string key;
+  };
+  void step() {
+    if (!frames_.empty() && frames_.back().isArray) ++frames_.back().index;
+  }
+  std::string path() const {
+    std::string p;
+    for (const Frame& f : frames_) {
+      if (f.isArray) p += "[" + std::to_string(f.index) + "]";
+      else p += (p.empty() ? "" : ".") + f.key;
+    }
+    return p.empty() ? "(top level)" : p;
+  }
+  nlohmann::detail::json_sax_dom_parser<Json> dom_;
+  std::vector<Frame> frames_;
+};
+
 }  // namespace
 
 Scene loadSceneFromString(const std::string& text, const fs::path& file) {
   Json root;
   try {
-    root = Json::parse(text);
-  } catch (const Json::parse_error& e) {
-    throw InputError(file.string() + ": (json): " + stripJsonPrefix(e.what()) + " (byte " +
-                     std::to_string(e.byte) + ")");
+    PathTrackingSax sax(root);
+    Json::sax_parse(text, &sax);
+  } catch (const PathTrackingSax::Overflow& o) {
+    throw InputError(file.string() + ": " + o.path + ": number " + o.token +
+                     " is out of range (must be a finite number)");
+  } catch (const Json::exception& e) {
+    const auto* pe = dynamic_cast<const Json::parse_error*>(&e);
+    throw InputError(file.string() + ": (json): " + stripJsonPrefix(e.what()) +
+                     (pe ? " (byte " + std::to_string(pe->byte) + ")" : std::string()));
   }
   Scene scene;
   scene.file = file;

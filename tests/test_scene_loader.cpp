@@ -1,0 +1,716 @@
+// Tests for the JSON scene loader (core/scene_loader.cpp): every input error names the file
+// and the JSON path; warnings for unknown keys and dropped triangles; each object type, its
+// triangle count and transform; mesh files through assimp; the bundled scenes; and the
+// `tegel render` exit code 2 with no image written for bad scenes.
+#include "core/geometry.h"
+#include "core/scene.h"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+namespace tegel {
+namespace {
+
+namespace fs = std::filesystem;
+using Json = nlohmann::json;
+
+// A minimal valid scene; tests modify it.
+Json baseScene() {
+  return Json::parse(R"({
+    "version": 1,
+    "camera": { "eye": [0, 0, 5], "target": [0, 0, 0] },
+    "materials": { "m": { "diffuse": [0.5, 0.5, 0.5] } },
+    "lights": [ { "type": "point", "position": [0, 5, 0] } ],
+    "objects": [ { "type": "sphere", "center": [0, 0, 0], "radius": 1, "material": "m" } ]
+  })");
+}
+
+Scene load(const Json& j, const fs::path& file = "test.json") { return loadSceneFromString(j.dump(), file); }
+
+std::string errorOf(const std::string& text, const fs::path& file = "bad.json") {
+  try {
+    loadSceneFromString(text, file);
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+// Expects an InputError whose message starts with the file name and names the JSON path.
+void expectTextError(const std::string& text, const std::string& path, const std::string& what = "") {
+  const std::string msg = errorOf(text);
+  EXPECT_EQ(msg.rfind("bad.json: ", 0), 0u) << msg;
+  EXPECT_NE(msg.find(path), std::string::npos) << "expected path '" << path << "' in: " << msg;
+  if (!what.empty()) {
+    EXPECT_NE(msg.find(what), std::string::npos) << "expected '" << what << "' in: " << msg;
+  }
+}
+void expectError(const Json& j, const std::string& path, const std::string& what = "") {
+  expectTextError(j.dump(), path, what);
+}
+
+Json withObject(const Json& obj) {
+  Json j = baseScene();
+  j["objects"] = Json::array({obj});
+  return j;
+}
+
+bool hasWarning(const Scene& s, const std::string& fragment) {
+  for (const std::string& w : s.warnings)
+    if (w.find(fragment) != std::string::npos) return true;
+  return false;
+}
+
+class TempDir {
+ public:
+  TempDir() {
+    path_ = fs::temp_directory_path() / ("tegel_loader_" + std::to_string(::getpid()) + "_" +
+                                         ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(path_);
+    fs::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  const fs::path& path() const { return path_; }
+  fs::path write(const std::string& name, const std::string& text) const {
+    const fs::path p = path_ / name;
+    fs::create_directories(p.parent_path());
+    std::ofstream(p, std::ios::binary) << text;
+    return p;
+  }
+
+ private:
+  fs::path path_;
+};
+
+// ---------------------------------------------------------------------------------------
+// Errors
+
+TEST(SceneLoaderErrors, MalformedJsonNamesLineAndByte) {
+  const std::string msg = errorOf("{\n  \"version\": 1,\n  \"camera\": {\n}\n  oops\n");
+  EXPECT_EQ(msg.rfind("bad.json: ", 0), 0u) << msg;
+  EXPECT_NE(msg.find("line 5"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("byte"), std::string::npos) << msg;
+  expectTextError("", "(json)");
+  expectTextError("[1, 2", "(json)");
+}
+
+TEST(SceneLoaderErrors, TopLevel) {
+  expectTextError("[]", "(top level)", "must be an object");
+  Json j = baseScene();
+  j.erase("version");
+  expectError(j, "version", "missing required key");
+  j = baseScene();
+  j["version"] = 2;
+  expectError(j, "version", "unsupported");
+  j["version"] = "1";
+  expectError(j, "version", "must be a number");
+  j = baseScene();
+  j.erase("objects");
+  expectError(j, "objects", "missing");
+  j = baseScene();
+  j["objects"] = Json::object();
+  expectError(j, "objects", "must be an array");
+  j = baseScene();
+  j["ambient"] = -0.5;
+  expectError(j, "ambient");
+}
+
+TEST(SceneLoaderErrors, Camera) {
+  Json j = baseScene();
+  j.erase("camera");
+  expectError(j, "camera", "missing");
+  j = baseScene();
+  j["camera"]["eye"] = "here";
+  expectError(j, "camera.eye", "array of 3 numbers");
+  j["camera"]["eye"] = {1, 2};
+  expectError(j, "camera.eye");
+  j = baseScene();
+  j["camera"]["eye"] = {0, 0, 0};
+  expectError(j, "camera.target", "must differ");
+  for (double fov : {0.0, 180.0, -10.0, 200.0}) {
+    j = baseScene();
+    j["camera"]["fov_y"] = fov;
+    expectError(j, "camera.fov_y");
+  }
+  j = baseScene();
+  j["camera"]["up"] = {0, 0, 1};  // parallel to the view direction (0,0,-1)
+  expectError(j, "camera.up");
+}
+
+TEST(SceneLoaderErrors, NonFiniteNumbers) {
+  // JSON has no inf literal, but 1e999 overflows to inf in the parser.
+  const std::string base = baseScene().dump();
+  auto replaced = [&](const std::string& from, const std::string& to) {
+    std::string s = base;
+    const auto p = s.find(from);
+    EXPECT_NE(p, std::string::npos) << from;
+    return s.replace(p, from.size(), to);
+  };
+  expectTextError(replaced("\"eye\":[0,0,5]", "\"eye\":[0,1e999,5]"), "camera.eye[1]", "finite");
+  expectTextError(replaced("\"radius\":1", "\"radius\":1e999"), "objects[0].radius", "finite");
+  expectTextError(replaced("\"radius\":1", "\"radius\":-1e999"), "objects[0].radius", "finite");
+  expectTextError(replaced("\"position\":[0,5,0]", "\"position\":[0,5,1E400]"), "lights[0].position[2]", "finite");
+}
+
+TEST(SceneLoaderErrors, Image) {
+  for (const char* k : {"width", "height"}) {
+    for (int v : {0, -1, 16385}) {
+      Json j = baseScene();
+      j["image"][k] = v;
+      expectError(j, std::string("image.") + k, "1..16384");
+    }
+  }
+  Json j = baseScene();
+  j["image"]["width"] = 12.5;
+  expectError(j, "image.width", "integer");
+  j = baseScene();
+  j["image"]["background"] = {0, -1, 0};
+  expectError(j, "image.background[1]");
+  j = baseScene();
+  j["image"]["width"] = 16384;
+  j["image"]["height"] = 1;
+  EXPECT_EQ(load(j).image.width, 16384);
+}
+
+TEST(SceneLoaderErrors, Render) {
+  Json j = baseScene();
+  for (int spp : {0, -1, 4097}) {
+    j["render"]["spp"] = spp;
+    expectError(j, "render.spp");
+  }
+  j = baseScene();
+  for (int d : {-1, 65}) {
+    j["render"]["max_depth"] = d;
+    expectError(j, "render.max_depth");
+  }
+  j = baseScene();
+  j["render"]["backend"] = "gpu";
+  expectError(j, "render.backend", "unknown backend");
+  j = baseScene();
+  j["render"]["shading"] = "toon";
+  expectError(j, "render.shading");
+  j = baseScene();
+  j["render"]["specular"] = "cook-torrance";
+  expectError(j, "render.specular");
+  j = baseScene();
+  j["render"]["cull_backfaces"] = 1;
+  expectError(j, "render.cull_backfaces", "true or false");
+}
+
+TEST(SceneLoaderErrors, Lights) {
+  Json j = baseScene();
+  j["lights"][0]["type"] = "spot";
+  expectError(j, "lights[0].type", "unknown light type");
+  j = baseScene();
+  j["lights"][0].erase("position");
+  expectError(j, "lights[0].position", "missing");
+  j = baseScene();
+  j["lights"][0] = {{"type", "directional"}, {"direction", {0, 0, 0}}};
+  expectError(j, "lights[0].direction", "non-zero");
+  j = baseScene();
+  j["lights"][0]["intensity"] = -1;
+  expectError(j, "lights[0].intensity");
+  j = baseScene();
+  j["lights"][0]["color"] = {1, 1, -1};
+  expectError(j, "lights[0].color[2]");
+  j = baseScene();
+  j["lights"] = Json::array();
+  for (int i = 0; i < 33; ++i) j["lights"].push_back({{"type", "point"}, {"position", {i, 5, 0}}});
+  expectError(j, "lights", "at most 32");
+  j["lights"].erase(32);
+  EXPECT_EQ(load(j).lights.size(), 32u);
+}
+
+TEST(SceneLoaderErrors, Materials) {
+  Json j = baseScene();
+  j["materials"]["m"]["diffuse"] = "red";
+  expectError(j, "materials.m.diffuse");
+  j = baseScene();
+  j["materials"]["m"]["diffuse"] = {{"checker", {{"a", {1, 1, 1}}, {"scale", 0}}}};
+  expectError(j, "materials.m.diffuse.checker.scale", "> 0");
+  j = baseScene();
+  j["materials"]["m"]["specular"] = "shiny";
+  expectError(j, "materials.m.specular");
+  j = baseScene();
+  j["materials"]["m"]["shading"] = "toon";
+  expectError(j, "materials.m.shading");
+  j = baseScene();
+  j["materials"]["m"]["reflect"] = 1.5;
+  expectError(j, "materials.m.reflect");
+  j = baseScene();
+  j["materials"]["m"]["ior"] = 0;
+  expectError(j, "materials.m.ior");
+  j = baseScene();
+  j["objects"][0]["material"] = "nope";
+  expectError(j, "objects[0].material", "unknown material 'nope'");
+}
+
+TEST(SceneLoaderErrors, Objects) {
+  expectError(withObject({{"type", "cone"}}), "objects[0].type", "unknown object type 'cone'");
+  expectError(withObject({{"radius", 1}}), "objects[0].type", "missing");
+  expectError(withObject(5), "objects[0]", "must be an object");
+  for (double r : {0.0, -1.0}) {
+    expectError(withObject({{"type", "sphere"}, {"center", {0, 0, 0}}, {"radius", r}}), "objects[0].radius", "> 0");
+    expectError(withObject({{"type", "icosphere"}, {"radius", r}}), "objects[0].radius", "> 0");
+  }
+  expectError(withObject({{"type", "sphere"}, {"center", {0, 0}}, {"radius", 1}}), "objects[0].center");
+  expectError(withObject({{"type", "sphere"}, {"center", {0, 0, 0}}, {"radius", 1}, {"tessellation", 9}}),
+              "objects[0].tessellation");
+  for (int s : {-1, 9})
+    expectError(withObject({{"type", "icosphere"}, {"subdivisions", s}}), "objects[0].subdivisions", "0..8");
+  expectError(withObject({{"type", "box"}, {"min", {0, 0, 0}}, {"max", {1, 0, 1}}}), "objects[0].max");
+  expectError(withObject({{"type", "box"}, {"min", {0, 0, 0}}}), "objects[0].max", "missing");
+  expectError(withObject({{"type", "quad"}, {"corners", {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}}}}), "objects[0].corners",
+              "4 corners");
+  expectError(withObject({{"type", "quad"}, {"corners", {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1}}}}),
+              "objects[0].corners[3]");
+  expectError(withObject({{"type", "terrain"}, {"size", 0}}), "objects[0].size");
+  expectError(withObject({{"type", "terrain"}, {"size", 2049}}), "objects[0].size");
+  expectError(withObject({{"type", "terrain"}, {"size", 4}, {"extent", 0}}), "objects[0].extent");
+  expectError(withObject({{"type", "mesh"}}), "objects[0].file", "missing");
+}
+
+TEST(SceneLoaderErrors, TrianglesIndices) {
+  const Json pos = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  expectError(withObject({{"type", "triangles"}, {"positions", pos}, {"indices", {{0, 1, 3}}}}),
+              "objects[0].indices[0][2]", "out of range");
+  expectError(withObject({{"type", "triangles"}, {"positions", pos}, {"indices", {{0, -1, 2}}}}),
+              "objects[0].indices[0][1]");
+  expectError(withObject({{"type", "triangles"}, {"positions", pos}, {"indices", {{0, 1}}}}),
+              "objects[0].indices[0]");
+  expectError(withObject({{"type", "triangles"}, {"positions", pos}, {"indices", {{0, 1, 2}}},
+                          {"normals", {{0, 0, 1}}}}),
+              "objects[0].normals", "one normal per position");
+  expectError(withObject({{"type", "triangles"}, {"indices", {{0, 1, 2}}}}), "objects[0].positions", "missing");
+}
+
+TEST(SceneLoaderErrors, Transforms) {
+  Json sphere = {{"type", "sphere"}, {"center", {0, 0, 0}}, {"radius", 1}};
+  sphere["transform"] = {{"scale", {1, 2, 1}}};
+  expectError(withObject(sphere), "objects[0].transform.scale", "uniform");
+  Json box = {{"type", "box"}, {"min", {0, 0, 0}}, {"max", {1, 1, 1}}, {"transform", {{"scale", 0}}}};
+  expectError(withObject(box), "objects[0].transform.scale", "non-zero");
+  box["transform"] = {{"rotate_deg", {0, "x", 0}}};
+  expectError(withObject(box), "objects[0].transform.rotate_deg[1]");
+  box["transform"] = 3;
+  expectError(withObject(box), "objects[0].transform");
+}
+
+TEST(SceneLoaderErrors, Animation) {
+  Json j = baseScene();
+  j["animation"] = {{"frames", 0}, {"keys", {{{"frame", 0}, {"eye", {0, 0, 5}}}}}};
+  expectError(j, "animation.frames");
+  j["animation"] = {{"frames", 4}, {"keys", Json::array()}};
+  expectError(j, "animation.keys");
+  j["animation"] = {{"frames", 4}, {"keys", {{{"frame", 0}, {"eye", {0, 0, 0}}}}}};
+  expectError(j, "animation.keys[0]", "must differ");
+}
+
+// ---------------------------------------------------------------------------------------
+// Warnings
+
+TEST(SceneLoaderWarnings, UnknownKeysNamed) {
+  Json j = baseScene();
+  j["objects"][0]["radus"] = 2;
+  j["lihgts"] = Json::array();
+  j["camera"]["fov"] = 30;
+  j["materials"]["m"]["shinyness"] = 3;
+  const Scene s = load(j);
+  EXPECT_TRUE(hasWarning(s, "objects[0].radus: unknown key (ignored)"));
+  EXPECT_TRUE(hasWarning(s, "test.json: lihgts: unknown key"));
+  EXPECT_TRUE(hasWarning(s, "camera.fov: unknown key"));
+  EXPECT_TRUE(hasWarning(s, "materials.m.shinyness: unknown key"));
+  EXPECT_EQ(s.warnings.size(), 4u);
+  EXPECT_TRUE(load(baseScene()).warnings.empty());
+}
+
+TEST(SceneLoaderWarnings, DegenerateTrianglesDroppedWithOneCountingWarning) {
+  const Json pos = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {2, 0, 0}};
+  Json j = baseScene();
+  j["objects"].push_back({{"type", "triangles"}, {"positions", pos},
+                          {"indices", {{0, 1, 2}, {0, 1, 3}, {0, 0, 2}, {1, 2, 0}}}, {"material", "m"}});
+  const Scene s = load(j);
+  ASSERT_EQ(s.meshes.size(), 1u);
+  EXPECT_EQ(s.meshes[0].indices.size(), 2u);
+  EXPECT_EQ(s.degenerateDropped, 2u);
+  EXPECT_EQ(s.invalidDropped, 0u);
+  ASSERT_EQ(s.warnings.size(), 1u);
+  EXPECT_NE(s.warnings[0].find("objects[1]"), std::string::npos) << s.warnings[0];
+  EXPECT_NE(s.warnings[0].find("2 degenerate"), std::string::npos) << s.warnings[0];
+}
+
+TEST(SceneLoaderWarnings, NonFiniteAfterTransformDropped) {
+  // Finite in the file, but the transform overflows one vertex to infinity.
+  const Json pos = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {1e300, 0, 0}};
+  Json j = baseScene();
+  j["objects"].push_back({{"type", "triangles"}, {"positions", pos}, {"indices", {{0, 1, 2}, {0, 3, 2}}},
+                          {"transform", {{"scale", 1e10}}}});
+  const Scene s = load(j);
+  EXPECT_EQ(s.invalidDropped, 1u);
+  EXPECT_EQ(s.meshes[0].indices.size(), 1u);
+  EXPECT_TRUE(hasWarning(s, "1 invalid"));
+}
+
+// ---------------------------------------------------------------------------------------
+// Contents
+
+TEST(SceneLoader, DefaultsAndSettings) {
+  Json j = baseScene();
+  Scene s = load(j);
+  EXPECT_EQ(s.image.width, 640);
+  EXPECT_EQ(s.image.height, 360);
+  EXPECT_EQ(s.camera.fovY, 45.0);
+  EXPECT_EQ(s.camera.up, Vec3(0, 1, 0));
+  EXPECT_EQ(s.ambient, 0.1);
+  EXPECT_EQ(s.file, fs::path("test.json"));
+  j["image"] = {{"width", 64}, {"height", 36}, {"background", {0.1, 0.2, 0.3}}};
+  j["render"] = {{"backend", "raster"}, {"shading", "gouraud"}, {"specular", "phong"},
+                 {"max_depth", 0},      {"spp", 4},             {"cull_backfaces", false}};
+  j["ambient"] = 0.25;
+  j["camera"]["fov_y"] = 60;
+  s = load(j);
+  EXPECT_EQ(s.image.width, 64);
+  EXPECT_EQ(s.image.height, 36);
+  EXPECT_EQ(s.image.background, Vec3(0.1, 0.2, 0.3));
+  EXPECT_EQ(s.render.backend, BackendKind::Raster);
+  EXPECT_EQ(s.render.shading, ShadingModel::Gouraud);
+  EXPECT_EQ(s.render.specular, SpecularModel::Phong);
+  EXPECT_EQ(s.render.maxDepth, 0);
+  EXPECT_EQ(s.render.spp, 4);
+  EXPECT_FALSE(s.render.cullBackfaces);
+  EXPECT_EQ(s.ambient, 0.25);
+  EXPECT_EQ(s.camera.fovY, 60);
+}
+
+TEST(SceneLoader, MaterialsParsed) {
+  Json j = baseScene();
+  j["materials"]["chk"] = Json::parse(R"({"diffuse": {"checker": {"a": [1, 0, 0], "b": [0, 0, 1], "scale": 0.5}},
+      "specular": [0.1, 0.2, 0.3], "shininess": 64, "reflect": 0.25, "transmit": 0.5, "ior": 1.33,
+      "ambient": 0.3, "shading": "flat"})");
+  j["materials"]["grey"] = Json::parse(R"({"specular": 0.7})");
+  const Scene s = load(j);
+  const uint32_t c = s.materialIndex("chk"), g = s.materialIndex("grey");
+  ASSERT_NE(c, UINT32_MAX);
+  ASSERT_NE(g, UINT32_MAX);
+  const Material& m = s.materials[c];
+  ASSERT_TRUE(m.checker);
+  EXPECT_EQ(m.checker->a, Vec3(1, 0, 0));
+  EXPECT_EQ(m.checker->b, Vec3(0, 0, 1));
+  EXPECT_EQ(m.checker->scale, 0.5);
+  EXPECT_EQ(m.specular, Vec3(0.1, 0.2, 0.3));
+  EXPECT_EQ(m.shininess, 64);
+  EXPECT_EQ(m.reflect, 0.25);
+  EXPECT_EQ(m.transmit, 0.5);
+  EXPECT_EQ(m.ior, 1.33);
+  EXPECT_EQ(m.ambient, 0.3);
+  EXPECT_EQ(m.shading, ShadingModel::Flat);
+  const Material& d = s.materials[g];
+  EXPECT_EQ(d.specular, Vec3(0.7));
+  EXPECT_EQ(d.diffuse, Vec3(0.8));  // DESIGN.md defaults
+  EXPECT_EQ(d.shininess, 1.0);
+  EXPECT_EQ(d.reflect, 0.0);
+  EXPECT_EQ(d.ior, 1.5);
+  EXPECT_FALSE(d.ambient);
+  EXPECT_FALSE(d.shading);
+  EXPECT_FALSE(d.checker);
+}
+
+TEST(SceneLoader, ObjectWithoutMaterialGetsDefault) {
+  const Scene s = load(withObject({{"type", "box"}, {"min", {0, 0, 0}}, {"max", {1, 1, 1}}}));
+  ASSERT_EQ(s.meshes.size(), 1u);
+  EXPECT_EQ(s.materials[s.meshes[0].material].name, "default");
+  EXPECT_EQ(s.materials[s.meshes[0].material].diffuse, Vec3(0.8));
+}
+
+TEST(SceneLoader, Lights) {
+  Json j = baseScene();
+  j["lights"] = Json::parse(R"([
+    {"type": "point", "position": [1, 2, 3], "intensity": 2, "color": [1, 0.5, 0.25]},
+    {"type": "directional", "direction": [0, -3, 4], "shadows": false}])");
+  const Scene s = load(j);
+  ASSERT_EQ(s.lights.size(), 2u);
+  EXPECT_EQ(s.lights[0].type, Light::Type::Point);
+  EXPECT_EQ(s.lights[0].position, Vec3(1, 2, 3));
+  EXPECT_EQ(s.lights[0].color, Vec3(2, 1, 0.5));
+  EXPECT_TRUE(s.lights[0].shadows);
+  EXPECT_EQ(s.lights[1].type, Light::Type::Directional);
+  EXPECT_NEAR(glm::length(s.lights[1].direction - Vec3(0, -0.6, 0.8)), 0.0, 1e-15);
+  EXPECT_EQ(s.lights[1].color, Vec3(1));
+  EXPECT_FALSE(s.lights[1].shadows);
+}
+
+TEST(SceneLoader, ObjectTypesAndTriangleCounts) {
+  Json j = baseScene();
+  j["objects"] = Json::parse(R"([
+    {"type": "sphere", "center": [1, 2, 3], "radius": 0.5, "tessellation": 3, "material": "m"},
+    {"type": "icosphere", "center": [0, 0, 0], "radius": 2, "subdivisions": 2, "material": "m"},
+    {"type": "box", "min": [-1, -1, -1], "max": [1, 1, 1], "material": "m"},
+    {"type": "quad", "corners": [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], "material": "m"},
+    {"type": "triangles", "positions": [[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]],
+     "indices": [[0, 1, 2], [1, 3, 2]], "material": "m"},
+    {"type": "terrain", "size": 10, "extent": 5, "height": 1, "seed": 3, "material": "m"}])");
+  const Scene s = load(j);
+  ASSERT_EQ(s.spheres.size(), 1u);
+  EXPECT_EQ(s.spheres[0].center, Vec3(1, 2, 3));
+  EXPECT_EQ(s.spheres[0].radius, 0.5);
+  EXPECT_EQ(s.spheres[0].tessellation, 3);
+  ASSERT_EQ(s.meshes.size(), 5u);
+  EXPECT_EQ(s.meshes[0].indices.size(), 320u);
+  EXPECT_TRUE(s.meshes[0].convex);
+  for (const Vec3& p : s.meshes[0].positions) EXPECT_NEAR(glm::length(p), 2.0, 1e-12);
+  EXPECT_EQ(s.meshes[1].indices.size(), 12u);
+  EXPECT_TRUE(s.meshes[1].convex);
+  EXPECT_EQ(s.meshes[2].indices.size(), 2u);
+  EXPECT_TRUE(s.meshes[2].convex);
+  EXPECT_EQ(s.meshes[3].indices.size(), 2u);
+  EXPECT_FALSE(s.meshes[3].convex);
+  EXPECT_EQ(s.meshes[4].indices.size(), 200u);
+  EXPECT_EQ(s.triangleCount(), 320u + 12 + 2 + 2 + 200);
+  for (const Mesh& m : s.meshes) {
+    EXPECT_EQ(m.normals.size(), m.positions.size()) << m.name;
+    EXPECT_EQ(m.material, 0u);
+    EXPECT_NE(m.name.find("objects["), std::string::npos);
+  }
+  EXPECT_NE(s.meshes[1].name.find("objects[2] (box)"), std::string::npos) << s.meshes[1].name;
+}
+
+TEST(SceneLoader, InlineTrianglesNormalsGivenOrComputed) {
+  Json obj = Json::parse(R"({"type": "triangles", "positions": [[0, 0, 0], [1, 0, 0], [0, 0, -1]],
+      "indices": [[0, 1, 2]]})");
+  Scene s = load(withObject(obj));
+  for (const Vec3& n : s.meshes[0].normals) EXPECT_NEAR(glm::length(n - Vec3(0, 1, 0)), 0.0, 1e-15);
+  obj["normals"] = {{0, 0, 2}, {0, 0, 3}, {1, 0, 0}};
+  s = load(withObject(obj));
+  EXPECT_EQ(s.meshes[0].normals[0], Vec3(0, 0, 1));  // normalised
+  EXPECT_EQ(s.meshes[0].normals[2], Vec3(1, 0, 0));
+}
+
+TEST(SceneLoader, TransformKnownPoint) {
+  // scale 2 -> (2,0,0); rotate Y 90 -> (0,0,-2); translate (1,2,3) -> (1,2,1).
+  Json obj = Json::parse(R"({"type": "triangles", "positions": [[1, 0, 0], [0, 1, 0], [0, 0, 1]],
+      "indices": [[0, 1, 2]], "transform": {"scale": 2, "rotate_deg": [0, 90, 0], "translate": [1, 2, 3]}})");
+  Scene s = load(withObject(obj));
+  EXPECT_NEAR(glm::length(s.meshes[0].positions[0] - Vec3(1, 2, 1)), 0.0, 1e-12);
+  // non-uniform scale as an array; normal by the inverse transpose
+  obj = Json::parse(R"({"type": "triangles", "positions": [[1, 0, 0], [0, 1, 0], [1, 0, 1]],
+      "indices": [[0, 1, 2]], "transform": {"scale": [2, 1, 1]}})");
+  s = load(withObject(obj));
+  const Vec3 expect = glm::normalize(Vec3(1, 2, 0));
+  for (const Vec3& n : s.meshes[0].normals) EXPECT_NEAR(glm::length(n - expect), 0.0, 1e-12);
+}
+
+TEST(SceneLoader, SphereTransform) {
+  Json obj = Json::parse(R"({"type": "sphere", "center": [1, 0, 0], "radius": 0.5,
+      "transform": {"scale": 3, "rotate_deg": [0, 0, 90], "translate": [0, 0, 1]}})");
+  const Scene s = load(withObject(obj));
+  ASSERT_EQ(s.spheres.size(), 1u);
+  EXPECT_NEAR(glm::length(s.spheres[0].center - Vec3(0, 3, 1)), 0.0, 1e-12);
+  EXPECT_EQ(s.spheres[0].radius, 1.5);
+}
+
+TEST(SceneLoader, AnimationKeysSorted) {
+  Json j = baseScene();
+  j["animation"] = Json::parse(R"({"frames": 10, "keys": [
+      {"frame": 9, "eye": [0, 0, 9], "target": [0, 0, 0]},
+      {"frame": 0, "eye": [0, 0, 1], "target": [0, 0, 0]},
+      {"frame": 4, "eye": [0, 0, 5]}]})");
+  const Scene s = load(j);
+  EXPECT_EQ(s.animation.frames, 10);
+  ASSERT_EQ(s.animation.keys.size(), 3u);
+  EXPECT_EQ(s.animation.keys[0].frame, 0);
+  EXPECT_EQ(s.animation.keys[1].frame, 4);
+  EXPECT_EQ(s.animation.keys[1].target, Vec3(0, 0, 0));  // defaults to the camera's
+  EXPECT_EQ(s.animation.keys[2].frame, 9);
+  EXPECT_NEAR(s.cameraAtFrame(2).eye.z, 3.0, 1e-12);
+}
+
+// ---------------------------------------------------------------------------------------
+// Mesh files (assimp)
+
+constexpr const char* kQuadObj =
+    "mtllib missing.mtl\n"
+    "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\n"
+    "usemtl nothing\n"
+    "f 1 2 3 4\n";
+
+TEST(SceneLoaderMesh, ObjRelativePathMissingMtlTriangulatedComputedNormals) {
+  TempDir dir;
+  dir.write("sub/meshes/quad.obj", kQuadObj);
+  Json j = withObject({{"type", "mesh"}, {"file", "meshes/quad.obj"}, {"material", "m"}});
+  const fs::path scene = dir.write("sub/scene.json", j.dump());
+  const Scene s = loadScene(scene);
+  ASSERT_EQ(s.meshes.size(), 1u);
+  EXPECT_EQ(s.meshes[0].indices.size(), 2u);  // the quad face is triangulated
+  EXPECT_EQ(s.meshes[0].positions.size(), 4u);
+  for (const Vec3& n : s.meshes[0].normals) EXPECT_NEAR(glm::length(n - Vec3(0, 0, 1)), 0.0, 1e-12);
+  EXPECT_NE(s.meshes[0].name.find("mesh meshes/quad.obj"), std::string::npos);
+}
+
+TEST(SceneLoaderMesh, ObjNormalsFromFileAndTransform) {
+  TempDir dir;
+  dir.write("tri.obj",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 1 0 0\nvn 0 2 0\nvn 0 0 1\nf 1//1 2//2 3//3\n");
+  Json j = withObject({{"type", "mesh"}, {"file", "tri.obj"}, {"transform", {{"translate", {0, 0, 5}}}}});
+  const Scene s = loadScene(dir.write("scene.json", j.dump()));
+  ASSERT_EQ(s.meshes.size(), 1u);
+  const Mesh& m = s.meshes[0];
+  ASSERT_EQ(m.positions.size(), 3u);
+  // assimp may reorder vertices; match normals to positions
+  for (size_t i = 0; i < 3; ++i) {
+    const Vec3 p = m.positions[i];
+    EXPECT_EQ(p.z, 5.0);
+    const Vec3 expect = p.x == 1 ? Vec3(0, 1, 0) : p.y == 1 ? Vec3(0, 0, 1) : Vec3(1, 0, 0);
+    EXPECT_NEAR(glm::length(m.normals[i] - expect), 0.0, 1e-6) << i;
+  }
+}
+
+TEST(SceneLoaderMesh, ObjSeamsAreNotWeldedAcrossDifferentNormals) {
+  // Two triangles sharing an edge by position but with different normals on each side:
+  // the shared positions must stay separate vertices.
+  TempDir dir;
+  dir.write("crease.obj",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nvn 0 0 1\nvn 0 1 0\n"
+            "f 1//1 2//1 3//1\nf 1//2 4//2 2//2\n");
+  const Scene s = loadScene(dir.write("scene.json", withObject({{"type", "mesh"}, {"file", "crease.obj"}}).dump()));
+  EXPECT_EQ(s.meshes[0].indices.size(), 2u);
+  EXPECT_EQ(s.meshes[0].positions.size(), 6u);
+}
+
+TEST(SceneLoaderMesh, Ply) {
+  TempDir dir;
+  dir.write("tri.ply",
+            "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+            "element face 2\nproperty list uchar int vertex_indices\nend_header\n"
+            "0 0 0\n1 0 0\n1 1 0\n0 1 0\n3 0 1 2\n3 0 2 3\n");
+  const Scene s = loadScene(dir.write("scene.json", withObject({{"type", "mesh"}, {"file", "tri.ply"}}).dump()));
+  ASSERT_EQ(s.meshes.size(), 1u);
+  EXPECT_EQ(s.meshes[0].indices.size(), 2u);
+}
+
+TEST(SceneLoaderMesh, Gltf) {
+  // One triangle; buffer: 3 float3 positions (36 bytes) + 3 uint16 indices (6 bytes) + pad.
+  TempDir dir;
+  const std::string gltf = R"({
+    "asset": {"version": "2.0"},
+    "scenes": [{"nodes": [0]}], "scene": 0,
+    "nodes": [{"mesh": 0, "translation": [0, 0, 2]}],
+    "meshes": [{"primitives": [{"attributes": {"POSITION": 1}, "indices": 0}]}],
+    "buffers": [{"uri": "data:application/octet-stream;base64,AAABAAIAAAAAAAAAAAAAAAAAAAAAAIA/AAAAAAAAAAAAAAAAAACAPwAAAAA=", "byteLength": 44}],
+    "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 6, "target": 34963},
+                    {"buffer": 0, "byteOffset": 8, "byteLength": 36, "target": 34962}],
+    "accessors": [{"bufferView": 0, "byteOffset": 0, "componentType": 5123, "count": 3, "type": "SCALAR", "max": [2], "min": [0]},
+                  {"bufferView": 1, "byteOffset": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+                   "max": [1, 1, 0], "min": [0, 0, 0]}]
+  })";
+  dir.write("tri.gltf", gltf);
+  const Scene s = loadScene(dir.write("scene.json", withObject({{"type", "mesh"}, {"file", "tri.gltf"}}).dump()));
+  ASSERT_EQ(s.meshes.size(), 1u);
+  ASSERT_EQ(s.meshes[0].indices.size(), 1u);
+  for (const Vec3& p : s.meshes[0].positions) EXPECT_EQ(p.z, 2.0);  // node translation applied
+}
+
+TEST(SceneLoaderMesh, MissingAndUnreadableFiles) {
+  TempDir dir;
+  std::string msg;
+  try {
+    loadScene(dir.write("scene.json", withObject({{"type", "mesh"}, {"file", "nope.obj"}}).dump()));
+  } catch (const InputError& e) {
+    msg = e.what();
+  }
+  EXPECT_NE(msg.find("scene.json: objects[0].file: mesh file not found"), std::string::npos) << msg;
+  dir.write("junk.ply", "this is not a ply file\n\x01\x02\x03");
+  msg.clear();
+  try {
+    loadScene(dir.write("scene2.json", withObject({{"type", "mesh"}, {"file", "junk.ply"}}).dump()));
+  } catch (const InputError& e) {
+    msg = e.what();
+  }
+  EXPECT_NE(msg.find("scene2.json: objects[0].file: "), std::string::npos) << msg;
+  msg.clear();
+  try {
+    loadScene(dir.path() / "no_such_scene.json");
+  } catch (const InputError& e) {
+    msg = e.what();
+  }
+  EXPECT_NE(msg.find("no_such_scene.json"), std::string::npos) << msg;
+}
+
+// ---------------------------------------------------------------------------------------
+// Bundled scenes
+
+TEST(BundledScenes, AllLoadWithoutWarnings) {
+  const fs::path dir = fs::path(TEGEL_SOURCE_DIR) / "scenes";
+  int n = 0;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    if (e.path().extension() != ".json") continue;
+    SCOPED_TRACE(e.path().string());
+    const Scene s = loadScene(e.path());
+    EXPECT_TRUE(s.warnings.empty()) << s.warnings.front();
+    EXPECT_GT(s.triangleCount() + s.spheres.size(), 0u);
+    EXPECT_FALSE(s.lights.empty());
+    ++n;
+  }
+  EXPECT_GE(n, 1);
+}
+
+TEST(BundledScenes, NamedScenesHaveWhatTheyPromise) {
+  const fs::path dir = fs::path(TEGEL_SOURCE_DIR) / "scenes";
+  const Scene quick = loadScene(dir / "quick.json");
+  EXPECT_EQ(quick.image.width, 64);
+  EXPECT_EQ(quick.image.height, 36);
+  for (const char* name : {"cornell.json", "whitted.json", "shading.json", "bunny.json", "terrain.json",
+                           "orbit.json"}) {
+    if (!fs::exists(dir / name)) {
+      ADD_FAILURE() << "missing scene " << name;
+      continue;
+    }
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// CLI: bad scenes exit 2, name the path, write nothing
+
+TEST(SceneLoaderCli, BadScenesExit2NoImage) {
+  TempDir dir;
+  struct Case {
+    std::string name, text, expect;
+  };
+  Json noVersion = baseScene();
+  noVersion.erase("version");
+  const std::vector<Case> cases = {
+      {"malformed.json", "{ \"version\": 1, ", "malformed.json: (json): parse error"},
+      {"radius.json", withObject({{"type", "sphere"}, {"center", {0, 0, 0}}, {"radius", -1}}).dump(),
+       "radius.json: objects[0].radius: must be > 0"},
+      {"type.json", withObject({{"type", "teapot"}}).dump(), "type.json: objects[0].type: unknown object type"},
+      {"mesh.json", withObject({{"type", "mesh"}, {"file", "missing.obj"}}).dump(), "mesh.json: objects[0].file"},
+      {"version.json", noVersion.dump(), "version.json: version: missing required key"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.name);
+    const fs::path scene = dir.write(c.name, c.text);
+    const fs::path out = dir.path() / (c.name + ".png");
+    const fs::path err = dir.path() / (c.name + ".err");
+    const std::string cmd = std::string("'") + TEGEL_BINARY_DIR + "/tegel' render '" + scene.string() + "' -o '" +
+                            out.string() + "' 2>'" + err.string() + "' >/dev/null";
+    const int status = std::system(cmd.c_str());
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 2);
+    std::ifstream f(err);
+    std::stringstream ss;
+    ss << f.rdbuf();
+    EXPECT_NE(ss.str().find(c.expect), std::string::npos) << ss.str();
+    EXPECT_FALSE(fs::exists(out));
+  }
+}
+
+}  // namespace
+}  // namespace tegel
