@@ -1,0 +1,61 @@
+// Wide-BVH traversal: closest hit (`intersect…`) and any hit (`occluded…`), for packets of
+// kPacketSize coherent rays (primary rays of a 4x4 pixel block, shadow rays of such a block
+// toward one light) and for single incoherent rays (reflection, refraction, leftovers).
+// Kernels are compiled by Google Highway for every x86 target (AVX-512, AVX2, SSE4,
+// scalar) and dispatched at run time, as the lighting kernels are.
+//
+// Packets: the 16 rays run across SIMD lanes (one AVX-512 vector, two AVX2 or four SSE4
+// vectors); each wide node tests all children against all live rays and visits a child if
+// any ray hits its box, near to far by the packet's smallest entry distance (Wald, Slusallek,
+// Benthin and Wagner 2001, "Interactive Rendering with Coherent Ray Tracing"; Embree's
+// hybrid traversal). Dead lanes carry tmax = -1, so no box or triangle test accepts them.
+// The watertight test needs one shear axis per packet: a packet whose rays disagree on the
+// dominant axis (rare: a line across the image) is traced ray by ray, which gives the same
+// result bit for bit.
+// Single rays: one 8-lane slab test per node over the SoA child boxes, children visited
+// near to far.
+// Results never depend on the path: distances are computed by the same operations
+// (raytrace/intersect.h), ties go to the lower primitive id, and node culling is
+// conservative (tnear <= tbest, not <).
+#pragma once
+
+#include "raytrace/bvh.h"
+#include "raytrace/intersect.h"
+
+#include <cstddef>
+#include <cstdint>
+
+namespace tegel {
+
+constexpr int kPacketSize = 16;  // K: rays per packet (4x4 pixels)
+
+struct TraversalCounters {
+  uint64_t nodes = 0, triangles = 0, spheres = 0;
+};
+
+// SoA packet in BVH space; o[axis][lane], d[axis][lane]. Only lanes set in the active mask
+// are traced; hits are accepted for t in (0, tmax).
+struct alignas(64) RayPacket {
+  float o[3][kPacketSize];
+  float d[3][kPacketSize];
+  float tmax[kPacketSize];
+};
+
+struct alignas(64) HitPacket {
+  float t[kPacketSize];
+  uint32_t prim[kPacketSize];  // kNoHit on a miss
+};
+
+// Closest hits of n single rays.
+void intersectRays(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n, TraversalCounters& tc);
+// Any hit in (0, tmax) of n single rays: occluded[i] = 1 or 0.
+void occludedRays(const Bvh8& bvh, const Ray1* rays, uint8_t* occluded, size_t n,
+                  TraversalCounters& tc);
+// Closest hits of the active lanes of a packet (inactive lanes: t = inf, prim = kNoHit).
+void intersectPacket(const Bvh8& bvh, const RayPacket& rays, uint32_t active, HitPacket& hits,
+                     TraversalCounters& tc);
+// Bit i set: lane i (active) is occluded.
+uint32_t occludedPacket(const Bvh8& bvh, const RayPacket& rays, uint32_t active,
+                        TraversalCounters& tc);
+
+}  // namespace tegel

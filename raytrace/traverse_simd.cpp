@@ -1,0 +1,499 @@
+// SIMD traversal kernels (see traverse.h), compiled per target by Highway's foreach_target
+// and dispatched at run time (HWY_DYNAMIC_DISPATCH), as core/shading_simd.cpp does.
+// AVX3_DL would compile the same float code again as AVX3: skip it (as the lighting kernel).
+#ifndef HWY_DISABLED_TARGETS
+#define HWY_DISABLED_TARGETS HWY_AVX3_DL
+#endif
+
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "raytrace/traverse_simd.cpp"
+#include <hwy/foreach_target.h>  // IWYU pragma: keep
+#include <hwy/highway.h>
+
+#include "raytrace/traverse.h"
+
+#include <algorithm>
+#include <bit>
+
+HWY_BEFORE_NAMESPACE();
+namespace tegel {
+namespace HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+// One stack entry: a node or leaf reference and the smallest entry distance of any ray
+// into its box when it was pushed (popped entries beyond every ray's best hit are skipped).
+struct StackEntry {
+  uint32_t ref;
+  uint32_t count;  // 0: inner node
+  float tnear;
+};
+
+// ---------------------------------------------------------------------------------------
+// Packets: kPacketSize rays across lanes.
+
+template <int KZ, bool kAnyHit>
+struct PacketTraverser {
+  static constexpr int KX = KZ == 2 ? 0 : KZ + 1;
+  static constexpr int KY = KX == 2 ? 0 : KX + 1;
+  using DF = hn::CappedTag<float, kPacketSize>;
+  using DI = hn::RebindToSigned<DF>;
+
+  const Bvh8& bvh;
+  const RayPacket& rp;
+  uint32_t nTri;
+  // per-lane state
+  alignas(64) float inv[3][kPacketSize];
+  alignas(64) float sx[kPacketSize], sy[kPacketSize], sz[kPacketSize];
+  alignas(64) float tbest[kPacketSize];  // closest: best t so far; any hit: tmax; dead: -1
+  alignas(64) int32_t best[kPacketSize];
+  uint32_t occluded = 0;
+  uint32_t live = 0;
+  TraversalCounters& tc;
+
+  PacketTraverser(const Bvh8& b, const RayPacket& r, uint32_t active, TraversalCounters& c)
+      : bvh(b), rp(r), nTri(b.triangleCount()), live(active), tc(c) {
+    for (int i = 0; i < kPacketSize; ++i) {
+      const bool on = (active >> i) & 1;
+      for (int a = 0; a < 3; ++a) inv[a][i] = slabInv(rp.d[a][i]);
+      // the same divisions as makeShear()
+      const float dz = on ? rp.d[KZ][i] : 1.0f;
+      sx[i] = on ? rp.d[KX][i] / dz : 0.0f;
+      sy[i] = on ? rp.d[KY][i] / dz : 0.0f;
+      sz[i] = 1.0f / dz;
+      tbest[i] = on ? rp.tmax[i] : -1.0f;
+      best[i] = -1;
+    }
+  }
+
+  float maxBest() const {
+    float m = -1.0f;
+    for (int i = 0; i < kPacketSize; ++i) m = std::max(m, tbest[i]);
+    return m;
+  }
+
+  void killLane(int lane) {
+    tbest[lane] = -1.0f;
+    live &= ~(1u << lane);
+  }
+
+  // Sphere against every live lane (scalar, double precision: spheres are few).
+  void sphere(const PrimRef& p) {
+    tc.spheres += std::popcount(live);
+    for (uint32_t m = live; m; m &= m - 1) {
+      const int i = std::countr_zero(m);
+      const float o[3] = {rp.o[0][i], rp.o[1][i], rp.o[2][i]};
+      const float d[3] = {rp.d[0][i], rp.d[1][i], rp.d[2][i]};
+      const float t = intersectSphere(o, d, p.v0, p.v1[0]);
+      if (!(t < kRayInf)) continue;
+      if (kAnyHit) {
+        if (t < tbest[i]) {
+          occluded |= 1u << i;
+          killLane(i);
+        }
+      } else if (t < tbest[i] || (t == tbest[i] && int32_t(p.id) < best[i])) {
+        tbest[i] = t;
+        best[i] = int32_t(p.id);
+      }
+    }
+  }
+
+  HWY_INLINE void triangle(const PrimRef& p) {
+    const DF df;
+    const DI di;
+    constexpr size_t N = hn::MaxLanes(df);
+    tc.triangles += std::popcount(live);
+    const auto v0x = hn::Set(df, p.v0[KX]), v0y = hn::Set(df, p.v0[KY]), v0z = hn::Set(df, p.v0[KZ]);
+    const auto v1x = hn::Set(df, p.v1[KX]), v1y = hn::Set(df, p.v1[KY]), v1z = hn::Set(df, p.v1[KZ]);
+    const auto v2x = hn::Set(df, p.v2[KX]), v2y = hn::Set(df, p.v2[KY]), v2z = hn::Set(df, p.v2[KZ]);
+    const auto zero = hn::Zero(df);
+    const auto id = hn::Set(di, int32_t(p.id));
+    for (size_t c = 0; c < size_t(kPacketSize); c += N) {
+      if (((live >> c) & ((1u << N) - 1u)) == 0 && N < 32) continue;
+      const auto ox = hn::Load(df, &rp.o[KX][c]), oy = hn::Load(df, &rp.o[KY][c]),
+                 oz = hn::Load(df, &rp.o[KZ][c]);
+      const auto vsx = hn::Load(df, &sx[c]), vsy = hn::Load(df, &sy[c]), vsz = hn::Load(df, &sz[c]);
+      // vertices relative to the origin, sheared
+      const auto az0 = hn::Sub(v0z, oz), bz0 = hn::Sub(v1z, oz), cz0 = hn::Sub(v2z, oz);
+      const auto ax = hn::Sub(hn::Sub(v0x, ox), hn::Mul(vsx, az0));
+      const auto ay = hn::Sub(hn::Sub(v0y, oy), hn::Mul(vsy, az0));
+      const auto bx = hn::Sub(hn::Sub(v1x, ox), hn::Mul(vsx, bz0));
+      const auto by = hn::Sub(hn::Sub(v1y, oy), hn::Mul(vsy, bz0));
+      const auto cx = hn::Sub(hn::Sub(v2x, ox), hn::Mul(vsx, cz0));
+      const auto cy = hn::Sub(hn::Sub(v2y, oy), hn::Mul(vsy, cz0));
+      // edge functions
+      auto u = hn::Sub(hn::Mul(cx, by), hn::Mul(cy, bx));
+      auto v = hn::Sub(hn::Mul(ax, cy), hn::Mul(ay, cx));
+      auto w = hn::Sub(hn::Mul(bx, ay), hn::Mul(by, ax));
+      const auto anyZero = hn::Or(hn::Or(u == zero, v == zero), w == zero);
+      if (HWY_UNLIKELY(!hn::AllFalse(df, anyZero))) {
+        // exact-zero fallback in double, lane by lane (as intersectTriangle does)
+        alignas(64) float a[6][N], uvw[3][N];
+        hn::Store(ax, df, a[0]); hn::Store(ay, df, a[1]); hn::Store(bx, df, a[2]);
+        hn::Store(by, df, a[3]); hn::Store(cx, df, a[4]); hn::Store(cy, df, a[5]);
+        hn::Store(u, df, uvw[0]); hn::Store(v, df, uvw[1]); hn::Store(w, df, uvw[2]);
+        for (size_t l = 0; l < N; ++l)
+          if (uvw[0][l] == 0.0f || uvw[1][l] == 0.0f || uvw[2][l] == 0.0f)
+            edgeFunctionsDouble(a[0][l], a[1][l], a[2][l], a[3][l], a[4][l], a[5][l], uvw[0][l],
+                                uvw[1][l], uvw[2][l]);
+        u = hn::Load(df, uvw[0]);
+        v = hn::Load(df, uvw[1]);
+        w = hn::Load(df, uvw[2]);
+      }
+      const auto neg = hn::Or(hn::Or(u < zero, v < zero), w < zero);
+      const auto pos = hn::Or(hn::Or(u > zero, v > zero), w > zero);
+      const auto det = hn::Add(hn::Add(u, v), w);
+      const auto tt = hn::Add(hn::Add(hn::Mul(u, hn::Mul(vsz, az0)), hn::Mul(v, hn::Mul(vsz, bz0))),
+                              hn::Mul(w, hn::Mul(vsz, cz0)));
+      const auto t = hn::Div(tt, det);
+      const auto tb = hn::Load(df, &tbest[c]);
+      auto ok = hn::AndNot(hn::And(neg, pos), hn::And(det != zero, t > zero));
+      if (kAnyHit) {
+        ok = hn::And(ok, t < tb);
+        if (hn::AllFalse(df, ok)) continue;
+        alignas(8) uint8_t bits[8] = {0};
+        hn::StoreMaskBits(df, ok, bits);
+        uint32_t m = 0;
+        for (size_t k = 0; k < (N + 7) / 8; ++k) m |= uint32_t(bits[k]) << (8 * k);
+        m &= (N >= 32) ? ~0u : ((1u << N) - 1u);
+        for (; m; m &= m - 1) {
+          const int lane = int(c) + std::countr_zero(m);
+          occluded |= 1u << lane;
+          killLane(lane);
+        }
+      } else {
+        const auto bi = hn::Load(di, &best[c]);
+        const auto better = hn::Or(t < tb, hn::And(t == tb, hn::RebindMask(df, id < bi)));
+        ok = hn::And(ok, better);
+        hn::Store(hn::IfThenElse(ok, t, tb), df, &tbest[c]);
+        hn::Store(hn::IfThenElse(hn::RebindMask(di, ok), id, bi), di, &best[c]);
+      }
+    }
+  }
+
+  void leaf(uint32_t first, uint32_t count) {
+    const PrimRef* prims = bvh.prims().data();
+    for (uint32_t k = 0; k < count; ++k) {
+      const PrimRef& p = prims[first + k];
+      if (p.id >= nTri) sphere(p);
+      else triangle(p);
+      if (kAnyHit && live == 0) return;
+    }
+  }
+
+  void run() {
+    const DF df;
+    constexpr size_t N = hn::MaxLanes(df);
+    const Bvh8Node* nodes = bvh.nodes().data();
+    StackEntry stack[kTraversalStack];
+    int sp = 0;
+    stack[sp++] = {0, 0, 0.0f};
+    const auto zero = hn::Zero(df);
+    const auto widen = hn::Set(df, kSlabWiden);
+    const auto inf = hn::Set(df, kRayInf);
+    uint64_t visits = 0;
+    while (sp > 0) {
+      const StackEntry e = stack[--sp];
+      if (e.tnear > maxBest()) continue;  // every ray already has a closer hit
+      if (e.count > 0) {
+        leaf(e.ref, e.count);
+        if (kAnyHit && live == 0) break;
+        continue;
+      }
+      const Bvh8Node& nd = nodes[e.ref];
+      ++visits;
+      // box test of every child against every live ray
+      StackEntry hit[8];
+      int nh = 0;
+      for (int ch = 0; ch < nd.numChildren; ++ch) {
+        const auto lox = hn::Set(df, nd.loX[ch]), hix = hn::Set(df, nd.hiX[ch]);
+        const auto loy = hn::Set(df, nd.loY[ch]), hiy = hn::Set(df, nd.hiY[ch]);
+        const auto loz = hn::Set(df, nd.loZ[ch]), hiz = hn::Set(df, nd.hiZ[ch]);
+        auto nearest = inf;
+        bool any = false;
+        for (size_t c = 0; c < size_t(kPacketSize); c += N) {
+          const auto ix = hn::Load(df, &inv[0][c]), iy = hn::Load(df, &inv[1][c]),
+                     iz = hn::Load(df, &inv[2][c]);
+          const auto ox = hn::Load(df, &rp.o[0][c]), oy = hn::Load(df, &rp.o[1][c]),
+                     oz = hn::Load(df, &rp.o[2][c]);
+          const auto t0x = hn::Mul(hn::Sub(lox, ox), ix), t1x = hn::Mul(hn::Sub(hix, ox), ix);
+          const auto t0y = hn::Mul(hn::Sub(loy, oy), iy), t1y = hn::Mul(hn::Sub(hiy, oy), iy);
+          const auto t0z = hn::Mul(hn::Sub(loz, oz), iz), t1z = hn::Mul(hn::Sub(hiz, oz), iz);
+          const auto tn = hn::Max(hn::Max(hn::Min(t0x, t1x), hn::Min(t0y, t1y)),
+                                  hn::Max(hn::Min(t0z, t1z), zero));
+          const auto tfBox = hn::Mul(hn::Min(hn::Min(hn::Max(t0x, t1x), hn::Max(t0y, t1y)),
+                                             hn::Max(t0z, t1z)),
+                                     widen);
+          const auto tf = hn::Min(tfBox, hn::Load(df, &tbest[c]));
+          const auto m = tn <= tf;
+          if (!hn::AllFalse(df, m)) {
+            any = true;
+            nearest = hn::Min(nearest, hn::IfThenElse(m, tn, inf));
+          }
+        }
+        if (any) hit[nh++] = {nd.child[ch], nd.count[ch], hn::GetLane(hn::MinOfLanes(df, nearest))};
+      }
+      // push far to near (insertion sort by entry distance, descending)
+      for (int i = 1; i < nh; ++i) {
+        const StackEntry x = hit[i];
+        int j = i - 1;
+        while (j >= 0 && hit[j].tnear < x.tnear) {
+          hit[j + 1] = hit[j];
+          --j;
+        }
+        hit[j + 1] = x;
+      }
+      for (int i = 0; i < nh; ++i) stack[sp++] = hit[i];
+    }
+    tc.nodes += visits;
+  }
+};
+
+template <int KZ>
+void intersectPacketKz(const Bvh8& bvh, const RayPacket& rp, uint32_t active, HitPacket& hp,
+                       TraversalCounters& tc) {
+  PacketTraverser<KZ, false> tr(bvh, rp, active, tc);
+  tr.run();
+  for (int i = 0; i < kPacketSize; ++i) {
+    const bool hit = ((active >> i) & 1) && tr.best[i] >= 0;
+    hp.t[i] = hit ? tr.tbest[i] : kRayInf;
+    hp.prim[i] = hit ? uint32_t(tr.best[i]) : kNoHit;
+  }
+}
+
+template <int KZ>
+uint32_t occludedPacketKz(const Bvh8& bvh, const RayPacket& rp, uint32_t active,
+                          TraversalCounters& tc) {
+  PacketTraverser<KZ, true> tr(bvh, rp, active, tc);
+  tr.run();
+  return tr.occluded;
+}
+
+void IntersectPacketImpl(const Bvh8& bvh, const RayPacket& rp, uint32_t active, int kz,
+                         HitPacket& hp, TraversalCounters& tc) {
+  if (kz == 0) intersectPacketKz<0>(bvh, rp, active, hp, tc);
+  else if (kz == 1) intersectPacketKz<1>(bvh, rp, active, hp, tc);
+  else intersectPacketKz<2>(bvh, rp, active, hp, tc);
+}
+
+uint32_t OccludedPacketImpl(const Bvh8& bvh, const RayPacket& rp, uint32_t active, int kz,
+                            TraversalCounters& tc) {
+  if (kz == 0) return occludedPacketKz<0>(bvh, rp, active, tc);
+  if (kz == 1) return occludedPacketKz<1>(bvh, rp, active, tc);
+  return occludedPacketKz<2>(bvh, rp, active, tc);
+}
+
+// ---------------------------------------------------------------------------------------
+// Single rays: one 8-lane slab test per node.
+
+template <bool kAnyHit>
+bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters& tc) {
+  using D8 = hn::CappedTag<float, 8>;
+  const D8 d8;
+  constexpr size_t N = hn::MaxLanes(d8);
+  const Bvh8Node* nodes = bvh.nodes().data();
+  const PrimRef* prims = bvh.prims().data();
+  const uint32_t nTri = bvh.triangleCount();
+  const Shear sh = makeShear(ray.d);
+  const auto ix = hn::Set(d8, slabInv(ray.d[0])), iy = hn::Set(d8, slabInv(ray.d[1])),
+             iz = hn::Set(d8, slabInv(ray.d[2]));
+  const auto ox = hn::Set(d8, ray.o[0]), oy = hn::Set(d8, ray.o[1]), oz = hn::Set(d8, ray.o[2]);
+  const auto zero = hn::Zero(d8);
+  const auto widen = hn::Set(d8, kSlabWiden);
+  float tbest = ray.tmax;
+  uint32_t best = kNoHit;
+  uint64_t visits = 0, tris = 0, spheres = 0;
+  StackEntry stack[kTraversalStack];
+  int sp = 0;
+  stack[sp++] = {0, 0, 0.0f};
+  bool found = false;
+  while (sp > 0) {
+    const StackEntry e = stack[--sp];
+    if (e.tnear > tbest) continue;
+    if (e.count > 0) {
+      for (uint32_t k = 0; k < e.count; ++k) {
+        const PrimRef& p = prims[e.ref + k];
+        float t;
+        if (p.id >= nTri) {
+          ++spheres;
+          t = intersectSphere(ray.o, ray.d, p.v0, p.v1[0]);
+        } else {
+          ++tris;
+          t = intersectTriangle(ray.o, sh, p.v0, p.v1, p.v2);
+        }
+        if (!(t < kRayInf)) continue;
+        if (kAnyHit) {
+          if (t < tbest) {
+            found = true;
+            break;
+          }
+        } else if (t < tbest || (t == tbest && best != kNoHit && p.id < best)) {
+          tbest = t;
+          best = p.id;
+        }
+      }
+      if (kAnyHit && found) break;
+      continue;
+    }
+    const Bvh8Node& nd = nodes[e.ref];
+    ++visits;
+    alignas(32) float tnear[8];
+    uint32_t mask = 0;
+    const auto tb = hn::Set(d8, tbest);
+    for (size_t c = 0; c < 8; c += N) {
+      if (c >= nd.numChildren) break;
+      const auto t0x = hn::Mul(hn::Sub(hn::Load(d8, nd.loX + c), ox), ix);
+      const auto t1x = hn::Mul(hn::Sub(hn::Load(d8, nd.hiX + c), ox), ix);
+      const auto t0y = hn::Mul(hn::Sub(hn::Load(d8, nd.loY + c), oy), iy);
+      const auto t1y = hn::Mul(hn::Sub(hn::Load(d8, nd.hiY + c), oy), iy);
+      const auto t0z = hn::Mul(hn::Sub(hn::Load(d8, nd.loZ + c), oz), iz);
+      const auto t1z = hn::Mul(hn::Sub(hn::Load(d8, nd.hiZ + c), oz), iz);
+      const auto tn = hn::Max(hn::Max(hn::Min(t0x, t1x), hn::Min(t0y, t1y)),
+                              hn::Max(hn::Min(t0z, t1z), zero));
+      const auto tf = hn::Min(hn::Mul(hn::Min(hn::Min(hn::Max(t0x, t1x), hn::Max(t0y, t1y)),
+                                              hn::Max(t0z, t1z)),
+                                      widen),
+                              tb);
+      const auto m = hn::And(tn <= tf, hn::FirstN(d8, nd.numChildren - c));
+      hn::Store(tn, d8, tnear + c);
+      alignas(8) uint8_t bits[8] = {0};
+      hn::StoreMaskBits(d8, m, bits);
+      mask |= uint32_t(bits[0]) << c;
+    }
+    // near-to-far: sort hit children by entry distance, push the farthest first
+    StackEntry hitc[8];
+    int nh = 0;
+    for (; mask; mask &= mask - 1) {
+      const int ch = std::countr_zero(mask);
+      StackEntry x{nd.child[ch], nd.count[ch], tnear[ch]};
+      int j = nh - 1;
+      while (j >= 0 && hitc[j].tnear < x.tnear) {
+        hitc[j + 1] = hitc[j];
+        --j;
+      }
+      hitc[j + 1] = x;
+      ++nh;
+    }
+    for (int i = 0; i < nh; ++i) stack[sp++] = hitc[i];
+  }
+  tc.nodes += visits;
+  tc.triangles += tris;
+  tc.spheres += spheres;
+  if (!kAnyHit) {
+    hit.t = best == kNoHit ? kRayInf : tbest;
+    hit.prim = best;
+  }
+  return found;
+}
+
+void IntersectRaysImpl(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n,
+                       TraversalCounters& tc) {
+  for (size_t i = 0; i < n; ++i) traceSingle<false>(bvh, rays[i], hits[i], tc);
+}
+
+void OccludedRaysImpl(const Bvh8& bvh, const Ray1* rays, uint8_t* occluded, size_t n,
+                      TraversalCounters& tc) {
+  Hit1 unused;
+  for (size_t i = 0; i < n; ++i) occluded[i] = traceSingle<true>(bvh, rays[i], unused, tc) ? 1 : 0;
+}
+
+}  // namespace HWY_NAMESPACE
+}  // namespace tegel
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+namespace tegel {
+
+HWY_EXPORT(IntersectPacketImpl);
+HWY_EXPORT(OccludedPacketImpl);
+HWY_EXPORT(IntersectRaysImpl);
+HWY_EXPORT(OccludedRaysImpl);
+
+namespace {
+// Packets with fewer live rays than this go ray by ray (packet overhead per node is fixed).
+constexpr int kMinPacketRays = 4;
+
+// The common dominant axis of the active lanes, or -1 when they disagree.
+int packetAxis(const RayPacket& rp, uint32_t active) {
+  int kz = -1;
+  for (uint32_t m = active; m; m &= m - 1) {
+    const int i = std::countr_zero(m);
+    const float d[3] = {rp.d[0][i], rp.d[1][i], rp.d[2][i]};
+    const int k = dominantAxis(d);
+    if (kz < 0) kz = k;
+    else if (kz != k) return -1;
+  }
+  return kz;
+}
+
+Ray1 laneRay(const RayPacket& rp, int i) {
+  Ray1 r;
+  for (int a = 0; a < 3; ++a) {
+    r.o[a] = rp.o[a][i];
+    r.d[a] = rp.d[a][i];
+  }
+  r.tmax = rp.tmax[i];
+  return r;
+}
+}  // namespace
+
+void intersectRays(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n, TraversalCounters& tc) {
+  if (bvh.empty()) {
+    for (size_t i = 0; i < n; ++i) hits[i] = Hit1();
+    return;
+  }
+  HWY_DYNAMIC_DISPATCH(IntersectRaysImpl)(bvh, rays, hits, n, tc);
+}
+
+void occludedRays(const Bvh8& bvh, const Ray1* rays, uint8_t* occluded, size_t n,
+                  TraversalCounters& tc) {
+  if (bvh.empty()) {
+    for (size_t i = 0; i < n; ++i) occluded[i] = 0;
+    return;
+  }
+  HWY_DYNAMIC_DISPATCH(OccludedRaysImpl)(bvh, rays, occluded, n, tc);
+}
+
+void intersectPacket(const Bvh8& bvh, const RayPacket& rp, uint32_t active, HitPacket& hp,
+                     TraversalCounters& tc) {
+  active &= (1u << kPacketSize) - 1u;
+  for (int i = 0; i < kPacketSize; ++i) {
+    hp.t[i] = kRayInf;
+    hp.prim[i] = kNoHit;
+  }
+  if (bvh.empty() || active == 0) return;
+  const int kz = packetAxis(rp, active);
+  if (kz < 0 || std::popcount(active) < kMinPacketRays) {
+    for (uint32_t m = active; m; m &= m - 1) {
+      const int i = std::countr_zero(m);
+      const Ray1 r = laneRay(rp, i);
+      Hit1 h;
+      HWY_DYNAMIC_DISPATCH(IntersectRaysImpl)(bvh, &r, &h, 1, tc);
+      hp.t[i] = h.t;
+      hp.prim[i] = h.prim;
+    }
+    return;
+  }
+  HWY_DYNAMIC_DISPATCH(IntersectPacketImpl)(bvh, rp, active, kz, hp, tc);
+}
+
+uint32_t occludedPacket(const Bvh8& bvh, const RayPacket& rp, uint32_t active,
+                        TraversalCounters& tc) {
+  active &= (1u << kPacketSize) - 1u;
+  if (bvh.empty() || active == 0) return 0;
+  const int kz = packetAxis(rp, active);
+  if (kz < 0 || std::popcount(active) < kMinPacketRays) {
+    uint32_t out = 0;
+    for (uint32_t m = active; m; m &= m - 1) {
+      const int i = std::countr_zero(m);
+      const Ray1 r = laneRay(rp, i);
+      uint8_t occ = 0;
+      HWY_DYNAMIC_DISPATCH(OccludedRaysImpl)(bvh, &r, &occ, 1, tc);
+      if (occ) out |= 1u << i;
+    }
+    return out;
+  }
+  return HWY_DYNAMIC_DISPATCH(OccludedPacketImpl)(bvh, rp, active, kz, tc);
+}
+
+}  // namespace tegel
+#endif  // HWY_ONCE

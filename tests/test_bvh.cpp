@@ -1,0 +1,225 @@
+// BVH build and traversal of the ray backend: closest hit equals brute force on random
+// rays (triangles and spheres), any-hit agrees with closest hit, packets equal single rays
+// bit for bit at every SIMD target, and the wide nodes are well formed.
+#include "core/geometry.h"
+#include "core/shading.h"
+#include "raytrace/bvh.h"
+#include "raytrace/traverse.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+namespace tegel {
+namespace {
+
+// Random soup of triangles in [-1, 1]^3 plus a few spheres.
+BvhInput randomSoup(uint32_t seed, int tris, int spheres) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f), s(0.02f, 0.2f);
+  BvhInput in;
+  for (int i = 0; i < tris; ++i) {
+    float c[3] = {u(rng), u(rng), u(rng)};
+    const float size = s(rng);
+    for (int k = 0; k < 3; ++k)
+      for (int a = 0; a < 3; ++a) in.triVerts.push_back(c[a] + size * u(rng));
+  }
+  for (int i = 0; i < spheres; ++i) {
+    in.sphereCR.insert(in.sphereCR.end(), {u(rng), u(rng), u(rng), s(rng)});
+  }
+  return in;
+}
+
+Hit1 bruteForce(const BvhInput& in, const Ray1& r) {
+  Hit1 best;
+  const Shear sh = makeShear(r.d);
+  const uint32_t nt = uint32_t(in.triangles());
+  for (uint32_t i = 0; i < nt + in.spheres(); ++i) {
+    float t;
+    if (i < nt) {
+      const float* v = &in.triVerts[9 * size_t(i)];
+      t = intersectTriangle(r.o, sh, v, v + 3, v + 6);
+    } else {
+      const float* c = &in.sphereCR[4 * size_t(i - nt)];
+      t = intersectSphere(r.o, r.d, c, c[3]);
+    }
+    if (t < r.tmax && (t < best.t || (t == best.t && i < best.prim))) {
+      best.t = t;
+      best.prim = i;
+    }
+  }
+  return best;
+}
+
+Ray1 randomRay(std::mt19937& rng) {
+  std::uniform_real_distribution<float> u(-1.5f, 1.5f);
+  Ray1 r;
+  for (int a = 0; a < 3; ++a) r.o[a] = u(rng);
+  float len = 0;
+  do {
+    for (int a = 0; a < 3; ++a) r.d[a] = u(rng);
+    len = std::sqrt(r.d[0] * r.d[0] + r.d[1] * r.d[1] + r.d[2] * r.d[2]);
+  } while (len < 0.1f);
+  for (int a = 0; a < 3; ++a) r.d[a] /= len;
+  return r;
+}
+
+TEST(Bvh, WideNodesWellFormed) {
+  const BvhInput in = randomSoup(1, 5000, 20);
+  Bvh8 bvh;
+  bvh.build(in, 16, 2);
+  ASSERT_FALSE(bvh.empty());
+  // every primitive referenced by exactly one leaf slot and contained in its box
+  std::vector<int> seen(bvh.prims().size(), 0);
+  for (const Bvh8Node& n : bvh.nodes()) {
+    ASSERT_GE(n.numChildren, 1);
+    ASSERT_LE(n.numChildren, 8);
+    for (int c = 0; c < n.numChildren; ++c) {
+      if (n.count[c] == 0) {
+        ASSERT_LT(n.child[c], bvh.nodes().size());
+        continue;
+      }
+      ASSERT_LE(n.count[c], kMaxLeafPrims);
+      for (uint32_t k = 0; k < n.count[c]; ++k) {
+        const PrimRef& p = bvh.prims()[n.child[c] + k];
+        seen[n.child[c] + k]++;
+        if (p.id < bvh.triangleCount()) {
+          for (const float* v : {p.v0, p.v1, p.v2}) {
+            EXPECT_GE(v[0], n.loX[c]); EXPECT_LE(v[0], n.hiX[c]);
+            EXPECT_GE(v[1], n.loY[c]); EXPECT_LE(v[1], n.hiY[c]);
+            EXPECT_GE(v[2], n.loZ[c]); EXPECT_LE(v[2], n.hiZ[c]);
+          }
+        }
+      }
+    }
+  }
+  for (int s : seen) EXPECT_EQ(s, 1);
+  EXPECT_GT(bvh.stats().sahCost, 0.0);
+  EXPECT_GT(bvh.stats().leaves, 0u);
+}
+
+TEST(Bvh, BuildIsIndependentOfThreads) {
+  const BvhInput in = randomSoup(7, 100000, 5);
+  Bvh8 a, b;
+  a.build(in, 16, 1);
+  b.build(in, 16, 2);
+  ASSERT_EQ(a.nodes().size(), b.nodes().size());
+  ASSERT_EQ(a.prims().size(), b.prims().size());
+  for (size_t i = 0; i < a.prims().size(); ++i) ASSERT_EQ(a.prims()[i].id, b.prims()[i].id);
+  EXPECT_EQ(a.stats().sahCost, b.stats().sahCost);
+}
+
+TEST(Bvh, ClosestHitMatchesBruteForce) {
+  for (int bins : {2, 16, 64}) {
+    const BvhInput in = randomSoup(2 + bins, 3000, 30);
+    Bvh8 bvh;
+    bvh.build(in, bins, 2);
+    std::mt19937 rng(99);
+    TraversalCounters tc;
+    int hits = 0;
+    for (int i = 0; i < 3000; ++i) {
+      Ray1 r = randomRay(rng);
+      if (i % 3 == 0) r.tmax = 1.0f;
+      const Hit1 ref = bruteForce(in, r);
+      Hit1 h;
+      intersectRays(bvh, &r, &h, 1, tc);
+      ASSERT_EQ(h.prim, ref.prim) << "ray " << i << " bins " << bins;
+      ASSERT_EQ(h.t, ref.t);
+      uint8_t occ = 0;
+      occludedRays(bvh, &r, &occ, 1, tc);
+      ASSERT_EQ(occ != 0, ref.prim != kNoHit) << "ray " << i;
+      hits += ref.prim != kNoHit;
+    }
+    EXPECT_GT(hits, 500);
+    EXPECT_GT(tc.nodes, 0u);
+  }
+}
+
+// Packets against single rays: same hit and bit-identical t, at every SIMD target, for
+// coherent packets (pinhole bundles) and incoherent ones (mixed dominant axes).
+TEST(Bvh, PacketsEqualSingleRaysAtEveryTarget) {
+  const BvhInput in = randomSoup(3, 4000, 10);
+  Bvh8 bvh;
+  bvh.build(in, 16, 2);
+  for (const std::string& target : simdTargets()) {
+    ASSERT_TRUE(forceSimdTarget(target));
+    std::mt19937 rng(5);
+    for (int p = 0; p < 300; ++p) {
+      RayPacket rp;
+      const bool coherent = p % 2 == 0;
+      const Ray1 base = randomRay(rng);
+      std::uniform_real_distribution<float> jit(-0.05f, 0.05f);
+      for (int i = 0; i < kPacketSize; ++i) {
+        Ray1 r = coherent ? base : randomRay(rng);
+        if (coherent)
+          for (int a = 0; a < 3; ++a) r.d[a] += jit(rng);
+        for (int a = 0; a < 3; ++a) {
+          rp.o[a][i] = r.o[a];
+          rp.d[a][i] = r.d[a];
+        }
+        rp.tmax[i] = (p % 5 == 0) ? 0.7f : kRayInf;
+      }
+      const uint32_t active = (p % 7 == 0) ? 0x5a5au : 0xffffu;
+      HitPacket hp;
+      TraversalCounters tc;
+      intersectPacket(bvh, rp, active, hp, tc);
+      const uint32_t occ = occludedPacket(bvh, rp, active, tc);
+      for (int i = 0; i < kPacketSize; ++i) {
+        if (!((active >> i) & 1)) {
+          EXPECT_EQ(hp.prim[i], kNoHit);
+          EXPECT_EQ((occ >> i) & 1, 0u);
+          continue;
+        }
+        Ray1 r;
+        for (int a = 0; a < 3; ++a) {
+          r.o[a] = rp.o[a][i];
+          r.d[a] = rp.d[a][i];
+        }
+        r.tmax = rp.tmax[i];
+        Hit1 h;
+        intersectRays(bvh, &r, &h, 1, tc);
+        ASSERT_EQ(hp.prim[i], h.prim) << target << " packet " << p << " lane " << i;
+        ASSERT_EQ(hp.t[i], h.t) << target << " packet " << p << " lane " << i;
+        ASSERT_EQ(((occ >> i) & 1) != 0, h.prim != kNoHit) << target << " packet " << p;
+      }
+    }
+  }
+  forceSimdTarget("");
+}
+
+// Many identical primitives (coincident centroids) and a deep, unbalanced distribution.
+TEST(Bvh, DegenerateInputs) {
+  BvhInput in;
+  for (int i = 0; i < 200; ++i)
+    in.triVerts.insert(in.triVerts.end(), {0, 0, 0, 1, 0, 0, 0, 1, 0});
+  for (int i = 0; i < 200; ++i) {  // geometric series of sizes
+    const float s = std::ldexp(1.0f, -i / 4);
+    in.triVerts.insert(in.triVerts.end(), {s, s, 1, s + s, s, 1, s, s + s, 1});
+  }
+  Bvh8 bvh;
+  bvh.build(in, 16, 2);
+  Ray1 r;
+  r.o[0] = 0.25f; r.o[1] = 0.25f; r.o[2] = -1;
+  r.d[0] = 0; r.d[1] = 0; r.d[2] = 1;
+  Hit1 h;
+  TraversalCounters tc;
+  intersectRays(bvh, &r, &h, 1, tc);
+  EXPECT_EQ(h.prim, 0u);  // ties go to the lowest id
+  EXPECT_EQ(h.t, 1.0f);
+}
+
+TEST(Bvh, EmptyScene) {
+  BvhInput in;
+  Bvh8 bvh;
+  bvh.build(in, 16, 1);
+  Ray1 r;
+  r.o[0] = r.o[1] = r.o[2] = 0;
+  r.d[0] = 1; r.d[1] = 0; r.d[2] = 0;
+  Hit1 h;
+  TraversalCounters tc;
+  intersectRays(bvh, &r, &h, 1, tc);
+  EXPECT_EQ(h.prim, kNoHit);
+}
+
+}  // namespace
+}  // namespace tegel
