@@ -1,8 +1,24 @@
 // The hierarchical z-buffer rasterizer backend (`--backend raster`).
+//
+// Pipeline per frame (see raster_backend.cpp for the details and raster_internal.h for the
+// fixed-point, fill-rule and depth conventions):
+//   vertex stage (SIMD, camera-relative) -> clip (near plane, guard band) and cull
+//   (back-face, frustum, zero-area, NaN) -> bin into the scheduler's tiles (per-chunk bins
+//   merged in triangle order) -> per tile: hierarchical z + 8x8 SIMD block coverage into a
+//   visibility buffer (depth, triangle id) -> one shading pass over the visible samples
+//   through core shadeBatch (flat, Gouraud, Phong) -> resolve (box filter over spp samples).
+// Local lighting only: shadows, mirrors and transparency are dropped with a reason.
 #pragma once
 
 #include "core/backend.h"
 
 namespace tegel {
+
+struct RasterConfig {
+  bool depthOnly = false;  // visibility only: writes fb.depth (view depth), colour untouched
+};
+
 std::unique_ptr<Backend> createRasterBackend();
+std::unique_ptr<Backend> createRasterBackend(const RasterConfig& config);
+
 }  // namespace tegel

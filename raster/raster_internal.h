@@ -1,0 +1,115 @@
+// Internal data of the raster backend shared between the scalar pipeline stages
+// (raster_backend.cpp, clip.cpp) and the SIMD kernels (raster_simd.cpp).
+//
+// Conventions:
+//  - Raster space: x right, y down, pixel (i, j) has its centre at (i + 0.5, j + 0.5), the
+//    same sampling as CameraFrame::rayDirection, so images align with the ray tracers.
+//  - Fixed point: raster coordinates carry kSubBits = 8 fractional bits (1/256 pixel).
+//    Vertices are kept inside a guard band of |x|, |y| <= kGuardBand = 2^15 pixels (twice the
+//    largest image, 16384), so fixed coordinates fit in 24 bits; edge coefficients
+//    (differences) in 25 bits and edge values A*x + B*y + C in 51 bits: int64 never
+//    overflows. Triangles outside the guard band or crossing the near plane are clipped
+//    exactly in homogeneous clip space (clip.cpp).
+//  - Edge functions: after orientation, E_ab(P) = (Xb - Xa)(Py - Ya) - (Yb - Ya)(Px - Xa) is
+//    positive inside. Top-left fill rule: a sample exactly on an edge belongs to the triangle
+//    iff the edge's inward normal (A, B) = (Ya - Yb, Xb - Xa) has A > 0 or (A == 0, B > 0);
+//    this is implemented as a bias of -1 on the other edges, so "covered" is
+//    (E0 + b0) | (E1 + b1) | (E2 + b2) >= 0. Two triangles sharing an edge see opposite
+//    (A, B), so exactly one of them owns a sample on it.
+//  - Depth: q = 1 / w (w = view depth, distance along the forward axis), linear in screen
+//    space; larger q is nearer; the cleared buffer holds q = 0 (infinitely far). A sample
+//    passes the depth test iff q > stored (first triangle in bin order wins ties).
+//  - Blocks: a tile is split into 8x8-pixel blocks (kBlock), each stored contiguously (64
+//    entries, row-major inside the block), so SIMD coverage works a block at a time.
+#pragma once
+
+#include "core/stats.h"
+
+#include <array>
+#include <cstdint>
+#include <vector>
+
+namespace tegel::raster {
+
+constexpr int kSubBits = 8;
+constexpr int32_t kSubPixel = 1 << kSubBits;       // 256 fixed units per pixel
+constexpr int32_t kHalfPixel = kSubPixel / 2;      // pixel centre offset
+constexpr double kGuardBand = 32768.0;              // |x|, |y| limit in pixels (see above)
+constexpr int kBlock = 8;                           // hierarchical-z block edge in pixels
+constexpr int kBlockPixels = kBlock * kBlock;
+constexpr uint32_t kNoTriangle = 0xffffffffu;
+// Bin entries: a triangle index, or (with kClippedBit) an index into the clipped array.
+constexpr uint32_t kClippedBit = 0x80000000u;
+// Triangles whose edge coefficients satisfy |A| + |B| <= kSmallEdge (in fixed units, i.e.
+// edges shorter than 1024 pixels per axis sum) evaluate partial blocks in 32-bit lanes:
+// values inside an 8x8 block stay within 14 * 256 * 2^18 < 2^30. Larger ones use int64.
+constexpr int64_t kSmallEdge = int64_t(1) << 18;
+
+// Vertex-stage flags (per vertex; a triangle needs clipping if any vertex has any of them).
+enum VertexFlag : uint32_t {
+  kOutNear = 1u << 0,    // w <= near (or not finite)
+  kOutLeft = 1u << 1,    // x < -guard
+  kOutRight = 1u << 2,   // x > +guard
+  kOutTop = 1u << 3,     // y < -guard
+  kOutBottom = 1u << 4,  // y > +guard
+  kOutAny = 0x1f,
+  kInvalid = 1u << 5,    // non-finite camera-relative position
+};
+
+// Vertex stage output: snapped raster position and 1/w. 16 bytes, one load per vertex.
+struct VertexOut {
+  int32_t x, y;  // fixed point (kSubBits), valid when flags == 0
+  float q;       // 1 / w
+  uint32_t flags;
+};
+
+// A triangle produced by the clipper (near plane / guard band), already snapped.
+struct ClippedTri {
+  int32_t x[3], y[3];
+  float q[3];
+  uint32_t tri;  // the original triangle (attributes come from it)
+};
+
+// Everything the tile rasterizer needs for one sample layer of one tile.
+struct TileRasterJob {
+  // inputs
+  const uint32_t* entries = nullptr;  // bin entries in bin order
+  size_t count = 0;
+  const std::array<uint32_t, 3>* indices = nullptr;  // all triangles
+  const VertexOut* verts = nullptr;
+  const ClippedTri* clipped = nullptr;
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;  // tile pixel rectangle [x0, x1) x [y0, y1)
+  int blocksX = 0, blocksY = 0;         // blocks covering the tile (rounded up)
+  int32_t sampleX = 0, sampleY = 0;     // sample offset from the pixel centre, fixed units
+  bool hiz = true;
+  bool depthOnly = false;     // no triangle ids
+  uint32_t* coverage = nullptr;  // non-null: +1 per covered sample (no depth test), block layout
+  // tile buffers (block layout), cleared by the caller: q = 0, id = kNoTriangle
+  float* depth = nullptr;
+  uint32_t* id = nullptr;
+  float* blockFar = nullptr;  // per block: smallest q stored (farthest), conservative
+  // outputs
+  uint64_t trianglesHizRejected = 0, blocksHizRejected = 0, blocksTested = 0, fragments = 0;
+};
+
+// Rasterizes the job's bin into its visibility buffer (SIMD, Highway dynamic dispatch).
+void rasterTile(TileRasterJob& job);
+// The same with one lane per pixel and no SIMD: the reference the SIMD kernel is tested
+// against (coverage, depth and ids must match exactly).
+void rasterTileScalar(TileRasterJob& job);
+
+// Vertex stage inputs/outputs (struct-of-arrays, camera-relative float positions).
+struct VertexStageJob {
+  const float *px = nullptr, *py = nullptr, *pz = nullptr;  // p - eye (double, then float)
+  size_t begin = 0, end = 0;
+  float right[3], up[3], forward[3];
+  float halfW = 0, halfH = 0, kx = 0, ky = 0;  // x = halfW + kx * vx / w; y = halfH - ky * vy / w
+  float nearW = 0;
+  VertexOut* out = nullptr;
+};
+void vertexStage(const VertexStageJob& job);
+
+// Floor division by a positive divisor.
+inline int64_t floorDiv(int64_t a, int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
+
+}  // namespace tegel::raster

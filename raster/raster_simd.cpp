@@ -1,0 +1,348 @@
+// SIMD kernels of the raster backend: the vertex stage and the per-tile visibility
+// rasterizer (hierarchical z, block coverage, depth test), written once against Highway
+// descriptors of W lanes and compiled for every x86 target with runtime dispatch
+// (foreach_target.h / HWY_DYNAMIC_DISPATCH), so one binary runs AVX-512, AVX2 or SSE4.
+// Conventions (fixed point, fill rule, q = 1/w depth, 8x8 block layout): raster_internal.h.
+//
+// The coverage walk follows the hierarchical trivial-accept / trivial-reject descent of
+// llvmpipe (lp_rast_tri_tmp.h) one level deep: for each 8x8 block of the triangle's
+// bounding box, each edge is evaluated at the block's extreme corner; a block outside one
+// edge is skipped, edges that contain the whole block are dropped, and only the remaining
+// (partial) edges are evaluated per sample, W samples at a time. The per-block and per-tile
+// farthest depth (hierarchical z, as in Greene et al., "Hierarchical Z-buffer visibility",
+// SIGGRAPH 1993, and Intel's Masked Occlusion Culling) rejects blocks and whole triangles
+// whose nearest possible depth is not in front of everything stored there. Rejection is
+// conservative, so output is bit-identical with hierarchical z on or off.
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "raster/raster_simd.cpp"
+#include <hwy/foreach_target.h>  // IWYU pragma: keep
+#include <hwy/highway.h>
+
+#include "raster/raster_internal.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <limits>
+
+#ifndef TEGEL_RASTER_SETUP_ONCE
+#define TEGEL_RASTER_SETUP_ONCE
+namespace tegel::raster {
+
+// Per-triangle setup shared by the SIMD and scalar paths (scalar, exact integer edges).
+struct TriSetup {
+  int64_t a[3], b[3], c[3];  // edge k: E = a*X + b*Y + c (fixed units, bias folded into c)
+  bool small = false;        // partial blocks can be evaluated in int32 lanes
+  int pxMin, pxMax, pyMin, pyMax;  // pixels whose sample may be covered (unclamped)
+  float qa, qb, qc;          // q at pixel (i, j) = qc + (qa * (i - pxMin) + qb * (j - pyMin))
+  float qMin, qMax;
+  uint32_t tri;
+};
+
+// Loads bin entry `e` and sets it up for sample offset (sx, sy). Returns false if no sample
+// position can be covered (zero area or empty sample bounding box).
+inline bool setupTriangle(const TileRasterJob& job, uint32_t e, TriSetup& s) {
+  int32_t x[3], y[3];
+  float q[3];
+  if (e & kClippedBit) {
+    const ClippedTri& c = job.clipped[e & ~kClippedBit];
+    for (int k = 0; k < 3; ++k) { x[k] = c.x[k]; y[k] = c.y[k]; q[k] = c.q[k]; }
+    s.tri = c.tri;
+  } else {
+    const auto& idx = job.indices[e];
+    for (int k = 0; k < 3; ++k) {
+      const VertexOut& v = job.verts[idx[k]];
+      x[k] = v.x; y[k] = v.y; q[k] = v.q;
+    }
+    s.tri = e;
+  }
+  int64_t area2 = int64_t(x[1] - x[0]) * (y[2] - y[0]) - int64_t(x[2] - x[0]) * (y[1] - y[0]);
+  if (area2 == 0) return false;
+  if (area2 < 0) {  // orient so that the inside is positive (both faces render)
+    std::swap(x[1], x[2]); std::swap(y[1], y[2]); std::swap(q[1], q[2]);
+    area2 = -area2;
+  }
+  // sample bounding box: pixel i is a candidate if its sample 256 i + 128 + sx is in range
+  const int32_t xmin = std::min({x[0], x[1], x[2]}), xmax = std::max({x[0], x[1], x[2]});
+  const int32_t ymin = std::min({y[0], y[1], y[2]}), ymax = std::max({y[0], y[1], y[2]});
+  const int64_t ox = kHalfPixel + job.sampleX, oy = kHalfPixel + job.sampleY;
+  s.pxMin = int(floorDiv(xmin - ox + kSubPixel - 1, kSubPixel));
+  s.pxMax = int(floorDiv(xmax - ox, kSubPixel));
+  s.pyMin = int(floorDiv(ymin - oy + kSubPixel - 1, kSubPixel));
+  s.pyMax = int(floorDiv(ymax - oy, kSubPixel));
+  if (s.pxMin > s.pxMax || s.pyMin > s.pyMax) return false;
+  // edges (1,2), (2,0), (0,1): E_ab = A (X - Xa) + B (Y - Ya), A = Ya - Yb, B = Xb - Xa
+  int64_t extent = 0;
+  for (int k = 0; k < 3; ++k) {
+    const int a = (k + 1) % 3, b = (k + 2) % 3;
+    const int64_t A = int64_t(y[a]) - y[b], B = int64_t(x[b]) - x[a];
+    const bool topLeft = A > 0 || (A == 0 && B > 0);
+    s.a[k] = A;
+    s.b[k] = B;
+    s.c[k] = -(A * x[a] + B * y[a]) - (topLeft ? 0 : 1);
+    extent = std::max(extent, (A < 0 ? -A : A) + (B < 0 ? -B : B));
+  }
+  s.small = extent <= kSmallEdge;
+  // depth plane q = 1/w, solved in double from the snapped positions, stored relative to
+  // the sample of pixel (pxMin, pyMin) so that every pixel's value is a function of the
+  // triangle and the pixel alone (independent of tile and block boundaries)
+  const double x0 = x[0] / double(kSubPixel), y0 = y[0] / double(kSubPixel);
+  const double d1x = (x[1] - x[0]) / double(kSubPixel), d1y = (y[1] - y[0]) / double(kSubPixel);
+  const double d2x = (x[2] - x[0]) / double(kSubPixel), d2y = (y[2] - y[0]) / double(kSubPixel);
+  const double det = d1x * d2y - d2x * d1y;
+  const double dq1 = double(q[1]) - q[0], dq2 = double(q[2]) - q[0];
+  const double qa = (dq1 * d2y - dq2 * d1y) / det, qb = (dq2 * d1x - dq1 * d2x) / det;
+  const double sx = s.pxMin + 0.5 + job.sampleX / double(kSubPixel);
+  const double sy = s.pyMin + 0.5 + job.sampleY / double(kSubPixel);
+  s.qa = float(qa);
+  s.qb = float(qb);
+  s.qc = float(q[0] + qa * (sx - x0) + qb * (sy - y0));
+  s.qMin = std::min({q[0], q[1], q[2]});
+  s.qMax = std::max({q[0], q[1], q[2]});
+  return true;
+}
+
+inline float evalDepth(const TriSetup& s, int i, int j) {
+  const float v = s.qc + (s.qa * float(i - s.pxMin) + s.qb * float(j - s.pyMin));
+  return std::min(s.qMax, std::max(s.qMin, v));
+}
+
+}  // namespace tegel::raster
+#endif  // TEGEL_RASTER_SETUP_ONCE
+
+HWY_BEFORE_NAMESPACE();
+namespace tegel::raster {
+namespace HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+void VertexStageImpl(const VertexStageJob& job) {
+  const hn::ScalableTag<float> df;
+  const hn::RebindToSigned<decltype(df)> di;
+  const size_t N = hn::Lanes(df);
+  const auto r0 = hn::Set(df, job.right[0]), r1 = hn::Set(df, job.right[1]), r2 = hn::Set(df, job.right[2]);
+  const auto u0 = hn::Set(df, job.up[0]), u1 = hn::Set(df, job.up[1]), u2 = hn::Set(df, job.up[2]);
+  const auto f0 = hn::Set(df, job.forward[0]), f1 = hn::Set(df, job.forward[1]),
+             f2 = hn::Set(df, job.forward[2]);
+  const auto halfW = hn::Set(df, job.halfW), halfH = hn::Set(df, job.halfH);
+  const auto kx = hn::Set(df, job.kx), ky = hn::Set(df, job.ky);
+  const auto nearW = hn::Set(df, job.nearW), one = hn::Set(df, 1.0f);
+  const auto guard = hn::Set(df, float(kGuardBand)), sub = hn::Set(df, float(kSubPixel));
+  const auto inf = hn::Set(df, std::numeric_limits<float>::infinity());
+  alignas(64) int32_t xs[16], ys[16], fl[16];
+  alignas(64) float qs[16];
+  for (size_t i = job.begin; i < job.end; i += N) {
+    const size_t n = std::min(N, job.end - i);
+    hn::Vec<decltype(df)> px, py, pz;
+    if (n == N) {
+      px = hn::LoadU(df, job.px + i); py = hn::LoadU(df, job.py + i); pz = hn::LoadU(df, job.pz + i);
+    } else {
+      alignas(64) float tx[16] = {}, ty[16] = {}, tz[16] = {};
+      std::memcpy(tx, job.px + i, n * 4); std::memcpy(ty, job.py + i, n * 4); std::memcpy(tz, job.pz + i, n * 4);
+      px = hn::Load(df, tx); py = hn::Load(df, ty); pz = hn::Load(df, tz);
+    }
+    // view coordinates (separate multiplies and adds: the same result on every target)
+    const auto vx = hn::Add(hn::Add(hn::Mul(px, r0), hn::Mul(py, r1)), hn::Mul(pz, r2));
+    const auto vy = hn::Add(hn::Add(hn::Mul(px, u0), hn::Mul(py, u1)), hn::Mul(pz, u2));
+    const auto w = hn::Add(hn::Add(hn::Mul(px, f0), hn::Mul(py, f1)), hn::Mul(pz, f2));
+    const auto q = hn::Div(one, w);
+    const auto x = hn::Add(halfW, hn::Mul(hn::Mul(kx, vx), q));
+    const auto y = hn::Sub(halfH, hn::Mul(hn::Mul(ky, vy), q));
+    // flags: comparisons are false for NaN, so "not inside" catches it
+    const auto finite = hn::And(hn::Lt(hn::Abs(px), inf), hn::And(hn::Lt(hn::Abs(py), inf), hn::Lt(hn::Abs(pz), inf)));
+    const auto inNear = hn::Gt(w, nearW);
+    auto flags = hn::IfThenZeroElse(hn::RebindMask(di, inNear), hn::Set(di, int32_t(kOutNear)));
+    flags = hn::Or(flags, hn::IfThenZeroElse(hn::RebindMask(di, hn::Ge(x, hn::Neg(guard))), hn::Set(di, int32_t(kOutLeft))));
+    flags = hn::Or(flags, hn::IfThenZeroElse(hn::RebindMask(di, hn::Le(x, guard)), hn::Set(di, int32_t(kOutRight))));
+    flags = hn::Or(flags, hn::IfThenZeroElse(hn::RebindMask(di, hn::Ge(y, hn::Neg(guard))), hn::Set(di, int32_t(kOutTop))));
+    flags = hn::Or(flags, hn::IfThenZeroElse(hn::RebindMask(di, hn::Le(y, guard)), hn::Set(di, int32_t(kOutBottom))));
+    flags = hn::Or(flags, hn::IfThenZeroElse(hn::RebindMask(di, finite), hn::Set(di, int32_t(kInvalid | kOutAny))));
+    // snap; out-of-range lanes are flagged, zero them so conversions stay defined
+    const auto ok = hn::Eq(flags, hn::Zero(di));
+    const auto okf = hn::RebindMask(df, ok);
+    const auto fx = hn::NearestInt(hn::IfThenElseZero(okf, hn::Mul(x, sub)));
+    const auto fy = hn::NearestInt(hn::IfThenElseZero(okf, hn::Mul(y, sub)));
+    hn::Store(fx, di, xs);
+    hn::Store(fy, di, ys);
+    hn::Store(hn::IfThenElseZero(okf, q), df, qs);
+    hn::Store(flags, di, fl);
+    for (size_t k = 0; k < n; ++k) job.out[i + k] = {xs[k], ys[k], qs[k], uint32_t(fl[k])};
+  }
+}
+
+void RasterTileImpl(TileRasterJob& job) {
+  const hn::ScalableTag<int32_t> di;
+  const hn::ScalableTag<float> df;
+  const hn::RebindToUnsigned<decltype(di)> du;
+  const size_t N = hn::Lanes(di);
+  const size_t chunks = kBlockPixels / N;  // N in {1, 4, 8, 16}: divides 64
+  const int nb = job.blocksX * job.blocksY;
+  float tileFar = 0;
+  for (int b = 0; b < nb; ++b) tileFar = b == 0 ? job.blockFar[0] : std::min(tileFar, job.blockFar[b]);
+  unsigned writers = 0;
+  alignas(64) int32_t laneTmp[16];
+  const auto seven = hn::Set(di, 7);
+  for (size_t ei = 0; ei < job.count; ++ei) {
+    TriSetup s;
+    if (!setupTriangle(job, job.entries[ei], s)) continue;
+    const int px0 = std::max(s.pxMin, job.x0), px1 = std::min(s.pxMax, job.x1 - 1);
+    const int py0 = std::max(s.pyMin, job.y0), py1 = std::min(s.pyMax, job.y1 - 1);
+    if (px0 > px1 || py0 > py1) continue;
+    // triangle-level hierarchical z: nearest vertex behind the farthest stored depth
+    if (job.hiz && s.qMax <= tileFar) {
+      ++job.trianglesHizRejected;
+      continue;
+    }
+    const int kbx0 = (px0 - job.x0) / kBlock, kbx1 = (px1 - job.x0) / kBlock;
+    const int kby0 = (py0 - job.y0) / kBlock, kby1 = (py1 - job.y0) / kBlock;
+    bool wrote = false, anyVisited = false, anyHiz = false;
+    const auto vqa = hn::Set(df, s.qa), vqb = hn::Set(df, s.qb), vqc = hn::Set(df, s.qc);
+    const auto vqMin = hn::Set(df, s.qMin), vqMax = hn::Set(df, s.qMax);
+    const auto vtri = hn::Set(du, s.tri);
+    for (int kby = kby0; kby <= kby1; ++kby) {
+      for (int kbx = kbx0; kbx <= kbx1; ++kbx) {
+        const int blk = kby * job.blocksX + kbx;
+        const int bx = job.x0 + kbx * kBlock, by = job.y0 + kby * kBlock;
+        // block-level hierarchical z: the plane's largest value over the block's samples
+        if (job.hiz) {
+          const float dx0 = float(bx - s.pxMin), dx1 = dx0 + 7, dy0 = float(by - s.pyMin), dy1 = dy0 + 7;
+          const float ta = std::max(s.qa * dx0, s.qa * dx1), tb = std::max(s.qb * dy0, s.qb * dy1);
+          const float mag = std::abs(s.qc) + std::abs(ta) + std::abs(tb);
+          const float bound = std::min(s.qMax, s.qc + ta + tb + 1e-5f * mag);
+          if (bound <= job.blockFar[blk]) {
+            ++job.blocksHizRejected;
+            anyHiz = true;
+            continue;
+          }
+        }
+        // edge values at the block's first sample, and their range over the block
+        const int64_t sx = int64_t(bx) * kSubPixel + kHalfPixel + job.sampleX;
+        const int64_t sy = int64_t(by) * kSubPixel + kHalfPixel + job.sampleY;
+        int64_t e0[3];
+        int partial[3], np = 0;
+        bool outside = false;
+        for (int k = 0; k < 3; ++k) {
+          e0[k] = s.a[k] * sx + s.b[k] * sy + s.c[k];
+          const int64_t stepX = s.a[k] * (kSubPixel * (kBlock - 1)), stepY = s.b[k] * (kSubPixel * (kBlock - 1));
+          const int64_t mn = e0[k] + std::min<int64_t>(0, stepX) + std::min<int64_t>(0, stepY);
+          const int64_t mx = e0[k] + std::max<int64_t>(0, stepX) + std::max<int64_t>(0, stepY);
+          if (mx < 0) { outside = true; break; }
+          if (mn < 0) partial[np++] = k;
+        }
+        if (outside) continue;
+        ++job.blocksTested;
+        anyVisited = true;
+        const int limX = job.x1 - bx, limY = job.y1 - by;  // samples beyond the tile edge
+        const bool clipTile = limX < kBlock || limY < kBlock;
+        float* dep = job.depth + size_t(blk) * kBlockPixels;
+        uint32_t* ids = job.id ? job.id + size_t(blk) * kBlockPixels : nullptr;
+        uint32_t* cov = job.coverage ? job.coverage + size_t(blk) * kBlockPixels : nullptr;
+        const auto dxBase = hn::Set(di, bx - s.pxMin), dyBase = hn::Set(di, by - s.pyMin);
+        bool blockWrote = false;
+        for (size_t c = 0; c < chunks; ++c) {
+          const auto p = hn::Iota(di, int32_t(c * N));
+          const auto iv = hn::And(p, seven), jv = hn::ShiftRight<3>(p);
+          // coverage: sign bit clear in (E0 + b0) | (E1 + b1) | (E2 + b2)
+          auto acc = hn::Zero(di);
+          if (clipTile)
+            acc = hn::Or(hn::Sub(hn::Set(di, limX - 1), iv), hn::Sub(hn::Set(di, limY - 1), jv));
+          if (np) {
+            if (s.small) {
+              for (int t = 0; t < np; ++t) {
+                const int k = partial[t];
+                const auto e = hn::Add(hn::Set(di, int32_t(e0[k])),
+                                       hn::Add(hn::Mul(iv, hn::Set(di, int32_t(s.a[k] * kSubPixel))),
+                                               hn::Mul(jv, hn::Set(di, int32_t(s.b[k] * kSubPixel)))));
+                acc = hn::Or(acc, e);
+              }
+            } else {  // large triangle: exact int64 per sample, sign only
+              for (size_t l = 0; l < N; ++l) {
+                const int pi = int(c * N + l) & 7, pj = int(c * N + l) >> 3;
+                int64_t m = 0;
+                for (int t = 0; t < np; ++t) {
+                  const int k = partial[t];
+                  m |= e0[k] + s.a[k] * (int64_t(pi) * kSubPixel) + s.b[k] * (int64_t(pj) * kSubPixel);
+                }
+                laneTmp[l] = m < 0 ? -1 : 0;
+              }
+              acc = hn::Or(acc, hn::Load(di, laneTmp));
+            }
+          }
+          const auto covered = hn::Gt(acc, hn::Set(di, -1));
+          if (hn::AllFalse(di, covered)) continue;
+          const auto coveredF = hn::RebindMask(df, covered);
+          job.fragments += hn::CountTrue(di, covered);
+          if (cov) {
+            const auto cv = hn::LoadU(du, cov + c * N);
+            hn::StoreU(hn::Add(cv, hn::IfThenElseZero(hn::RebindMask(du, covered), hn::Set(du, 1u))), du, cov + c * N);
+          }
+          // depth: q = qc + (qa * dx + qb * dy), clamped to the vertices' range
+          const auto dx = hn::ConvertTo(df, hn::Add(dxBase, iv));
+          const auto dy = hn::ConvertTo(df, hn::Add(dyBase, jv));
+          auto q = hn::Add(vqc, hn::Add(hn::Mul(vqa, dx), hn::Mul(vqb, dy)));
+          q = hn::Min(vqMax, hn::Max(vqMin, q));
+          const auto old = hn::LoadU(df, dep + c * N);
+          const auto pass = hn::And(coveredF, hn::Gt(q, old));
+          if (hn::AllFalse(df, pass)) continue;
+          hn::BlendedStore(q, pass, df, dep + c * N);
+          if (ids) hn::BlendedStore(vtri, hn::RebindMask(du, pass), du, ids + c * N);
+          blockWrote = true;
+        }
+        if (blockWrote) {
+          wrote = true;
+          auto m = hn::LoadU(df, dep);
+          for (size_t c = 1; c < chunks; ++c) m = hn::Min(m, hn::LoadU(df, dep + c * N));
+          job.blockFar[blk] = hn::GetLane(hn::MinOfLanes(df, m));
+        }
+      }
+    }
+    if (anyHiz && !anyVisited) ++job.trianglesHizRejected;
+    if (wrote && (++writers & 15) == 0) {  // refresh the tile's farthest depth now and then
+      tileFar = job.blockFar[0];
+      for (int b = 1; b < nb; ++b) tileFar = std::min(tileFar, job.blockFar[b]);
+    }
+  }
+}
+
+}  // namespace HWY_NAMESPACE
+}  // namespace tegel::raster
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+namespace tegel::raster {
+
+HWY_EXPORT(VertexStageImpl);
+HWY_EXPORT(RasterTileImpl);
+
+void vertexStage(const VertexStageJob& job) { HWY_DYNAMIC_DISPATCH(VertexStageImpl)(job); }
+void rasterTile(TileRasterJob& job) { HWY_DYNAMIC_DISPATCH(RasterTileImpl)(job); }
+
+void rasterTileScalar(TileRasterJob& job) {
+  for (size_t ei = 0; ei < job.count; ++ei) {
+    TriSetup s;
+    if (!setupTriangle(job, job.entries[ei], s)) continue;
+    const int px0 = std::max(s.pxMin, job.x0), px1 = std::min(s.pxMax, job.x1 - 1);
+    const int py0 = std::max(s.pyMin, job.y0), py1 = std::min(s.pyMax, job.y1 - 1);
+    for (int j = py0; j <= py1; ++j) {
+      for (int i = px0; i <= px1; ++i) {
+        const int64_t sx = int64_t(i) * kSubPixel + kHalfPixel + job.sampleX;
+        const int64_t sy = int64_t(j) * kSubPixel + kHalfPixel + job.sampleY;
+        bool in = true;
+        for (int k = 0; k < 3; ++k) in = in && s.a[k] * sx + s.b[k] * sy + s.c[k] >= 0;
+        if (!in) continue;
+        ++job.fragments;
+        const int li = i - job.x0, lj = j - job.y0;
+        const size_t at = size_t((lj / kBlock) * job.blocksX + li / kBlock) * kBlockPixels +
+                          (lj % kBlock) * kBlock + li % kBlock;
+        if (job.coverage) ++job.coverage[at];
+        const float q = evalDepth(s, i, j);
+        if (q > job.depth[at]) {
+          job.depth[at] = q;
+          if (job.id) job.id[at] = s.tri;
+        }
+      }
+    }
+  }
+}
+
+}  // namespace tegel::raster
+#endif  // HWY_ONCE
