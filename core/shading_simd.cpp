@@ -1,22 +1,345 @@
-// SIMD lighting kernel (temporary scalar stand-in until the Highway kernel lands).
+// SIMD lighting kernel (DESIGN.md lighting model) over a structure-of-arrays batch, written
+// once against a Highway descriptor of W float lanes and compiled by Highway for every x86
+// target (AVX3 = AVX-512, AVX2, SSE4, SSSE3, EMU128/SCALAR), chosen at run time
+// (foreach_target.h + HWY_EXPORT + HWY_DYNAMIC_DISPATCH). The effect set and the arithmetic
+// are template parameters (kSpec, kChecker, kShadows, kBlinn, kFast): one instantiation is
+// picked per batch, and the inner loop has no branch on an effect.
+//
+// Per vector of W samples (step comments in the kernel):
+//   gather material -> normalise e and n, flip n toward e -> per light: l, n.l, Lambert,
+//   specular power -> c = cr*(ca + sum cl*max(0,n.l)) + ks*sum cl*spec^p.
+//
+// Specular numerics. For unit n and h, 1 - n.h = |n - h|^2 / 2, and for unit e and r,
+// 1 - e.r = |e - r|^2 / 2. The kernel computes d = 1 - cos from the difference vector and
+// cos^p = exp(p * log1p(-d)): near the highlight centre, where the huge exponents matter,
+// d keeps its relative precision (a float dot product would round cos to 1 - k*2^-24 and
+// then x^p amplifies that error p times: condition number of x^p is p). What is left is
+// the rounding of the normalised vectors themselves (about 2^-24 per component), which
+// moves d by about |n-h| * 2^-24; with p*d ~ k for a visible highlight (value e^-k) the
+// relative error of the term is about p * |n-h| * 2^-24 = sqrt(2 k p) * 2^-24, e.g. 1e-5 at
+// p = 10^4, k = 2 (tests/test_shading.cpp measures it by exponent range).
+//
+// Exact mode (MathMode::Exact): normalisation by Div(1, Sqrt(x)); hwy::contrib Log1p and Exp
+// (a few ULP each).
+// Fast mode (MathMode::Fast, `--math fast`): no division and no library transcendental:
+//  - normalisation: ApproximateReciprocalSqrt (rsqrt14 on AVX-512: 2^-14 relative;
+//    rsqrtps on SSE4/AVX2: 1.5 * 2^-12) plus one Newton-Raphson step (relative error
+//    about 1.5 * e0^2 < 1e-6). Without the Newton step the norm error (up to 3.7e-4) would
+//    shift d by that much and cos^p by a factor exp(p * 3.7e-4): 40x at p = 10^4; with it,
+//    exp(p * 2e-7) - 1 = 0.2% at p = 10^4.
+//  - pow: log2/exp2 by bit tricks. cos = 2^k * m, m in (0.5, 1], d' = 1 - m (for k = 0 the
+//    accurate d itself; else exact by Sterbenz), log2(cos) = k - d' * Q(d') with Q a
+//    degree-5 polynomial for -log2(1-d)/d on [0, 0.5] (max relative error 6.5e-6);
+//    2^y = 2^floor(y) * R(frac(y)) with R of degree 4 on [0, 1) (max relative error 2.6e-6),
+//    the power of two built in the exponent bits; y < -126 gives 0. Coefficients: Lawson
+//    (iteratively reweighted least squares) near-minimax fits of the relative error.
+//    Relative error of spec^p: about |y| * ln2 * 6.5e-6 + 2.6e-6, i.e. < 5e-5 wherever
+//    the term is above 1e-3 of its maximum (|y| < 10).
 #include "shading.h"
 
-namespace tegel {
+#include <array>
+#include <utility>
 
-void shadeBatch(const ShadingSetup& setup, const SampleBatch& b, uint32_t effects) {
-  for (size_t i = 0; i < b.count; ++i) {
-    uint32_t mask = ((effects & kShadows) && b.lightMask) ? b.lightMask[i] : ~0u;
-    Vec3 c = shadeReference(setup, Vec3(b.px[i], b.py[i], b.pz[i]), Vec3(b.nx[i], b.ny[i], b.nz[i]),
-                            Vec3(b.ex[i], b.ey[i], b.ez[i]), b.material[i], mask);
-    b.outR[i] = float(c.x);
-    b.outG[i] = float(c.y);
-    b.outB[i] = float(c.z);
+// AVX3_DL (Ice Lake and later) would compile the same float code again as AVX3: skip it.
+#ifndef HWY_DISABLED_TARGETS
+#define HWY_DISABLED_TARGETS HWY_AVX3_DL
+#endif
+
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "core/shading_simd.cpp"
+#include <hwy/foreach_target.h>  // IWYU pragma: keep
+#include <hwy/highway.h>
+#include <hwy/contrib/math/math-inl.h>
+
+HWY_BEFORE_NAMESPACE();
+namespace tegel {
+namespace HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+// 1/sqrt(x): exact (Div + Sqrt) or approximate plus one Newton step.
+template <bool kFast, class D, class V>
+HWY_INLINE V invSqrt(D d, V x) {
+  if constexpr (kFast) {
+    V y = hn::ApproximateReciprocalSqrt(x);
+    // Newton: y' = y * (1.5 - 0.5 * x * y^2). The one-lane targets' estimate is the
+    // 0x5F3759DF bit trick plus one step (1.75e-3), so they take two more steps.
+    const V hx = hn::Mul(x, hn::Set(d, 0.5f));
+    constexpr int kSteps = (HWY_TARGET == HWY_SCALAR || HWY_TARGET == HWY_EMU128) ? 2 : 1;
+    for (int k = 0; k < kSteps; ++k) y = hn::Mul(y, hn::NegMulAdd(hx, hn::Mul(y, y), hn::Set(d, 1.5f)));
+    return y;
+  } else {
+    return hn::Div(hn::Set(d, 1.0f), hn::Sqrt(x));
   }
 }
 
-std::vector<std::string> simdTargets() { return {"SCALAR"}; }
-bool forceSimdTarget(const std::string& name) { return name.empty() || name == "SCALAR"; }
-std::string currentSimdTarget() { return "SCALAR"; }
-int simdLanes() { return 1; }
+// (1 - dd)^p for dd in [0, 1] (dd = 1 - cos, accurate near 0), p >= 0.
+template <bool kFast, class D, class V>
+HWY_INLINE V powOneMinus(D d, V dd, V p) {
+  if constexpr (!kFast) {
+    // log1p(-1) is not -inf in hwy (no subnormal path) but about -88; clamp keeps p = 0 at 1
+    V lg = hn::Log1p(d, hn::Neg(dd));
+    lg = hn::Max(lg, hn::Set(d, -1e30f));
+    return hn::Exp(d, hn::Mul(p, lg));
+  } else {
+    const hn::RebindToSigned<D> di;
+    // cos = 2^k * m, m in (0.5, 1]
+    const V c = hn::Sub(hn::Set(d, 1.0f), dd);
+    const auto big = hn::Gt(c, hn::Set(d, 0.5f));
+    const auto bits = hn::BitCast(di, c);
+    // exponent of c relative to [0.5, 1): e = ((bits >> 23) & 0xff) - 126
+    const auto e = hn::Sub(hn::ShiftRight<23>(bits), hn::Set(di, 126));
+    // mantissa scaled into [0.5, 1): keep mantissa bits, exponent of 0.5 (0x3f000000)
+    const V m = hn::BitCast(d, hn::Or(hn::And(bits, hn::Set(di, 0x007fffff)),
+                                      hn::Set(di, 0x3f000000)));
+    const V k = hn::IfThenZeroElse(big, hn::ConvertTo(d, e));
+    const V dp = hn::IfThenElse(big, dd, hn::Sub(hn::Set(d, 1.0f), m));
+    // Q(d') ~ -log2(1 - d') / d' on [0, 0.5]
+    V q = hn::Set(d, 1.22100987f);
+    q = hn::MulAdd(q, dp, hn::Set(d, -0.448741024f));
+    q = hn::MulAdd(q, dp, hn::Set(d, 0.58189785f));
+    q = hn::MulAdd(q, dp, hn::Set(d, 0.452537377f));
+    q = hn::MulAdd(q, dp, hn::Set(d, 0.722639029f));
+    q = hn::MulAdd(q, dp, hn::Set(d, 1.44268568f));
+    const V log2c = hn::NegMulAdd(dp, q, k);
+    // y = p * log2(cos) <= 0; below -126 the result is 0 (and c = 0 lands there too)
+    const V y = hn::Max(hn::Mul(p, log2c), hn::Set(d, -127.0f));
+    const V yi = hn::Floor(y);
+    const V f = hn::Sub(y, yi);
+    V r = hn::Set(d, 0.0135341387f);
+    r = hn::MulAdd(r, f, hn::Set(d, 0.0520115168f));
+    r = hn::MulAdd(r, f, hn::Set(d, 0.241442724f));
+    r = hn::MulAdd(r, f, hn::Set(d, 0.693003841f));
+    r = hn::MulAdd(r, f, hn::Set(d, 1.00000259f));
+    const auto ei = hn::Add(hn::ConvertTo(di, yi), hn::Set(di, 127));
+    const V scale = hn::BitCast(d, hn::ShiftLeft<23>(ei));
+    return hn::IfThenZeroElse(hn::Lt(y, hn::Set(d, -126.0f)), hn::Mul(r, scale));
+  }
+}
+
+template <bool kSpec, bool kChecker, bool kShadows, bool kBlinn, bool kFast>
+HWY_NOINLINE void shadeKernel(const ShadingSetup& s, const SampleBatch& b) {
+  const hn::ScalableTag<float> d;
+  const hn::RebindToSigned<decltype(d)> di;
+  using V = hn::Vec<decltype(d)>;
+  const size_t W = hn::Lanes(d);
+  const size_t nLights = s.lights.size();
+  const V zero = hn::Zero(d);
+  const V half = hn::Set(d, 0.5f);
+  const V one = hn::Set(d, 1.0f);
+  const float* kdR = s.kdR.data();
+  const float* kdG = s.kdG.data();
+  const float* kdB = s.kdB.data();
+  const int32_t* lightMask = reinterpret_cast<const int32_t*>(b.lightMask);
+
+  for (size_t i = 0; i < b.count; i += W) {
+    // material ids; padded tail lanes read material 0 (always valid) and are not stored
+    auto mid = hn::BitCast(di, hn::LoadU(hn::RebindToUnsigned<decltype(d)>(), b.material + i));
+    const bool tail = i + W > b.count;
+    const auto live = hn::FirstN(d, b.count - i);
+    if (tail) mid = hn::IfThenElseZero(hn::RebindMask(di, live), mid);
+
+    // surface data
+    const V px = hn::LoadU(d, b.px + i), py = hn::LoadU(d, b.py + i), pz = hn::LoadU(d, b.pz + i);
+    V nx = hn::LoadU(d, b.nx + i), ny = hn::LoadU(d, b.ny + i), nz = hn::LoadU(d, b.nz + i);
+    V ex = hn::LoadU(d, b.ex + i), ey = hn::LoadU(d, b.ey + i), ez = hn::LoadU(d, b.ez + i);
+
+    // diffuse colour cr (checker in world x/z: origin folded into per-material offsets)
+    V crR = hn::GatherIndex(d, kdR, mid);
+    V crG = hn::GatherIndex(d, kdG, mid);
+    V crB = hn::GatherIndex(d, kdB, mid);
+    if constexpr (kChecker) {
+      const V inv = hn::GatherIndex(d, s.chkInvScale.data(), mid);
+      const V cx = hn::Floor(hn::MulAdd(px, inv, hn::GatherIndex(d, s.chkOffX.data(), mid)));
+      const V cz = hn::Floor(hn::MulAdd(pz, inv, hn::GatherIndex(d, s.chkOffZ.data(), mid)));
+      const auto cell = hn::Add(hn::Add(hn::ConvertTo(di, cx), hn::ConvertTo(di, cz)),
+                                hn::GatherIndex(di, s.chkParity.data(), mid));
+      const auto odd = hn::RebindMask(d, hn::TestBit(cell, hn::Set(di, 1)));
+      const auto isChk = hn::Gt(hn::GatherIndex(d, s.hasChecker.data(), mid), zero);
+      const auto useA = hn::AndNot(odd, isChk);
+      const auto useB = hn::And(odd, isChk);
+      crR = hn::IfThenElse(useA, hn::GatherIndex(d, s.chkAR.data(), mid), crR);
+      crG = hn::IfThenElse(useA, hn::GatherIndex(d, s.chkAG.data(), mid), crG);
+      crB = hn::IfThenElse(useA, hn::GatherIndex(d, s.chkAB.data(), mid), crB);
+      crR = hn::IfThenElse(useB, hn::GatherIndex(d, s.chkBR.data(), mid), crR);
+      crG = hn::IfThenElse(useB, hn::GatherIndex(d, s.chkBG.data(), mid), crG);
+      crB = hn::IfThenElse(useB, hn::GatherIndex(d, s.chkBB.data(), mid), crB);
+    }
+
+    // unit e; unit n flipped toward e (sign of n.e xor-ed into n)
+    {
+      const V ie = invSqrt<kFast>(d, hn::MulAdd(ex, ex, hn::MulAdd(ey, ey, hn::Mul(ez, ez))));
+      ex = hn::Mul(ex, ie);
+      ey = hn::Mul(ey, ie);
+      ez = hn::Mul(ez, ie);
+      V in = invSqrt<kFast>(d, hn::MulAdd(nx, nx, hn::MulAdd(ny, ny, hn::Mul(nz, nz))));
+      const V ne = hn::MulAdd(nx, ex, hn::MulAdd(ny, ey, hn::Mul(nz, ez)));
+      in = hn::Xor(in, hn::And(ne, hn::SignBit(d)));
+      nx = hn::Mul(nx, in);
+      ny = hn::Mul(ny, in);
+      nz = hn::Mul(nz, in);
+    }
+
+    V shin = zero;
+    if constexpr (kSpec) shin = hn::GatherIndex(d, s.shininess.data(), mid);
+    auto vis = hn::Set(di, -1);  // light visibility bits (kShadows only)
+    if constexpr (kShadows) {
+      if (lightMask) vis = hn::LoadU(di, lightMask + i);
+    }
+    (void)vis;
+
+    V difR = hn::GatherIndex(d, s.ambient.data(), mid);  // ca + sum cl * max(0, n.l)
+    V difG = difR, difB = difR;
+    V spR = zero, spG = zero, spB = zero;  // sum cl * spec^p
+    for (size_t li = 0; li < nLights; ++li) {
+      // direction to the light (per-light branch, uniform over the batch)
+      V lx, ly, lz;
+      if (s.lIsPoint[li] != 0.0f) {
+        lx = hn::Sub(hn::Set(d, s.lPX[li]), px);
+        ly = hn::Sub(hn::Set(d, s.lPY[li]), py);
+        lz = hn::Sub(hn::Set(d, s.lPZ[li]), pz);
+        const V il = invSqrt<kFast>(d, hn::MulAdd(lx, lx, hn::MulAdd(ly, ly, hn::Mul(lz, lz))));
+        lx = hn::Mul(lx, il);
+        ly = hn::Mul(ly, il);
+        lz = hn::Mul(lz, il);
+      } else {
+        lx = hn::Set(d, s.lDX[li]);
+        ly = hn::Set(d, s.lDY[li]);
+        lz = hn::Set(d, s.lDZ[li]);
+      }
+      // Lambert, masked by n.l > 0 and by visibility
+      const V nl = hn::MulAdd(nx, lx, hn::MulAdd(ny, ly, hn::Mul(nz, lz)));
+      auto lit = hn::Gt(nl, zero);
+      if constexpr (kShadows)
+        lit = hn::And(lit, hn::RebindMask(d, hn::TestBit(vis, hn::Set(di, int32_t(1u << li)))));
+      const V nlc = hn::IfThenElseZero(lit, nl);
+      const V clR = hn::Set(d, s.lR[li]), clG = hn::Set(d, s.lG[li]), clB = hn::Set(d, s.lB[li]);
+      difR = hn::MulAdd(clR, nlc, difR);
+      difG = hn::MulAdd(clG, nlc, difG);
+      difB = hn::MulAdd(clB, nlc, difB);
+
+      if constexpr (kSpec) {
+        // d = 1 - cos from the difference of two unit vectors
+        V dx, dy, dz;
+        if constexpr (kBlinn) {
+          V hx = hn::Add(ex, lx), hy = hn::Add(ey, ly), hz = hn::Add(ez, lz);
+          const V ih = invSqrt<kFast>(d, hn::MulAdd(hx, hx, hn::MulAdd(hy, hy, hn::Mul(hz, hz))));
+          dx = hn::NegMulAdd(hx, ih, nx);
+          dy = hn::NegMulAdd(hy, ih, ny);
+          dz = hn::NegMulAdd(hz, ih, nz);
+        } else {
+          // r = 2(n.l)n - l;  e - r
+          const V nl2 = hn::Add(nl, nl);
+          dx = hn::Sub(ex, hn::MulSub(nl2, nx, lx));
+          dy = hn::Sub(ey, hn::MulSub(nl2, ny, ly));
+          dz = hn::Sub(ez, hn::MulSub(nl2, nz, lz));
+        }
+        V dd = hn::Mul(half, hn::MulAdd(dx, dx, hn::MulAdd(dy, dy, hn::Mul(dz, dz))));
+        dd = hn::Min(dd, one);  // cos <= 0 -> 0^p; also maps a NaN h (e = -l) to 1
+        const V pw = hn::IfThenElseZero(lit, powOneMinus<kFast>(d, dd, shin));
+        spR = hn::MulAdd(clR, pw, spR);
+        spG = hn::MulAdd(clG, pw, spG);
+        spB = hn::MulAdd(clB, pw, spB);
+      }
+    }
+
+    // c = cr * (ca + sum cl max(0,n.l)) + ks * sum cl spec^p
+    V outR = hn::Mul(crR, difR), outG = hn::Mul(crG, difG), outB = hn::Mul(crB, difB);
+    if constexpr (kSpec) {
+      outR = hn::MulAdd(hn::GatherIndex(d, s.ksR.data(), mid), spR, outR);
+      outG = hn::MulAdd(hn::GatherIndex(d, s.ksG.data(), mid), spG, outG);
+      outB = hn::MulAdd(hn::GatherIndex(d, s.ksB.data(), mid), spB, outB);
+    }
+    if (!tail) {
+      hn::StoreU(outR, d, b.outR + i);
+      hn::StoreU(outG, d, b.outG + i);
+      hn::StoreU(outB, d, b.outB + i);
+    } else {
+      hn::BlendedStore(outR, live, d, b.outR + i);
+      hn::BlendedStore(outG, live, d, b.outG + i);
+      hn::BlendedStore(outB, live, d, b.outB + i);
+    }
+  }
+}
+
+using KernelFn = void (*)(const ShadingSetup&, const SampleBatch&);
+
+// Table of the 32 instantiations, indexed by the variant bits (see variantIndex below).
+template <size_t... I>
+constexpr auto makeTable(std::index_sequence<I...>) {
+  return std::array<KernelFn, sizeof...(I)>{
+      &shadeKernel<(I & 1) != 0, (I & 2) != 0, (I & 4) != 0, (I & 8) != 0, (I & 16) != 0>...};
+}
+
+void shadeBatchTarget(const ShadingSetup& s, const SampleBatch& b, uint32_t variant) {
+  static constexpr auto kTable = makeTable(std::make_index_sequence<32>());
+  kTable[variant & 31](s, b);
+}
+
+int lanesTarget() { return static_cast<int>(hn::Lanes(hn::ScalableTag<float>())); }
+
+}  // namespace HWY_NAMESPACE
+}  // namespace tegel
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+namespace tegel {
+
+HWY_EXPORT(shadeBatchTarget);
+HWY_EXPORT(lanesTarget);
+
+void shadeBatch(const ShadingSetup& setup, const SampleBatch& batch, uint32_t effects) {
+  if (batch.count == 0) return;
+  const uint32_t variant = ((effects & kSpecular) ? 1u : 0u) | ((effects & kChecker) ? 2u : 0u) |
+                           ((effects & kShadows) ? 4u : 0u) |
+                           (setup.specular == SpecularModel::Blinn ? 8u : 0u) |
+                           (setup.math == MathMode::Fast ? 16u : 0u);
+  HWY_DYNAMIC_DISPATCH(shadeBatchTarget)(setup, batch, variant);
+}
+
+namespace {
+int64_t forcedTarget = 0;  // 0: none (best supported)
+
+// The CPU's targets that this file was compiled for, best first (lowest bit first). Read
+// once, before any forceSimdTarget mocks SupportedTargets().
+const std::vector<int64_t>& compiledSupported() {
+  static const std::vector<int64_t> targets = [] {
+    std::vector<int64_t> out;
+    for (int64_t t = hwy::SupportedTargets() & HWY_TARGETS; t != 0; t &= t - 1)
+      out.push_back(t & ~(t - 1));
+    return out;
+  }();
+  return targets;
+}
+}  // namespace
+
+std::vector<std::string> simdTargets() {
+  std::vector<std::string> names;
+  for (int64_t t : compiledSupported()) names.emplace_back(hwy::TargetName(t));
+  return names;
+}
+
+bool forceSimdTarget(const std::string& name) {
+  if (name.empty()) {
+    forcedTarget = 0;
+    hwy::SetSupportedTargetsForTest(0);
+    return true;
+  }
+  for (int64_t t : compiledSupported())
+    if (name == hwy::TargetName(t)) {
+      forcedTarget = t;
+      hwy::SetSupportedTargetsForTest(t);
+      return true;
+    }
+  return false;
+}
+
+std::string currentSimdTarget() {
+  const std::vector<int64_t>& all = compiledSupported();
+  if (forcedTarget) return hwy::TargetName(forcedTarget);
+  return all.empty() ? "SCALAR" : hwy::TargetName(all.front());
+}
+
+int simdLanes() { return HWY_DYNAMIC_DISPATCH(lanesTarget)(); }
 
 }  // namespace tegel
+#endif  // HWY_ONCE
