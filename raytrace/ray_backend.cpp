@@ -1,6 +1,656 @@
-// Placeholder until the ray backend lands (its issue owns this file).
+// The packet ray tracer (`--backend ray`): parallel binned SAH BVH8 (raytrace/bvh.h),
+// packet and single-ray SIMD traversal (raytrace/traverse.h), watertight intersection
+// (raytrace/intersect.h), and a Whitted integrator shading every hit with the core SIMD
+// lighting kernel (shadeBatch over SoA sample batches).
+//
+// Conventions and decisions:
+//  - Space: everything runs in "BVH space" = world minus the centre of the scene's bounding
+//    box (double subtraction, then float): camera-independent, so the BVH is built once, and
+//    precise for scenes far from the origin (hard case H7: a scene at 1e5..1e7 keeps float
+//    precision relative to its own size). The camera position is translated in double per
+//    frame. Shading uses the same space (ShadingSetup origin = centre), so checker cells
+//    and light positions are exact in world terms.
+//  - Work per tile: 4x4 pixel blocks; per block and sample index one packet of 16 primary
+//    rays; its hits become a wavefront: shadow packets per light (any hit, early exit),
+//    one shadeBatch call, then the reflected/refracted rays of the block as single rays
+//    (incoherent), level by level until max_depth. Colour accumulates per pixel in a fixed
+//    order (level, then parent order, reflection before refraction), so the image never
+//    depends on tile size or thread count.
+//  - Definitions match the reference backend (raytrace/reference_backend.cpp): pixel centres
+//    (x + 0.5, y + 0.5); spp > 1: stratified nx x ny grid, jitter hashed from (x, y, sample)
+//    with the same hash, box filter; Phong = interpolated vertex normals (face normal where
+//    they vanish), flat = lighting at the centroid with the face normal, Gouraud = lighting
+//    at the vertices interpolated, both unshadowed and with the ray origin as the eye;
+//    analytic spheres always exact-normal Phong; shadow rays from Hanika's shading position
+//    on Phong triangles (options.terminatorFix); Whitted weights kr + kt F and kt (1 - F)
+//    with the exact dielectric Fresnel (F = 1 under TIR), the geometric normal deciding
+//    entering/leaving, directions about the shading normal turned into the incident
+//    hemisphere; max_depth bounces; rays below options.minWeight are not traced; misses
+//    return the background. cull_backfaces is ignored (both sides are visible to rays).
+//  - Effects: the tile kernel is a template over (shadows, reflection, refraction): a scene
+//    without reflect/transmit never generates secondary rays, without shadows no shadow
+//    rays; specular and checker select the shadeBatch variant. `--effects all` instantiates
+//    the general kernel.
+//  - Outputs: fb.depth = view depth of the nearest primary hit over the pixel's samples,
+//    fb.cost = rays traced for the pixel (primary + shadow + secondary).
 #include "raytrace/ray_backend.h"
 
+#include "core/shading.h"
+#include "raytrace/bvh.h"
+#include "raytrace/ray_offset.h"
+#include "raytrace/traverse.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
 namespace tegel {
-std::unique_ptr<Backend> createRayBackend() { throw InputError("backend 'ray' is not available yet"); }
+
+namespace {
+
+constexpr int kBlock = 4;  // 4x4 pixel blocks = one primary packet
+static_assert(kBlock * kBlock == kPacketSize, "a primary packet covers one pixel block");
+
+// splitmix64 finaliser (Steele, Lea and Flood 2014), as in the reference backend, so both
+// backends place their spp > 1 samples at the same positions.
+uint64_t mix64(uint64_t z) {
+  z += 0x9E3779B97F4A7C15ull;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+double unitFromBits(uint64_t h) { return double(h >> 11) * 0x1.0p-53; }
+
+void strataFor(int spp, int& nx, int& ny) {
+  ny = 1;
+  for (int d = 1; d * d <= spp; ++d)
+    if (spp % d == 0) ny = d;
+  nx = spp / ny;
+}
+
+inline float dot3(const float* a, const float* b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+inline void normalize3(float* v) {
+  const float l = std::sqrt(dot3(v, v));
+  if (l > 0) {
+    v[0] /= l; v[1] /= l; v[2] /= l;
+  }
+}
+
+// A ray of the wavefront: where it came from and how much it counts.
+struct PathRay {
+  Ray1 ray;
+  float weight;
+  uint8_t lane;   // pixel of the block
+  uint8_t depth;  // bounces so far
+};
+
+// One shaded hit.
+struct Surface {
+  float p[3], ng[3], ns[3];
+  float b[3];
+  uint32_t prim;
+  uint32_t material;
+  ShadingModel model;
+  bool triangle;
+};
+
+// Exact unpolarised Fresnel reflectance (average of the s and p Fresnel equations) for
+// cosI in [0, 1] and eta = n_i / n_t; 1 under total internal reflection.
+double fresnelDielectric(double cosI, double eta, double& cosT) {
+  const double sin2T = eta * eta * (1.0 - cosI * cosI);
+  if (sin2T >= 1.0) return 1.0;
+  cosT = std::sqrt(1.0 - sin2T);
+  const double rs = (eta * cosI - cosT) / (eta * cosI + cosT);
+  const double rp = (cosI - eta * cosT) / (cosI + eta * cosT);
+  return 0.5 * (rs * rs + rp * rp);
+}
+
+// Per-thread scratch, reused for every block (no allocation per pixel or ray).
+struct Scratch {
+  std::vector<PathRay> rays, next;
+  std::vector<Hit1> hits;
+  std::vector<Surface> surf;
+  std::vector<uint32_t> lightMask;
+  std::vector<uint32_t> sampleOf;  // first batch entry of each surface
+  SampleBuffer samples;
+};
+
+class RayBackend final : public Backend {
+ public:
+  const char* name() const override { return "ray"; }
+
+  void prepare(const Scene& scene, const RenderOptions& opt, EffectSet& effects,
+               RenderStats& stats) override;
+  void beginFrame(const CameraFrame& cam, Scheduler&, RenderStats&) override {
+    cam_ = cam;
+    const Vec3 e = cam.eye - centre_;
+    eye_[0] = float(e.x);
+    eye_[1] = float(e.y);
+    eye_[2] = float(e.z);
+  }
+  void renderTile(const Tile& tile, Framebuffer& fb, Counters& counters) override {
+    (this->*kernel_)(tile, fb, counters);
+  }
+
+ private:
+  template <bool kShadows, bool kReflect, bool kRefract>
+  void renderTileT(const Tile& tile, Framebuffer& fb, Counters& counters);
+  template <bool kShadows, bool kReflect, bool kRefract>
+  void shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays, const std::vector<Hit1>& hits,
+                      float (*accum)[3], uint32_t* rayCount, float* depth, bool primary,
+                      Counters& c, TraversalCounters& tc);
+
+  void surfaceAt(const Ray1& r, const Hit1& h, Surface& s) const;
+  const float* vertex(uint32_t i) const { return &pos_[3 * size_t(i)]; }
+  // unit vertex normal k of triangle `tri`, or the face normal where undefined
+  const float* vertexNormal(uint32_t tri, int k, const float* ng) const {
+    const float* n = &nrm_[3 * size_t(tris_[3 * size_t(tri) + k])];
+    return dot3(n, n) > 1e-20f ? n : ng;
+  }
+
+  using Kernel = void (RayBackend::*)(const Tile&, Framebuffer&, Counters&);
+  Kernel kernel_ = nullptr;
+
+  const Scene* scene_ = nullptr;
+  RenderOptions opt_;
+  EffectSet effects_;
+  ShadingSetup setup_;
+  Vec3 centre_{0.0};
+  float scale_ = 1.0f;  // power of two >= the scene extent (ray offsets)
+  float background_[3] = {0, 0, 0};
+  Bvh8 bvh_;
+  // geometry in BVH space, for shading
+  std::vector<float> pos_, nrm_;       // 3 per vertex (normals zero where undefined)
+  std::vector<uint32_t> tris_;         // 3 global vertex indices per triangle
+  std::vector<uint32_t> triMaterial_;  // per triangle
+  std::vector<float> sphere_;          // cx, cy, cz, r per sphere
+  std::vector<uint32_t> sphereMaterial_;
+  uint32_t nTri_ = 0;
+  // per material
+  std::vector<ShadingModel> model_;
+  std::vector<float> kr_, kt_, ior_;
+  // per light, BVH space
+  struct LightF {
+    bool point, shadows;
+    float pos[3], toLight[3];
+  };
+  std::vector<LightF> lights_;
+  CameraFrame cam_;
+  float eye_[3] = {0, 0, 0};
+  int nx_ = 1, ny_ = 1;
+};
+
+void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet& effects,
+                         RenderStats& stats) {
+  scene_ = &scene;
+  opt_ = opt;
+  effects_ = effects;
+  strataFor(opt.spp, nx_, ny_);
+
+  // scene bounds (double) -> centre and offset scale
+  Vec3 lo(std::numeric_limits<double>::infinity()), hi(-std::numeric_limits<double>::infinity());
+  for (const Mesh& m : scene.meshes)
+    for (const Vec3& p : m.positions) {
+      lo = glm::min(lo, p);
+      hi = glm::max(hi, p);
+    }
+  for (const Sphere& s : scene.spheres) {
+    lo = glm::min(lo, s.center - Vec3(s.radius));
+    hi = glm::max(hi, s.center + Vec3(s.radius));
+  }
+  centre_ = lo.x <= hi.x ? 0.5 * (lo + hi) : Vec3(0.0);
+  const double extent = lo.x <= hi.x ? std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z}) : 1.0;
+  scale_ = std::ldexp(1.0f, std::max(-100, std::min(100, int(std::ceil(std::log2(std::max(extent, 1e-30)))))));
+
+  // geometry in BVH space
+  pos_.clear(); nrm_.clear(); tris_.clear(); triMaterial_.clear();
+  sphere_.clear(); sphereMaterial_.clear();
+  const uint32_t nMat = uint32_t(std::max<size_t>(1, scene.materials.size()));
+  auto matIndex = [&](uint32_t m) { return std::min(m, nMat - 1); };
+  BvhInput in;
+  in.triVerts.reserve(9 * scene.triangleCount());
+  for (const Mesh& m : scene.meshes) {
+    const uint32_t base = uint32_t(pos_.size() / 3);
+    const bool hasN = m.normals.size() == m.positions.size();
+    for (size_t i = 0; i < m.positions.size(); ++i) {
+      const Vec3 p = m.positions[i] - centre_;
+      pos_.insert(pos_.end(), {float(p.x), float(p.y), float(p.z)});
+      const Vec3 n = hasN ? m.normals[i] : Vec3(0.0);
+      nrm_.insert(nrm_.end(), {float(n.x), float(n.y), float(n.z)});
+    }
+    for (const auto& t : m.indices) {
+      for (int k = 0; k < 3; ++k) {
+        tris_.push_back(base + t[k]);
+        const float* v = &pos_[3 * size_t(base + t[k])];
+        in.triVerts.insert(in.triVerts.end(), {v[0], v[1], v[2]});
+      }
+      triMaterial_.push_back(matIndex(m.material));
+    }
+  }
+  nTri_ = uint32_t(triMaterial_.size());
+  for (const Sphere& s : scene.spheres) {
+    const Vec3 c = s.center - centre_;
+    const float cr[4] = {float(c.x), float(c.y), float(c.z), float(s.radius)};
+    sphere_.insert(sphere_.end(), cr, cr + 4);
+    in.sphereCR.insert(in.sphereCR.end(), cr, cr + 4);
+    sphereMaterial_.push_back(matIndex(s.material));
+  }
+  bvh_.build(in, opt.sahBins, opt.threads);
+
+  setup_ = ShadingSetup::make(scene, opt.specular, opt.math, centre_);
+  const Vec3& bg = scene.image.background;
+  background_[0] = float(bg.x);
+  background_[1] = float(bg.y);
+  background_[2] = float(bg.z);
+  model_.clear(); kr_.clear(); kt_.clear(); ior_.clear();
+  for (const Material& m : setup_.materials) {
+    model_.push_back(opt.shadingForced ? opt.shading : m.shading.value_or(opt.shading));
+    kr_.push_back(float(m.reflect));
+    kt_.push_back(float(m.transmit));
+    ior_.push_back(float(m.ior));
+  }
+  lights_.clear();
+  for (size_t l = 0; l < setup_.lights.size(); ++l) {
+    const ShadingLight& L = setup_.lights[l];
+    LightF f;
+    f.point = L.point;
+    f.shadows = l < effects.lightShadows.size() && effects.lightShadows[l];
+    for (int a = 0; a < 3; ++a) {
+      f.pos[a] = float(L.position[a]);
+      f.toLight[a] = float(L.toLight[a]);
+    }
+    lights_.push_back(f);
+  }
+
+  // the kernel for exactly the scene's effects
+  const bool sh = effects.has(kShadows), rl = effects.has(kReflection), rf = effects.has(kRefraction);
+  static constexpr Kernel kKernels[8] = {
+      &RayBackend::renderTileT<false, false, false>, &RayBackend::renderTileT<true, false, false>,
+      &RayBackend::renderTileT<false, true, false>,  &RayBackend::renderTileT<true, true, false>,
+      &RayBackend::renderTileT<false, false, true>,  &RayBackend::renderTileT<true, false, true>,
+      &RayBackend::renderTileT<false, true, true>,   &RayBackend::renderTileT<true, true, true>};
+  kernel_ = kKernels[(sh ? 1 : 0) | (rl ? 2 : 0) | (rf ? 4 : 0)];
+  std::string kernelName;
+  for (const auto& [on, nm] : {std::pair{sh, "shadows"}, {rl, "reflection"}, {rf, "refraction"},
+                               {effects.has(kSpecular), "specular"}, {effects.has(kChecker), "checker"}})
+    if (on) kernelName += std::string(kernelName.empty() ? "" : "+") + nm;
+  if (kernelName.empty()) kernelName = "local";
+
+  const BvhBuildStats& bs = bvh_.stats();
+  stats.extra["bvh"] = {
+      {"build_seconds", bs.seconds},
+      {"mtriangles_per_second", bs.seconds > 0 ? double(bs.primitives) / bs.seconds * 1e-6 : 0.0},
+      {"primitives", bs.primitives},
+      {"width", kBvhWidth},
+      {"nodes", bs.nodes},
+      {"leaves", bs.leaves},
+      {"binary_nodes", bs.binaryNodes},
+      {"avg_leaf_size", bs.avgLeafSize},
+      {"max_depth", bs.maxDepth},
+      {"sah_cost", bs.sahCost},
+      {"sah_bins", opt.sahBins},
+  };
+  stats.extra["ray"] = {
+      {"kernel", std::string(effects.forcedAll ? "general (--effects all): " : "") + kernelName},
+      {"packet_size", kPacketSize},
+      {"simd_target", currentSimdTarget()},
+      {"space", "world minus scene-bounds centre, float"},
+      {"aa_pattern", opt.spp > 1 ? "stratified " + std::to_string(nx_) + "x" + std::to_string(ny_) +
+                                       " jittered, box filter"
+                                 : "pixel centre"},
+      {"terminator_fix", opt.terminatorFix},
+  };
+}
+
+void RayBackend::surfaceAt(const Ray1& r, const Hit1& h, Surface& s) const {
+  s.prim = h.prim;
+  if (h.prim < nTri_) {
+    const uint32_t* ix = &tris_[3 * size_t(h.prim)];
+    const float *v0 = vertex(ix[0]), *v1 = vertex(ix[1]), *v2 = vertex(ix[2]);
+    // the traversal's own test again, for the barycentrics (same t, bit for bit)
+    float uvwd[4] = {1, 1, 1, 3};
+    intersectTriangle(r.o, makeShear(r.d), v0, v1, v2, uvwd);
+    for (int k = 0; k < 3; ++k) s.b[k] = uvwd[k] / uvwd[3];
+    for (int a = 0; a < 3; ++a) s.p[a] = s.b[0] * v0[a] + s.b[1] * v1[a] + s.b[2] * v2[a];
+    const float e1[3] = {v1[0] - v0[0], v1[1] - v0[1], v1[2] - v0[2]};
+    const float e2[3] = {v2[0] - v0[0], v2[1] - v0[1], v2[2] - v0[2]};
+    s.ng[0] = e1[1] * e2[2] - e1[2] * e2[1];
+    s.ng[1] = e1[2] * e2[0] - e1[0] * e2[2];
+    s.ng[2] = e1[0] * e2[1] - e1[1] * e2[0];
+    normalize3(s.ng);
+    s.material = triMaterial_[h.prim];
+    s.model = model_[s.material];
+    s.triangle = true;
+    const float *n0 = &nrm_[3 * size_t(ix[0])], *n1 = &nrm_[3 * size_t(ix[1])],
+                *n2 = &nrm_[3 * size_t(ix[2])];
+    float n[3];
+    for (int a = 0; a < 3; ++a) n[a] = s.b[0] * n0[a] + s.b[1] * n1[a] + s.b[2] * n2[a];
+    const float len2 = dot3(n, n);
+    if (len2 > 1e-20f) {
+      const float l = std::sqrt(len2);
+      for (int a = 0; a < 3; ++a) s.ns[a] = n[a] / l;
+    } else {
+      for (int a = 0; a < 3; ++a) s.ns[a] = s.ng[a];
+    }
+  } else {
+    const uint32_t si = h.prim - nTri_;
+    const float* c = &sphere_[4 * size_t(si)];
+    float q[3];
+    for (int a = 0; a < 3; ++a) q[a] = r.o[a] + h.t * r.d[a] - c[a];
+    normalize3(q);
+    for (int a = 0; a < 3; ++a) {
+      s.ng[a] = s.ns[a] = q[a];
+      s.p[a] = c[a] + c[3] * q[a];
+      s.b[a] = 0;
+    }
+    s.material = sphereMaterial_[si];
+    s.model = ShadingModel::Phong;
+    s.triangle = false;
+  }
+}
+
+template <bool kShadows, bool kReflect, bool kRefract>
+void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
+                                const std::vector<Hit1>& hits, float (*accum)[3],
+                                uint32_t* rayCount, float* depth, bool primary, Counters& c,
+                                TraversalCounters& tc) {
+  constexpr bool kSecondary = kReflect || kRefract;
+  const size_t n = rays.size();
+  sc.surf.resize(n);
+  sc.lightMask.assign(n, ~0u);
+  sc.sampleOf.resize(n);
+  // surfaces of the hits; misses see the background
+  size_t entries = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const PathRay& pr = rays[i];
+    if (hits[i].prim == kNoHit) {
+      for (int a = 0; a < 3; ++a) accum[pr.lane][a] += pr.weight * background_[a];
+      continue;
+    }
+    Surface& s = sc.surf[i];
+    surfaceAt(pr.ray, hits[i], s);
+    sc.sampleOf[i] = uint32_t(entries);
+    entries += (s.model == ShadingModel::Gouraud && s.triangle) ? 3 : 1;
+    if (primary) {
+      const double dv = (double(s.p[0]) - eye_[0]) * cam_.forward.x +
+                        (double(s.p[1]) - eye_[1]) * cam_.forward.y +
+                        (double(s.p[2]) - eye_[2]) * cam_.forward.z;
+      depth[pr.lane] = std::min(depth[pr.lane], float(dv));
+    }
+  }
+
+  // shadow rays, one packet per light and 16 Phong-shaded hits (any hit, early exit)
+  if constexpr (kShadows) {
+    RayPacket pk{};
+    uint32_t idx[kPacketSize];
+    for (size_t l = 0; l < lights_.size() && l < size_t(kMaxLights); ++l) {
+      const LightF& L = lights_[l];
+      if (!L.shadows) continue;
+      int k = 0;
+      uint32_t active = 0;
+      auto flush = [&] {
+        if (!active) return;
+        c.raysShadow += std::popcount(active);
+        const uint32_t occ = occludedPacket(bvh_, pk, active, tc);
+        for (int j = 0; j < k; ++j) {
+          if ((active >> j) & 1) rayCount[rays[idx[j]].lane]++;
+          if ((occ >> j) & 1) sc.lightMask[idx[j]] &= ~(1u << l);
+        }
+        k = 0;
+        active = 0;
+      };
+      for (size_t i = 0; i < n; ++i) {
+        if (hits[i].prim == kNoHit || sc.surf[i].model != ShadingModel::Phong) continue;
+        const Surface& s = sc.surf[i];
+        float from[3] = {s.p[0], s.p[1], s.p[2]};
+        if (s.triangle && opt_.terminatorFix) {
+          const uint32_t* ix = &tris_[3 * size_t(s.prim)];
+          const float* v[3] = {vertex(ix[0]), vertex(ix[1]), vertex(ix[2])};
+          const float* nv[3] = {vertexNormal(s.prim, 0, s.ng), vertexNormal(s.prim, 1, s.ng),
+                                vertexNormal(s.prim, 2, s.ng)};
+          shadingPosition(s.p, v, nv, s.b, from);
+        }
+        float dir[3];
+        if (L.point) {
+          for (int a = 0; a < 3; ++a) dir[a] = L.pos[a] - from[a];
+          if (dot3(dir, dir) == 0.0f) continue;  // light on the surface: nothing in between
+          normalize3(dir);
+        } else {
+          for (int a = 0; a < 3; ++a) dir[a] = L.toLight[a];
+        }
+        const float side = dot3(dir, s.ng) >= 0 ? 1.0f : -1.0f;
+        const float nn[3] = {side * s.ng[0], side * s.ng[1], side * s.ng[2]};
+        float o[3];
+        offsetRayOrigin(from, nn, scale_, o);
+        float tmax = kRayInf;
+        if (L.point) {
+          const float dl[3] = {L.pos[0] - o[0], L.pos[1] - o[1], L.pos[2] - o[2]};
+          tmax = std::sqrt(dot3(dl, dl));
+        }
+        for (int a = 0; a < 3; ++a) {
+          pk.o[a][k] = o[a];
+          pk.d[a][k] = dir[a];
+        }
+        pk.tmax[k] = tmax;
+        idx[k] = uint32_t(i);
+        active |= 1u << k;
+        if (++k == kPacketSize) flush();
+      }
+      flush();
+    }
+  }
+
+  // local lighting: one batch entry per Phong/flat hit, three per Gouraud hit
+  SampleBuffer& sb = sc.samples;
+  sb.reserve(entries);
+  sb.count = entries;
+  for (size_t i = 0; i < n; ++i) {
+    if (hits[i].prim == kNoHit) continue;
+    const Surface& s = sc.surf[i];
+    const Ray1& r = rays[i].ray;
+    size_t j = sc.sampleOf[i];
+    auto put = [&](const float* p, const float* nn, const float* e, uint32_t mask) {
+      sb.px[j] = p[0]; sb.py[j] = p[1]; sb.pz[j] = p[2];
+      sb.nx[j] = nn[0]; sb.ny[j] = nn[1]; sb.nz[j] = nn[2];
+      sb.ex[j] = e[0]; sb.ey[j] = e[1]; sb.ez[j] = e[2];
+      sb.material[j] = s.material;
+      sb.lightMask[j] = mask;
+      ++j;
+    };
+    if (s.model == ShadingModel::Phong || !s.triangle) {
+      const float e[3] = {-r.d[0], -r.d[1], -r.d[2]};
+      put(s.p, s.ns, e, sc.lightMask[i]);
+    } else if (s.model == ShadingModel::Flat) {
+      const uint32_t* ix = &tris_[3 * size_t(s.prim)];
+      const float *v0 = vertex(ix[0]), *v1 = vertex(ix[1]), *v2 = vertex(ix[2]);
+      float cen[3], e[3];
+      for (int a = 0; a < 3; ++a) {
+        cen[a] = (v0[a] + v1[a] + v2[a]) / 3.0f;
+        e[a] = r.o[a] - cen[a];
+      }
+      put(cen, s.ng, e, ~0u);
+    } else {
+      const uint32_t* ix = &tris_[3 * size_t(s.prim)];
+      for (int k = 0; k < 3; ++k) {
+        const float* v = vertex(ix[k]);
+        const float e[3] = {r.o[0] - v[0], r.o[1] - v[1], r.o[2] - v[2]};
+        put(v, vertexNormal(s.prim, k, s.ng), e, ~0u);
+      }
+    }
+  }
+  if (entries > 0) shadeBatch(setup_, sb.batch(), effects_.mask);
+  c.samplesShaded += n - size_t(std::count_if(hits.begin(), hits.begin() + n,
+                                              [](const Hit1& h) { return h.prim == kNoHit; }));
+  for (size_t i = 0; i < n; ++i) {
+    if (hits[i].prim == kNoHit) continue;
+    const Surface& s = sc.surf[i];
+    const size_t j = sc.sampleOf[i];
+    float col[3];
+    if (s.model == ShadingModel::Gouraud && s.triangle) {
+      col[0] = s.b[0] * sb.outR[j] + s.b[1] * sb.outR[j + 1] + s.b[2] * sb.outR[j + 2];
+      col[1] = s.b[0] * sb.outG[j] + s.b[1] * sb.outG[j + 1] + s.b[2] * sb.outG[j + 2];
+      col[2] = s.b[0] * sb.outB[j] + s.b[1] * sb.outB[j + 1] + s.b[2] * sb.outB[j + 2];
+    } else {
+      col[0] = sb.outR[j];
+      col[1] = sb.outG[j];
+      col[2] = sb.outB[j];
+    }
+    const uint8_t lane = rays[i].lane;
+    for (int a = 0; a < 3; ++a) accum[lane][a] += rays[i].weight * col[a];
+  }
+
+  // secondary rays of the next level
+  if constexpr (kSecondary) {
+    for (size_t i = 0; i < n; ++i) {
+      const PathRay& pr = rays[i];
+      if (hits[i].prim == kNoHit || pr.depth >= opt_.maxDepth) continue;
+      const Surface& s = sc.surf[i];
+      const float kr = kReflect ? kr_[s.material] : 0.0f;
+      const float kt = kRefract ? kt_[s.material] : 0.0f;
+      if (kr <= 0 && kt <= 0) continue;
+      const float* d = pr.ray.d;
+      // incident side: the geometric normal decides entering or leaving
+      const bool entering = dot3(d, s.ng) < 0;
+      float nf[3], nn[3];
+      for (int a = 0; a < 3; ++a) {
+        nf[a] = entering ? s.ng[a] : -s.ng[a];
+        nn[a] = (s.model == ShadingModel::Flat && s.triangle) ? s.ng[a] : s.ns[a];
+      }
+      if (dot3(nn, nf) < 0)
+        for (float& x : nn) x = -x;
+      double F = 0, cosT = 0;
+      double cosI = 0, eta = 1;
+      if (kt > 0) {
+        cosI = std::clamp(-double(dot3(d, nn)), 0.0, 1.0);
+        eta = entering ? 1.0 / double(ior_[s.material]) : double(ior_[s.material]);
+        F = fresnelDielectric(cosI, eta, cosT);
+      }
+      const bool tir = kt > 0 && F >= 1.0 && eta * eta * (1.0 - cosI * cosI) >= 1.0;
+      const double wr = double(kr) + double(kt) * F;
+      const double wt = double(kt) * (1.0 - F);
+      auto spawn = [&](const float* dir, double w, bool reflect) {
+        PathRay nr;
+        const float side = dot3(dir, s.ng) >= 0 ? 1.0f : -1.0f;
+        const float on[3] = {side * s.ng[0], side * s.ng[1], side * s.ng[2]};
+        offsetRayOrigin(s.p, on, scale_, nr.ray.o);
+        for (int a = 0; a < 3; ++a) nr.ray.d[a] = dir[a];
+        nr.ray.tmax = kRayInf;
+        nr.weight = float(double(pr.weight) * w);
+        nr.lane = pr.lane;
+        nr.depth = uint8_t(pr.depth + 1);
+        sc.next.push_back(nr);
+        if (reflect) c.raysReflect++;
+        else c.raysRefract++;
+      };
+      if (wr > 0 && double(pr.weight) * wr >= opt_.minWeight) {
+        const float k2 = 2.0f * dot3(d, nn);
+        float dir[3] = {d[0] - k2 * nn[0], d[1] - k2 * nn[1], d[2] - k2 * nn[2]};
+        normalize3(dir);
+        spawn(dir, wr, true);
+      }
+      if (kt > 0 && !tir && wt > 0 && double(pr.weight) * wt >= opt_.minWeight) {
+        double dir[3];
+        for (int a = 0; a < 3; ++a) dir[a] = eta * d[a] + (eta * cosI - cosT) * nn[a];
+        const double l = std::sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
+        const float df[3] = {float(dir[0] / l), float(dir[1] / l), float(dir[2] / l)};
+        spawn(df, wt, false);
+      }
+    }
+  }
+}
+
+template <bool kShadows, bool kReflect, bool kRefract>
+void RayBackend::renderTileT(const Tile& tile, Framebuffer& fb, Counters& counters) {
+  static thread_local Scratch sc;
+  Counters c;
+  TraversalCounters tc;
+  const int spp = opt_.spp;
+  const float invSpp = 1.0f / float(spp);
+  for (int by = tile.y0; by < tile.y1; by += kBlock)
+    for (int bx = tile.x0; bx < tile.x1; bx += kBlock) {
+      uint32_t active = 0;
+      for (int i = 0; i < kPacketSize; ++i) {
+        const int x = bx + i % kBlock, y = by + i / kBlock;
+        if (x < tile.x1 && y < tile.y1) active |= 1u << i;
+      }
+      float accum[kPacketSize][3] = {};
+      float depth[kPacketSize];
+      uint32_t rayCount[kPacketSize] = {};
+      std::fill(depth, depth + kPacketSize, kRayInf);
+      for (int s = 0; s < spp; ++s) {
+        // primary packet
+        RayPacket pk;
+        for (int i = 0; i < kPacketSize; ++i) {
+          const int x = bx + i % kBlock, y = by + i / kBlock;
+          double sx = 0.5, sy = 0.5;
+          if (spp > 1 && ((active >> i) & 1)) {
+            const uint64_t pixelKey = mix64((uint64_t(uint32_t(y)) << 32) | uint32_t(x));
+            const uint64_t h = mix64(pixelKey ^ mix64(uint64_t(s)));
+            sx = ((s % nx_) + unitFromBits(h)) / nx_;
+            sy = ((s / nx_) + unitFromBits(mix64(h))) / ny_;
+          }
+          const Vec3 d = glm::normalize(cam_.rayDirection(x + sx, y + sy));
+          for (int a = 0; a < 3; ++a) {
+            pk.o[a][i] = eye_[a];
+            pk.d[a][i] = float(d[a]);
+          }
+          pk.tmax[i] = kRayInf;
+        }
+        HitPacket hp;
+        intersectPacket(bvh_, pk, active, hp, tc);
+        c.raysPrimary += std::popcount(active);
+        sc.rays.clear();
+        sc.hits.clear();
+        for (int i = 0; i < kPacketSize; ++i) {
+          if (!((active >> i) & 1)) continue;
+          PathRay pr;
+          for (int a = 0; a < 3; ++a) {
+            pr.ray.o[a] = pk.o[a][i];
+            pr.ray.d[a] = pk.d[a][i];
+          }
+          pr.ray.tmax = kRayInf;
+          pr.weight = 1.0f;
+          pr.lane = uint8_t(i);
+          pr.depth = 0;
+          sc.rays.push_back(pr);
+          Hit1 h;
+          h.t = hp.t[i];
+          h.prim = hp.prim[i];
+          sc.hits.push_back(h);
+          rayCount[i]++;
+        }
+        // wavefront: shade this level, trace the next
+        bool primary = true;
+        while (!sc.rays.empty()) {
+          sc.next.clear();
+          shadeWavefront<kShadows, kReflect, kRefract>(sc, sc.rays, sc.hits, accum, rayCount, depth,
+                                                       primary, c, tc);
+          primary = false;
+          if (sc.next.empty()) break;
+          std::swap(sc.rays, sc.next);
+          sc.hits.resize(sc.rays.size());
+          for (size_t i = 0; i < sc.rays.size(); ++i) {
+            intersectRays(bvh_, &sc.rays[i].ray, &sc.hits[i], 1, tc);
+            rayCount[sc.rays[i].lane]++;
+          }
+        }
+      }
+      for (int i = 0; i < kPacketSize; ++i) {
+        if (!((active >> i) & 1)) continue;
+        const int x = bx + i % kBlock, y = by + i / kBlock;
+        fb.set(x, y, Vec3f(accum[i][0] * invSpp, accum[i][1] * invSpp, accum[i][2] * invSpp));
+        fb.depth[size_t(y) * fb.width + x] = depth[i];
+        fb.cost[size_t(y) * fb.width + x] = rayCount[i];
+      }
+    }
+  c.nodesVisited = tc.nodes;
+  c.triangleTests = tc.triangles;
+  c.sphereTests = tc.spheres;
+  counters += c;
+}
+
+}  // namespace
+
+std::unique_ptr<Backend> createRayBackend() { return std::make_unique<RayBackend>(); }
+
 }  // namespace tegel
