@@ -10,7 +10,9 @@
 
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdlib>
+#include <map>
 #include <fstream>
 #include <sstream>
 
@@ -122,6 +124,15 @@ TEST(SceneLoaderErrors, TopLevel) {
   j = baseScene();
   j["ambient"] = -0.5;
   expectError(j, "ambient");
+  j = baseScene();
+  j["materials"] = Json::array();
+  expectError(j, "materials", "must be an object");
+  j = baseScene();
+  j["lights"] = Json::object();
+  expectError(j, "lights", "must be an array");
+  j = baseScene();
+  j["lights"][0] = "sun";
+  expectError(j, "lights[0]", "must be an object");
 }
 
 TEST(SceneLoaderErrors, Camera) {
@@ -618,6 +629,22 @@ TEST(SceneLoaderMesh, Gltf) {
   for (const Vec3& p : s.meshes[0].positions) EXPECT_EQ(p.z, 2.0);  // node translation applied
 }
 
+TEST(SceneLoaderMesh, NonFiniteAndDegenerateFileTrianglesDroppedWithOneWarning) {
+  TempDir dir;
+  dir.write("bad.obj",
+            "v 0 0 0\nv 1 0 0\nv 0 1 0\nv nan 0 0\nv 1e999 0 0\nv 2 0 0\n"
+            "f 1 2 3\nf 1 4 3\nf 1 5 3\nf 1 2 6\n");
+  const Scene s = loadScene(dir.write("scene.json", withObject({{"type", "mesh"}, {"file", "bad.obj"}}).dump()));
+  ASSERT_EQ(s.meshes.size(), 1u);
+  EXPECT_EQ(s.meshes[0].indices.size(), 1u);
+  EXPECT_EQ(s.degenerateDropped, 1u);
+  EXPECT_EQ(s.invalidDropped, 2u);
+  ASSERT_EQ(s.warnings.size(), 1u);
+  EXPECT_NE(s.warnings[0].find("objects[0]: dropped 1 degenerate (zero-area) and 2 invalid"), std::string::npos)
+      << s.warnings[0];
+  for (const Vec3& n : s.meshes[0].normals) EXPECT_TRUE(std::isfinite(n.x) && std::isfinite(n.y) && std::isfinite(n.z));
+}
+
 TEST(SceneLoaderMesh, MissingAndUnreadableFiles) {
   TempDir dir;
   std::string msg;
@@ -647,33 +674,67 @@ TEST(SceneLoaderMesh, MissingAndUnreadableFiles) {
 // ---------------------------------------------------------------------------------------
 // Bundled scenes
 
-TEST(BundledScenes, AllLoadWithoutWarnings) {
+TEST(BundledScenes, AllLoadWithoutWarningsAndHaveWhatTheyPromise) {
   const fs::path dir = fs::path(TEGEL_SOURCE_DIR) / "scenes";
-  int n = 0;
+  std::map<std::string, Scene> scenes;
   for (const auto& e : fs::directory_iterator(dir)) {
     if (e.path().extension() != ".json") continue;
     SCOPED_TRACE(e.path().string());
-    const Scene s = loadScene(e.path());
+    Scene s = loadScene(e.path());
     EXPECT_TRUE(s.warnings.empty()) << s.warnings.front();
     EXPECT_GT(s.triangleCount() + s.spheres.size(), 0u);
     EXPECT_FALSE(s.lights.empty());
-    ++n;
+    scenes.emplace(e.path().filename().string(), std::move(s));
   }
-  EXPECT_GE(n, 1);
-}
-
-TEST(BundledScenes, NamedScenesHaveWhatTheyPromise) {
-  const fs::path dir = fs::path(TEGEL_SOURCE_DIR) / "scenes";
-  const Scene quick = loadScene(dir / "quick.json");
+  for (const char* name : {"quick.json", "cornell.json", "whitted.json", "shading.json", "bunny.json",
+                           "terrain.json", "orbit.json"})
+    ASSERT_TRUE(scenes.count(name)) << "missing scene " << name;
+  auto anyMaterial = [](const Scene& s, auto pred) {
+    return std::any_of(s.materials.begin(), s.materials.end(), pred);
+  };
+  for (const char* name : {"cornell.json", "whitted.json", "shading.json", "bunny.json", "terrain.json"}) {
+    EXPECT_EQ(scenes[name].image.width, 640) << name;
+    EXPECT_EQ(scenes[name].image.height, 360) << name;
+  }
+  const Scene& quick = scenes["quick.json"];
   EXPECT_EQ(quick.image.width, 64);
   EXPECT_EQ(quick.image.height, 36);
-  for (const char* name : {"cornell.json", "whitted.json", "shading.json", "bunny.json", "terrain.json",
-                           "orbit.json"}) {
-    if (!fs::exists(dir / name)) {
-      ADD_FAILURE() << "missing scene " << name;
-      continue;
-    }
+
+  const Scene& cornell = scenes["cornell.json"];
+  EXPECT_TRUE(anyMaterial(cornell, [](const Material& m) { return m.reflect > 0; }));
+  EXPECT_EQ(cornell.lights[0].type, Light::Type::Point);
+  EXPECT_TRUE(cornell.lights[0].shadows);
+  EXPECT_EQ(cornell.spheres.size(), 2u);
+
+  const Scene& whitted = scenes["whitted.json"];
+  EXPECT_TRUE(anyMaterial(whitted, [](const Material& m) { return m.checker.has_value(); }));
+  EXPECT_TRUE(anyMaterial(whitted, [](const Material& m) { return m.reflect > 0; }));
+  EXPECT_TRUE(anyMaterial(whitted, [](const Material& m) { return m.transmit > 0 && m.ior == 1.5; }));
+  EXPECT_TRUE(whitted.lights[0].shadows);
+
+  const Scene& shading = scenes["shading.json"];
+  ASSERT_EQ(shading.meshes.size(), 3u);
+  std::vector<ShadingModel> models;
+  for (const Mesh& m : shading.meshes) {
+    EXPECT_EQ(m.indices, shading.meshes[0].indices);  // the same mesh three times
+    ASSERT_TRUE(shading.materials[m.material].shading);
+    models.push_back(*shading.materials[m.material].shading);
   }
+  EXPECT_EQ(models, (std::vector<ShadingModel>{ShadingModel::Flat, ShadingModel::Gouraud, ShadingModel::Phong}));
+  for (const Light& l : shading.lights) EXPECT_FALSE(l.shadows);
+  EXPECT_FALSE(anyMaterial(shading, [](const Material& m) { return m.reflect > 0 || m.transmit > 0; }));
+
+  EXPECT_EQ(scenes["bunny.json"].triangleCount(), 69451u + 2);
+  const Scene& terrain = scenes["terrain.json"];
+  EXPECT_GE(terrain.triangleCount(), 1000000u);
+  EXPECT_EQ(terrain.lights[0].type, Light::Type::Directional);
+
+  const Scene& orbit = scenes["orbit.json"];
+  EXPECT_GE(orbit.animation.frames, 8);
+  EXPECT_LE(orbit.animation.frames, 24);
+  EXPECT_EQ(orbit.image.width, 320);
+  EXPECT_EQ(orbit.image.height, 180);
+  EXPECT_NE(orbit.cameraAtFrame(0).eye, orbit.cameraAtFrame(orbit.animation.frames / 2).eye);
 }
 
 // ---------------------------------------------------------------------------------------
