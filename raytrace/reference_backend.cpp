@@ -23,6 +23,9 @@
 //    transparent ones). Secondary rays start at the hit point moved along the geometric
 //    normal to the side the new ray leaves by, by 1e-9 * max(|p|, primitive size): far above
 //    the ~1e-16 relative error of the double hit point, far below any feature size.
+//    Shadow rays of Phong-shaded triangles start from Hanika's shading position (the point
+//    lifted onto the surface the vertex normals imply), so coarse smooth meshes do not show
+//    a jagged shadow terminator; options.terminatorFix (--no-terminator-fix) turns it off.
 //  - Whitted: c = c_local + (kr + kt F) c_reflected + kt (1 - F) c_refracted, F the exact
 //    unpolarised dielectric Fresnel reflectance (F = 1 under total internal reflection; not
 //    used when kt = 0). The geometric normal decides entering (eta = 1/ior) or leaving
@@ -199,21 +202,42 @@ class ReferenceBackend final : public Backend {
     return s.p + (glm::dot(dir, s.ng) >= 0 ? eps : -eps) * s.ng;
   }
 
+  // Shadow-ray origin of a Phong-shaded triangle point: Hanika, "Hacking the Shadow
+  // Terminator", Ray Tracing Gems II ch. 4 (2021). The hit point is lifted onto the curved
+  // surface the vertex normals imply (the barycentric mix of its projections onto the
+  // vertices' tangent planes, where it lies below them); a no-op where the vertex normals
+  // equal the face normal, so flat regions keep their exact contact shadows.
+  Vec3 shadingPosition(const Surface& s) const {
+    const ref::RefTriangle& t = *s.tri;
+    const Vec3 v[3] = {t.v0, t.v1, t.v2};
+    const double b[3] = {s.b0, s.b1, s.b2};
+    Vec3 p = s.p;
+    for (int k = 0; k < 3; ++k) {
+      const Vec3 n = vertexNormal(t, k, s.ng);
+      const double below = std::min(0.0, glm::dot(s.p - v[k], n));
+      p -= b[k] * below * n;
+    }
+    return p;
+  }
+
   // Bit l set when light l reaches p (or is not tested for shadows).
   uint32_t lightMask(const Surface& s, Counters& c, uint32_t& rays) const {
     uint32_t mask = ~0u;
     if (!effects_.has(kShadows)) return mask;
+    const bool lift = s.tri && opt_.terminatorFix;
+    Surface from = s;
+    if (lift) from.p = shadingPosition(s);
     for (size_t l = 0; l < setup_.lights.size() && l < size_t(kMaxLights); ++l) {
       if (l >= effects_.lightShadows.size() || !effects_.lightShadows[l]) continue;
       const ShadingLight& L = setup_.lights[l];
       Vec3 dir = L.toLight;
       if (L.point) {
-        const Vec3 toL = L.position - s.p;
+        const Vec3 toL = L.position - from.p;
         const double len = glm::length(toL);
         if (len == 0) continue;  // the light sits on the surface: nothing in between
         dir = toL / len;
       }
-      const Vec3 o = offsetOrigin(s, dir);
+      const Vec3 o = offsetOrigin(from, dir);
       const double tMax = L.point ? glm::length(L.position - o) : kInf;
       ++c.raysShadow;
       ++rays;
