@@ -1,15 +1,270 @@
-// Placeholder: `tegel bench` lands with its issue (this file is owned by it).
+// `tegel bench SCENE.json... [--backend raster|ray|reference|all|a,b] [--reps N] [--warmup N]
+// [--json] [--scaling]` + the shared render flags. For every scene and backend: `warmup`
+// untimed runs, then `reps` timed runs, each a full prepare (new Renderer: effect analysis,
+// BVH build / static geometry) plus one frame. Reports per phase (prepare, render, total)
+// the median, minimum and maximum seconds, and throughput from the median render time:
+// Mrays/s (all rays traced: primary, shadow, reflect, refract), Mtriangles/s (scene
+// triangles / render time) and Mpixels/s (width x height / render time).
+// `--scaling` repeats the measurement for 1, 2, ... threads up to hardwareThreads() (more
+// than 16 cores: powers of two and the core count) and adds speed-up (render median at 1
+// thread / at n) and parallel efficiency (speed-up / n). `--json`: one JSON object on
+// stdout instead of the table. The scene's camera (frame 0 of an animation) is rendered.
+#include "backends.h"
 #include "commands.h"
+#include "options.h"
 
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
 #include <iostream>
+#include <sstream>
 
 namespace tegel {
-void registerBenchCommand(CLI::App& app, int& exitCode) {
-  auto* cmd = app.add_subcommand("bench", "(not available yet)");
-  cmd->allow_extras();
-  cmd->callback([&exitCode] {
-    std::cerr << "tegel bench: not available yet\n";
-    exitCode = 1;
-  });
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using nlohmann::json;
+
+struct BenchArgs {
+  std::vector<std::string> scenes;
+  int reps = 5;
+  int warmup = 1;
+  bool json = false;
+  bool scaling = false;
+  CliRenderFlags flags;
+};
+
+struct Summary {
+  double median = 0, min = 0, max = 0;
+};
+
+Summary summarize(std::vector<double> v) {
+  Summary s;
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  s.median = n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+  s.min = v.front();
+  s.max = v.back();
+  return s;
 }
+
+json toJson(const Summary& s) { return {{"median", s.median}, {"min", s.min}, {"max", s.max}}; }
+
+struct Measurement {
+  Summary prepare, render, total;
+  RenderStats last;  // stats of the last timed run (counters, tiles)
+};
+
+Measurement measure(const Scene& scene, const RenderOptions& opt, int warmup, int reps) {
+  std::vector<double> prep, rend, tot;
+  Measurement m;
+  const Camera cam = scene.animation.frames > 0 ? scene.cameraAtFrame(0) : scene.camera;
+  Framebuffer fb;
+  for (int i = 0; i < warmup + reps; ++i) {
+    const auto t0 = Clock::now();
+    Renderer renderer(scene, opt, createBackend(opt.backend));
+    const auto t1 = Clock::now();
+    RenderStats stats;
+    renderer.renderFrame(cam, fb, stats);
+    const auto t2 = Clock::now();
+    if (i < warmup) continue;
+    prep.push_back(std::chrono::duration<double>(t1 - t0).count());
+    rend.push_back(stats.seconds.render);
+    tot.push_back(std::chrono::duration<double>(t2 - t0).count());
+    m.last = std::move(stats);
+  }
+  m.prepare = summarize(prep);
+  m.render = summarize(rend);
+  m.total = summarize(tot);
+  return m;
+}
+
+std::vector<int> scalingThreads() {
+  const int hw = hardwareThreads();
+  std::vector<int> t;
+  if (hw <= 16) {
+    for (int i = 1; i <= hw; ++i) t.push_back(i);
+  } else {
+    for (int i = 1; i < hw; i *= 2) t.push_back(i);
+    t.push_back(hw);
+  }
+  return t;
+}
+
+std::vector<std::string> backendList(const std::optional<std::string>& given, bool& all) {
+  all = false;
+  if (!given) return {};
+  if (*given == "all") {
+    all = true;
+    return {"raster", "ray", "reference"};
+  }
+  std::vector<std::string> out;
+  std::stringstream ss(*given);
+  for (std::string b; std::getline(ss, b, ',');)
+    if (!b.empty()) out.push_back(b);
+  if (out.empty()) throw InputError("--backend: empty list");
+  return out;
+}
+
+std::string fmt(const char* f, double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, f, v);
+  return buf;
+}
+
+int runBench(const BenchArgs& a) {
+  if (a.reps < 1 || a.reps > 100000) throw InputError("--reps: must be in 1..100000, got " + std::to_string(a.reps));
+  if (a.warmup < 0 || a.warmup > 100000)
+    throw InputError("--warmup: must be in 0..100000, got " + std::to_string(a.warmup));
+  bool all = false;
+  const std::vector<std::string> backends = backendList(a.flags.backend, all);
+  for (const std::string& b : backends) parseBackend(b, "--backend");  // validate names first
+
+  // load and resolve everything first: bad input fails before any timing
+  struct Config {
+    std::string file;
+    const Scene* scene;
+    RenderOptions opt;
+  };
+  std::vector<Scene> scenes;
+  scenes.reserve(a.scenes.size());
+  std::vector<Config> configs;
+  for (const std::string& f : a.scenes) scenes.push_back(loadScene(f));
+  for (size_t i = 0; i < scenes.size(); ++i) {
+    if (backends.empty()) {
+      configs.push_back({a.scenes[i], &scenes[i], a.flags.resolve(scenes[i])});
+      continue;
+    }
+    for (const std::string& b : backends) {
+      CliRenderFlags fl = a.flags;
+      fl.backend = b;
+      configs.push_back({a.scenes[i], &scenes[i], fl.resolve(scenes[i])});
+    }
+  }
+
+  json out;
+  out["command"] = "tegel bench";
+  out["reps"] = a.reps;
+  out["warmup"] = a.warmup;
+  out["hardware_threads"] = hardwareThreads();
+  out["results"] = json::array();
+  out["skipped"] = json::array();
+  for (const Config& c : configs) {
+    try {
+      (void)createBackend(c.opt.backend);
+    } catch (const InputError& e) {
+      if (!all) throw;
+      std::cerr << "tegel bench: skipping backend " << toString(c.opt.backend) << ": " << e.what() << "\n";
+      out["skipped"].push_back({{"scene", c.file}, {"backend", toString(c.opt.backend)}, {"reason", e.what()}});
+      continue;
+    }
+    if (!a.json) std::cerr << "tegel bench: " << c.file << " " << toString(c.opt.backend) << " ...\n";
+    const Measurement m = measure(*c.scene, c.opt, a.warmup, a.reps);
+    const RenderStats& s = m.last;
+    const double rt = m.render.median;
+    const double pixels = double(c.opt.width) * c.opt.height;
+    json r;
+    r["scene"] = c.file;
+    r["backend"] = s.backend;
+    r["shading"] = s.shading;
+    r["threads"] = s.threads;
+    r["tile"] = s.tile;
+    r["width"] = s.width;
+    r["height"] = s.height;
+    r["spp"] = s.spp;
+    r["max_depth"] = s.maxDepth;
+    r["triangles"] = s.triangles;
+    r["spheres"] = s.spheres;
+    r["rays"] = s.counters.rays();
+    r["samples_shaded"] = s.counters.samplesShaded;
+    r["seconds"] = {{"prepare", toJson(m.prepare)}, {"render", toJson(m.render)}, {"total", toJson(m.total)}};
+    r["throughput"] = {{"mrays_per_s", rt > 0 ? s.counters.rays() / rt * 1e-6 : 0.0},
+                       {"mtriangles_per_s", rt > 0 ? double(s.triangles) / rt * 1e-6 : 0.0},
+                       {"mpixels_per_s", rt > 0 ? pixels / rt * 1e-6 : 0.0}};
+    const json tiles = s.toJson()["tiles"];
+    r["tiles"] = tiles;
+    if (a.scaling) {
+      json sc = json::array();
+      double base = 0, baseTotal = 0;
+      for (int n : scalingThreads()) {
+        RenderOptions o = c.opt;
+        o.threads = n;
+        if (!a.json) std::cerr << "tegel bench:   scaling, " << n << " thread(s)\n";
+        const Measurement mn = measure(*c.scene, o, a.warmup, a.reps);
+        if (n == 1) {
+          base = mn.render.median;
+          baseTotal = mn.total.median;
+        }
+        const double speedup = mn.render.median > 0 ? base / mn.render.median : 0.0;
+        sc.push_back({{"threads", n},
+                      {"render_median", mn.render.median},
+                      {"prepare_median", mn.prepare.median},
+                      {"total_median", mn.total.median},
+                      {"speedup", speedup},
+                      {"total_speedup", mn.total.median > 0 ? baseTotal / mn.total.median : 0.0},
+                      {"efficiency", speedup / n},
+                      {"load_imbalance", mn.last.toJson()["tiles"]["load_imbalance"]}});
+      }
+      r["scaling"] = sc;
+    }
+    out["results"].push_back(r);
+  }
+
+  if (a.json) {
+    std::cout << out.dump(2) << "\n";
+    return 0;
+  }
+  for (const json& r : out["results"]) {
+    std::cout << r["scene"].get<std::string>() << "  backend " << r["backend"].get<std::string>() << ", "
+              << r["shading"].get<std::string>() << ", " << r["width"] << "x" << r["height"] << ", "
+              << r["threads"] << " threads, " << r["triangles"] << " triangles, " << a.reps << " reps after "
+              << a.warmup << " warm-up\n";
+    std::cout << "  phase      median [s]   min [s]     max [s]\n";
+    for (const char* ph : {"prepare", "render", "total"}) {
+      const json& p = r["seconds"][ph];
+      char line[128];
+      std::snprintf(line, sizeof line, "  %-9s  %10.6f  %10.6f  %10.6f\n", ph, p["median"].get<double>(),
+                    p["min"].get<double>(), p["max"].get<double>());
+      std::cout << line;
+    }
+    const json& t = r["throughput"];
+    std::cout << "  throughput " << fmt("%.2f", t["mrays_per_s"].get<double>()) << " Mrays/s, "
+              << fmt("%.2f", t["mtriangles_per_s"].get<double>()) << " Mtriangles/s, "
+              << fmt("%.2f", t["mpixels_per_s"].get<double>()) << " Mpixels/s  (" << r["rays"] << " rays)\n";
+    if (r.contains("scaling")) {
+      std::cout << "  threads  render [s]  speed-up  efficiency\n";
+      for (const json& s : r["scaling"]) {
+        char line[128];
+        std::snprintf(line, sizeof line, "  %7d  %10.6f  %8.2f  %9.0f%%\n", s["threads"].get<int>(),
+                      s["render_median"].get<double>(), s["speedup"].get<double>(),
+                      100.0 * s["efficiency"].get<double>());
+        std::cout << line;
+      }
+    }
+  }
+  for (const json& s : out["skipped"])
+    std::cout << "skipped: " << s["scene"].get<std::string>() << " " << s["backend"].get<std::string>() << ": "
+              << s["reason"].get<std::string>() << "\n";
+  return 0;
+}
+
+}  // namespace
+
+void registerBenchCommand(CLI::App& app, int& exitCode) {
+  auto args = std::make_shared<BenchArgs>();
+  auto* cmd = app.add_subcommand("bench", "time prepare and render of scenes (median/min/max, throughput, scaling)");
+  cmd->add_option("scene", args->scenes, "scene file(s)")->required();
+  cmd->add_option("--reps", args->reps, "timed repetitions (default 5)");
+  cmd->add_option("--warmup", args->warmup, "untimed warm-up runs first (default 1)");
+  cmd->add_flag("--json", args->json, "print one JSON object on stdout instead of the table");
+  cmd->add_flag("--scaling", args->scaling,
+                "repeat for 1, 2, ... threads up to all cores: speed-up and parallel efficiency");
+  args->flags.add(*cmd);
+  // --backend takes a comma list or `all` here (unavailable backends are skipped with `all`)
+  if (auto* o = cmd->get_option_no_throw("--backend"))
+    o->description("raster | ray | reference, a comma list, or all (default: the scene's)");
+  cmd->callback([args, &exitCode] { exitCode = runGuarded("bench", [&] { return runBench(*args); }); });
+}
+
 }  // namespace tegel

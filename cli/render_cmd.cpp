@@ -1,53 +1,255 @@
-// `tegel render SCENE.json -o OUT.png [flags]`: loads, prepares, renders, writes the image
-// (temporary file + rename) and the optional stats JSON. Exit 0 ok, 2 bad input, 1 internal.
+// `tegel render SCENE.json... -o OUT.png [flags]`: loads every scene, prepares each backend
+// once (static geometry, BVH), renders the still image or every animation frame (or the
+// `--frames A-B` sub-range), writes images (temporary file + rename) and the optional
+// stats JSON, Chrome trace and cost heatmap. All scenes and output names are checked before
+// the first frame renders. Exit 0 ok, 2 bad input, 1 internal error.
 #include "backends.h"
+#include "batch.h"
 #include "commands.h"
 #include "options.h"
 
 #include "core/files.h"
+#include "core/heatmap.h"
 #include "core/image_io.h"
+#include "core/progress.h"
+#include "core/trace.h"
 
 #include <chrono>
+#include <cstdio>
 #include <iostream>
+#include <map>
+#include <unistd.h>
 
 namespace tegel {
 namespace {
+
+using Clock = std::chrono::steady_clock;
 
 struct RenderArgs {
   std::vector<std::string> scenes;
   std::string output;
   std::string statsPath;
+  std::string tracePath;
+  std::string heatmapPath;
+  std::string heatmapMode = "tile";
+  std::string frames;
   bool quiet = false;
   CliRenderFlags flags;
 };
 
-int runRender(const RenderArgs& a) {
-  using Clock = std::chrono::steady_clock;
-  if (a.scenes.size() != 1) throw InputError("render: exactly one scene file expected");
-  const auto t0 = Clock::now();
-  checkOutputPath(a.output);
-  Scene scene = loadScene(a.scenes[0]);
-  for (const std::string& w : scene.warnings) std::cerr << "tegel render: warning: " << w << "\n";
-  const RenderOptions opt = a.flags.resolve(scene);
-  const double load = std::chrono::duration<double>(Clock::now() - t0).count();
+double secondsBetween(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
 
-  Renderer renderer(scene, opt, createBackend(opt.backend));
+// One scene to render, with everything resolved before the first frame.
+struct Job {
+  std::string file;
+  std::string stem;
+  Scene scene;
+  RenderOptions opt;
+  Clock::time_point loadStart, loadEnd;
+  bool animated = false;
+  int firstFrame = 0, lastFrame = 0;
+  std::string imagePattern, heatmapPattern, statsPath, tracePath;
+};
+
+void checkFolder(const std::string& p, const std::string& flag) {
+  const std::filesystem::path path(p);
+  const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : std::filesystem::path(".");
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) throw InputError(flag + ": " + p + ": folder does not exist");
+}
+
+std::vector<Job> planJobs(const RenderArgs& a, HeatmapMode& heatmapMode) {
+  if (a.scenes.empty()) throw InputError("render: no scene file given");
+  if (!a.heatmapPath.empty() || a.heatmapMode != "tile")
+    heatmapMode = parseHeatmapMode(a.heatmapMode, "--heatmap-mode");
+  std::optional<FrameRange> range;
+  if (!a.frames.empty()) range = parseFrameRange(a.frames, "--frames");
+  const bool several = a.scenes.size() > 1;
+  std::vector<Job> jobs;
+  std::map<std::string, std::string> claimed;  // output path -> who writes it
+  auto claim = [&](const std::string& path, const std::string& who) {
+    const std::string key = std::filesystem::path(path).lexically_normal().string();
+    auto [it, fresh] = claimed.emplace(key, who);
+    if (!fresh)
+      throw InputError("ambiguous outputs: " + path + " would be written by " + it->second + " and by " + who +
+                       " (use {scene} or a %04d frame pattern in the path; see --help)");
+  };
+  for (const std::string& file : a.scenes) {
+    Job j;
+    j.file = file;
+    j.stem = std::filesystem::path(file).stem().string();
+    j.loadStart = Clock::now();
+    j.scene = loadScene(file);
+    j.opt = a.flags.resolve(j.scene);
+    j.loadEnd = Clock::now();
+    j.animated = j.scene.animation.frames > 0;
+    if (range) {
+      if (!j.animated) throw InputError("--frames: " + file + " has no animation block");
+      if (range->last >= j.scene.animation.frames)
+        throw InputError("--frames: " + a.frames + " is outside " + file + "'s frames 0-" +
+                         std::to_string(j.scene.animation.frames - 1));
+      j.firstFrame = range->first;
+      j.lastFrame = range->last;
+    } else {
+      j.firstFrame = 0;
+      j.lastFrame = j.animated ? j.scene.animation.frames - 1 : 0;
+    }
+    j.imagePattern = outputPattern(a.output, j.stem, several, j.animated, true, "-o");
+    if (!a.heatmapPath.empty())
+      j.heatmapPattern = outputPattern(a.heatmapPath, j.stem, several, j.animated, true, "--heatmap");
+    if (!a.statsPath.empty()) j.statsPath = outputPattern(a.statsPath, j.stem, several, j.animated, false, "--stats");
+    if (!a.tracePath.empty()) j.tracePath = outputPattern(a.tracePath, j.stem, several, j.animated, false, "--trace");
+    // validate every output before anything renders
+    for (int f = j.firstFrame; f <= j.lastFrame; ++f) {
+      const std::string who = file + (j.animated ? " frame " + std::to_string(f) : std::string());
+      const std::string img = substituteFrame(j.imagePattern, f);
+      if (f == j.firstFrame) checkOutputPath(img);
+      claim(img, who + " (-o)");
+      if (!j.heatmapPattern.empty()) {
+        const std::string heat = substituteFrame(j.heatmapPattern, f);
+        if (f == j.firstFrame) checkOutputPath(heat);
+        claim(heat, who + " (--heatmap)");
+      }
+    }
+    if (!j.statsPath.empty()) {
+      checkFolder(j.statsPath, "--stats");
+      claim(j.statsPath, file + " (--stats)");
+    }
+    if (!j.tracePath.empty()) {
+      checkFolder(j.tracePath, "--trace");
+      claim(j.tracePath, file + " (--trace)");
+    }
+    for (const std::string& w : j.scene.warnings) std::cerr << "tegel render: warning: " << w << "\n";
+    jobs.push_back(std::move(j));
+  }
+  return jobs;
+}
+
+std::string costUnit(const RenderStats& stats) {
+  if (stats.extra.is_object() && stats.extra.contains("cost_unit") && stats.extra["cost_unit"].is_string())
+    return stats.extra["cost_unit"].get<std::string>();
+  return "cost";
+}
+
+void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, Clock::time_point t0, Progress& progress) {
+  const RenderOptions& opt = j.opt;
+  TraceRecorder trace(t0);
+  trace.complete("load", "phase", trace.micros(j.loadStart), secondsBetween(j.loadStart, j.loadEnd) * 1e6,
+                 {{"scene", j.file}, {"triangles", j.scene.triangleCount()}, {"spheres", j.scene.spheres.size()}});
+
+  auto profiled = std::make_unique<ProfilingBackend>(createBackend(opt.backend));
+  ProfilingBackend* prof = profiled.get();
+  Renderer renderer(j.scene, opt, std::move(profiled));
   for (const auto& d : renderer.baseStats().effects.dropped)
     std::cerr << "tegel render: warning: " << effectName(d.first) << " not simulated: " << d.second << "\n";
+  trace.complete("prepare", "phase", trace.micros(prof->prepareStart()),
+                 secondsBetween(prof->prepareStart(), prof->prepareEnd()) * 1e6,
+                 {{"backend", renderer.baseStats().backend},
+                  {"what", opt.backend == BackendKind::Raster ? "static geometry" : "BVH build"},
+                  {"extra", renderer.baseStats().extra}});
+
+  const int frames = j.lastFrame - j.firstFrame + 1;
+  const TileGrid grid = TileGrid::make(opt.width, opt.height, opt.tile, opt.tileOrder);
+  progress.start(frames, int64_t(grid.tiles.size()), "tegel render:");
+
   Framebuffer fb;
   RenderStats stats;
-  renderer.renderFrame(scene.camera, fb, stats);
-  stats.seconds.load = load;
+  nlohmann::json frameList = nlohmann::json::array();
+  double renderSum = 0, writeSum = 0;
+  Counters total;
+  for (int f = j.firstFrame; f <= j.lastFrame; ++f) {
+    const Camera cam = j.animated ? j.scene.cameraAtFrame(f) : j.scene.camera;
+    const auto fs = Clock::now();
+    renderer.renderFrame(cam, fb, stats, [&progress] { progress.tileDone(); });
+    const auto fe = Clock::now();
+    const auto bad = fb.firstInvalidPixel();
+    if (bad.first >= 0)
+      throw std::runtime_error(j.file + ": frame " + std::to_string(f) + ": invalid colour at pixel (" +
+                               std::to_string(bad.first) + ", " + std::to_string(bad.second) +
+                               "); re-render it alone to debug");
 
-  const auto tw = Clock::now();
-  writeImage(a.output, fb);
-  stats.seconds.write = std::chrono::duration<double>(Clock::now() - tw).count();
-  stats.seconds.total = std::chrono::duration<double>(Clock::now() - t0).count();
-  if (!a.statsPath.empty()) writeTextAtomic(a.statsPath, stats.toJson().dump(2) + "\n");
-  if (!a.quiet)
-    std::cerr << "tegel render: " << a.output << " (" << opt.width << "x" << opt.height << ", "
-              << stats.backend << ", " << stats.threads << " threads) in " << stats.seconds.total
-              << " s\n";
+    // heatmap first: a cost map the backend cannot give is an input error, before writing
+    std::optional<HeatmapImage> heat;
+    if (!j.heatmapPattern.empty()) {
+      heat = heatmapMode == HeatmapMode::Tile ? makeTileHeatmap(fb.width, fb.height, stats.tiles, &fb)
+                                              : makeCostHeatmap(fb, costUnit(stats), "--heatmap-mode cost");
+    }
+    const std::string img = substituteFrame(j.imagePattern, f);
+    const auto ws = Clock::now();
+    writeImage(img, fb);
+    if (heat) writeHeatmap(substituteFrame(j.heatmapPattern, f), *heat);
+    const auto we = Clock::now();
+
+    // trace: render phase (with the frame setup nested in it), tiles, write
+    const nlohmann::json counters = countersToJson(stats.counters);
+    trace.complete("render", "phase", trace.micros(fs), secondsBetween(fs, fe) * 1e6,
+                   {{"frame", f}, {"tiles", stats.tiles.size()}, {"counters", counters}});
+    trace.complete("setup", "phase", trace.micros(prof->setupStart()),
+                   secondsBetween(prof->setupStart(), prof->setupEnd()) * 1e6,
+                   {{"frame", f}, {"what", "beginFrame: vertex stage, binning (camera-dependent work)"}});
+    trace.tiles(stats.tiles, trace.micros(prof->schedulerStart(stats.tiles)), f, prof->tileCounters());
+    trace.complete("write", "phase", trace.micros(ws), secondsBetween(ws, we) * 1e6,
+                   {{"frame", f}, {"file", img}});
+    trace.counter("rays", trace.micros(fe), {{"rays", stats.counters.rays()}});
+    trace.counter("samples_shaded", trace.micros(fe), {{"samples", stats.counters.samplesShaded}});
+
+    renderSum += stats.seconds.render;
+    writeSum += secondsBetween(ws, we);
+    total += stats.counters;
+    frameList.push_back({{"frame", f},
+                         {"output", img},
+                         {"seconds", {{"render", stats.seconds.render}, {"write", secondsBetween(ws, we)}}},
+                         {"rays", stats.counters.rays()},
+                         {"samples_shaded", stats.counters.samplesShaded}});
+    progress.frameDone(f, img, secondsBetween(fs, we));
+  }
+  progress.finish();
+
+  stats.seconds.load = secondsBetween(j.loadStart, j.loadEnd);
+  stats.seconds.render = renderSum;
+  stats.seconds.write = writeSum;
+  stats.seconds.total = secondsBetween(j.loadStart, Clock::now());
+  if (!j.statsPath.empty()) {
+    nlohmann::json s = stats.toJson();
+    if (j.animated) {
+      // counters and tiles above are the last frame's; seconds sum over all frames
+      s["frames"] = frameList;
+      s["frame_range"] = {j.firstFrame, j.lastFrame};
+      s["rays_all_frames"] = total.rays();
+      s["samples_shaded_all_frames"] = total.samplesShaded;
+    }
+    writeTextAtomic(j.statsPath, s.dump(2) + "\n");
+  }
+  if (!j.tracePath.empty()) {
+    trace.nameThreads(renderer.scheduler().threads(), "tegel render " + j.file);
+    trace.setMetadata("scene", j.file);
+    trace.setMetadata("backend", stats.backend);
+    trace.setMetadata("threads", stats.threads);
+    trace.setMetadata("width", opt.width);
+    trace.setMetadata("height", opt.height);
+    trace.setMetadata("tile", opt.tile);
+    trace.setMetadata("frames", frameList.size());
+    writeTextAtomic(j.tracePath, trace.toJson().dump() + "\n");
+  }
+  if (!a.quiet) {
+    const std::string what = j.animated ? std::to_string(frames) + " frames " + j.imagePattern
+                                        : substituteFrame(j.imagePattern, j.firstFrame);
+    std::cerr << "tegel render: " << what << " (" << opt.width << "x" << opt.height << ", " << stats.backend
+              << ", " << stats.threads << " threads) in " << stats.seconds.total << " s\n";
+  }
+}
+
+int runRender(const RenderArgs& a) {
+  const auto t0 = Clock::now();
+  HeatmapMode heatmapMode = HeatmapMode::Tile;
+  std::vector<Job> jobs = planJobs(a, heatmapMode);
+  ProgressConfig pc;
+  pc.quiet = a.quiet;
+  pc.terminal = ::isatty(::fileno(stderr)) != 0;
+  Progress progress(stderr, pc);
+  for (Job& j : jobs) renderJob(a, j, heatmapMode, t0, progress);
   return 0;
 }
 
@@ -55,11 +257,25 @@ int runRender(const RenderArgs& a) {
 
 void registerRenderCommand(CLI::App& app, int& exitCode) {
   auto args = std::make_shared<RenderArgs>();
-  auto* cmd = app.add_subcommand("render", "render a scene to an image");
+  auto* cmd = app.add_subcommand("render", "render one or more scenes (stills or animations) to images");
   cmd->add_option("scene", args->scenes, "scene file(s) (JSON, DESIGN.md format)")->required();
-  cmd->add_option("-o,--output", args->output, "output image (.png .jpg .ppm sRGB 8-bit; .exr .tif linear)")
+  cmd->add_option("-o,--output", args->output,
+                  "output image (.png .jpg .ppm sRGB 8-bit; .exr .tif linear). Patterns: {scene} = the "
+                  "scene file's stem, %04d (or %d) = the frame number. Several scenes without {scene}: "
+                  "_<stem> is inserted before the extension; an animated scene without %d: _%04d is "
+                  "inserted. Outputs that would collide are an error (exit 2)")
       ->required();
-  cmd->add_option("--stats", args->statsPath, "write render statistics as JSON");
+  cmd->add_option("--stats", args->statsPath,
+                  "write render statistics as JSON (one file per scene; {scene} as for -o; an animation's "
+                  "file lists every frame)");
+  cmd->add_option("--trace", args->tracePath,
+                  "write a Chrome trace-event JSON (Perfetto, chrome://tracing): phases and one event per "
+                  "tile on its worker's track (one file per scene)");
+  cmd->add_option("--heatmap", args->heatmapPath,
+                  "write a cost heatmap image of the frame's size with a legend (per frame, like -o)");
+  cmd->add_option("--heatmap-mode", args->heatmapMode,
+                  "tile (ms per tile, default) | cost (per-pixel work, from backends that record it)");
+  cmd->add_option("--frames", args->frames, "render only frames A-B (inclusive, 0-based) of an animation");
   cmd->add_flag("-q,--quiet", args->quiet, "no progress or summary on stderr");
   args->flags.add(*cmd);
   cmd->callback([args, &exitCode] { exitCode = runGuarded("render", [&] { return runRender(*args); }); });

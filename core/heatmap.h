@@ -1,0 +1,69 @@
+// Cost heatmaps (`tegel render --heatmap HEAT.png`): per-tile render time or per-pixel work
+// (Framebuffer::cost: rays traced or traversal steps, as the backend defines it) as a
+// colour map with the same size as the frame, and a legend drawn into the image.
+//
+// Conventions: the colour map is Turbo (Mikhailov 2019, "Turbo, An Improved Rainbow
+// Colormap for Visualization", Google AI blog; polynomial fit by Ruofei Du), whose output
+// is display-encoded (sRGB) 8-bit. The scale is linear from 0 to the maximum value, so
+// colours compare across tiles of one image (not across images: each legend states its
+// own maximum). The legend is a strip along the bottom edge: the lowest and highest value
+// and the unit ("ms" per tile, or the cost unit) beside a gradient bar; text uses a
+// built-in 3x5 pixel font scaled by an integer factor, so no font files are needed.
+// In tile mode each tile is filled with its colour, outlined, tinted by the rendered
+// image's luminance (so the scene stays recognisable) and, where it fits, labelled with
+// its time in ms.
+#pragma once
+
+#include "framebuffer.h"
+#include "scheduler.h"
+
+#include <array>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace tegel {
+
+enum class HeatmapMode : uint8_t { Tile, Cost };
+HeatmapMode parseHeatmapMode(const std::string& s, const std::string& where);
+const char* toString(HeatmapMode m);
+
+struct HeatmapImage {
+  int width = 0, height = 0;
+  std::vector<uint8_t> rgb;  // 3 * width * height, sRGB 8-bit
+  double minValue = 0, maxValue = 0;
+  std::string unit;
+  uint8_t* at(int x, int y) { return &rgb[3 * (size_t(y) * width + x)]; }
+  const uint8_t* at(int x, int y) const { return &rgb[3 * (size_t(y) * width + x)]; }
+};
+
+struct HeatmapOptions {
+  bool legend = true;       // legend strip along the bottom edge
+  bool tileLabels = true;   // tile mode: the ms value inside each tile where it fits
+  bool underlay = true;     // tile mode: tint by the rendered image's luminance
+};
+
+// Turbo colour for t in [0, 1] (clamped), 8-bit display values.
+std::array<uint8_t, 3> turboColor(double t);
+
+// Per-tile time in milliseconds. `frame` (may be null) supplies the luminance underlay and
+// must have the given size.
+HeatmapImage makeTileHeatmap(int width, int height, const std::vector<TileRecord>& tiles,
+                             const Framebuffer* frame = nullptr, const HeatmapOptions& opt = {});
+// Per-pixel cost from fb.cost, in `unit` (e.g. "rays"). InputError when the backend left the
+// cost channel empty (all zero), naming `where`.
+HeatmapImage makeCostHeatmap(const Framebuffer& fb, const std::string& unit, const std::string& where,
+                             const HeatmapOptions& opt = {});
+
+// Text in the built-in 3x5 font (digits, A-Z case-insensitive, space . - : / % ( ) = +;
+// other characters draw as a box). Each glyph cell is 4x6 units of `scale` pixels.
+int textWidth(const std::string& s, int scale);
+void drawText(HeatmapImage& img, int x, int y, const std::string& s, int scale,
+              std::array<uint8_t, 3> color);
+// Short number for labels: 3 significant digits, k/M suffixes for large counts.
+std::string formatValue(double v);
+
+// Writes the heatmap (atomically, through image IO).
+void writeHeatmap(const std::filesystem::path& p, const HeatmapImage& img);
+
+}  // namespace tegel
