@@ -22,6 +22,9 @@ void CliRenderFlags::add(CLI::App& cmd) {
   cmd.add_flag("--no-cull", noCull, "disable back-face culling");
   cmd.add_flag("--no-terminator-fix", noTerminatorFix, "disable the shadow-terminator fix (ray)");
   cmd.add_flag("--coverage-debug", coverageDebug, "raster: count coverage per pixel (debug)");
+  cmd.add_flag("--validate", validate, "check every buffer for NaN/Inf; report the first bad pixel (exit 1)");
+  cmd.add_option("--crop", crop, "x,y,w,h: render only this rectangle (the rest stays background)");
+  cmd.add_option("--pixel", pixel, "x,y: render only this pixel (same as --crop x,y,1,1)");
 }
 
 RenderOptions CliRenderFlags::resolve(const Scene& scene) const {
@@ -57,6 +60,36 @@ RenderOptions CliRenderFlags::resolve(const Scene& scene) const {
   if (noCull) o.cullBackfaces = false;
   o.terminatorFix = !noTerminatorFix;
   o.coverageDebug = coverageDebug;
+  o.validate = validate;
+  auto parseInts = [](const std::string& s, size_t n, const char* flag) {
+    std::vector<int> v;
+    size_t pos = 0;
+    while (pos <= s.size() && v.size() < n + 1) {
+      const size_t comma = s.find(',', pos);
+      const std::string part = s.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
+      try {
+        size_t used = 0;
+        v.push_back(std::stoi(part, &used));
+        if (used != part.size()) throw std::invalid_argument(part);
+      } catch (const std::exception&) {
+        throw InputError(std::string(flag) + ": '" + s + "' is not " + std::to_string(n) + " comma-separated integers");
+      }
+      if (comma == std::string::npos) break;
+      pos = comma + 1;
+    }
+    if (v.size() != n)
+      throw InputError(std::string(flag) + ": '" + s + "' is not " + std::to_string(n) + " comma-separated integers");
+    return v;
+  };
+  if (crop) {
+    const auto v = parseInts(*crop, 4, "--crop");
+    o.cropX = v[0]; o.cropY = v[1]; o.cropW = v[2]; o.cropH = v[3];
+    if (o.cropW <= 0 || o.cropH <= 0) throw InputError("--crop: width and height must be > 0");
+  }
+  if (pixel) {
+    const auto v = parseInts(*pixel, 2, "--pixel");
+    o.cropX = v[0]; o.cropY = v[1]; o.cropW = 1; o.cropH = 1;
+  }
   validateOptions(o, "command line");
   return o;
 }

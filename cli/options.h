@@ -15,6 +15,9 @@ struct CliRenderFlags {
   std::optional<int> threads, tile, spp, maxDepth, width, height, sahBins, tessellation;
   std::optional<double> minWeight;
   bool noHiz = false, noCull = false, noTerminatorFix = false, coverageDebug = false;
+  bool validate = false;
+  std::optional<std::string> crop, pixel;  // "x,y,w,h" and "x,y"
+
 
   void add(CLI::App& cmd);  // registers the flags on a subcommand
   // Scene defaults with these overrides applied and validated (InputError names the flag).

@@ -37,6 +37,10 @@ struct RenderOptions {
   bool hiz = true;             // hierarchical-z culling (raster); off only for testing
   bool coverageDebug = false;  // raster: count coverage per pixel into Framebuffer::cost
   bool terminatorFix = true;   // ray: shadow-terminator offset (Hanika 2021)
+  // Debugging a bad pixel: render only the tiles that touch the crop rectangle (pixels
+  // outside it keep the background), and/or check every buffer for NaN/Inf afterwards.
+  int cropX = 0, cropY = 0, cropW = 0, cropH = 0;  // cropW == 0: whole frame
+  bool validate = false;
 };
 
 class Backend {

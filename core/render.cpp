@@ -28,6 +28,13 @@ void validateOptions(const RenderOptions& o, const std::string& where) {
   if (o.threads < 0 || o.threads > 1024) bad("threads must be in 0..1024, got " + std::to_string(o.threads));
   if (o.sahBins < 2 || o.sahBins > 256) bad("sah bins must be in 2..256");
   if (!(o.minWeight >= 0 && o.minWeight < 1)) bad("min weight must be in [0, 1)");
+  if (o.cropW != 0 || o.cropH != 0) {
+    if (o.cropW <= 0 || o.cropH <= 0 || o.cropX < 0 || o.cropY < 0 || o.cropX + o.cropW > o.width ||
+        o.cropY + o.cropH > o.height)
+      bad("crop " + std::to_string(o.cropX) + "," + std::to_string(o.cropY) + "," +
+          std::to_string(o.cropW) + "," + std::to_string(o.cropH) + " is not inside the " +
+          std::to_string(o.width) + "x" + std::to_string(o.height) + " image");
+  }
 }
 
 Renderer::Renderer(const Scene& scene, const RenderOptions& opt, std::unique_ptr<Backend> backend)
@@ -62,12 +69,41 @@ void Renderer::renderFrame(const Camera& camera, Framebuffer& fb, RenderStats& s
   fb.clear(scene_.image.background);
   const CameraFrame cam = CameraFrame::make(camera, opt_.width, opt_.height);
   backend_->beginFrame(cam, sched_, stats);
-  const TileGrid grid = TileGrid::make(opt_.width, opt_.height, opt_.tile, opt_.tileOrder);
-  std::vector<Counters> perTile(grid.tiles.size());
+  TileGrid grid = TileGrid::make(opt_.width, opt_.height, opt_.tile, opt_.tileOrder);
+  const bool crop = opt_.cropW > 0 && opt_.cropH > 0;
+  const int cx1 = opt_.cropX + opt_.cropW, cy1 = opt_.cropY + opt_.cropH;
+  if (crop)  // only the tiles that touch the crop rectangle
+    std::erase_if(grid.tiles, [&](const Tile& t) {
+      return t.x1 <= opt_.cropX || t.x0 >= cx1 || t.y1 <= opt_.cropY || t.y0 >= cy1;
+    });
+  std::vector<Counters> perTile(size_t(grid.cols) * grid.rows);
   stats.tiles = sched_.run(
       grid, [&](const Tile& t, int) { backend_->renderTile(t, fb, perTile[t.index]); }, onTileDone);
+  if (crop) {
+    const Framebuffer full = fb;
+    fb.clear(scene_.image.background);
+    for (int y = opt_.cropY; y < cy1; ++y)
+      for (int x = opt_.cropX; x < cx1; ++x) {
+        const size_t i = size_t(y) * fb.width + x;
+        std::copy_n(&full.rgb[3 * i], 3, &fb.rgb[3 * i]);
+        fb.depth[i] = full.depth[i];
+        fb.cost[i] = full.cost[i];
+      }
+  }
   backend_->endFrame(stats);
   for (const Counters& c : perTile) stats.counters += c;  // merged in tile order
+  if (opt_.validate) {
+    const auto [bx, by] = fb.firstInvalidPixel();
+    if (bx >= 0) {
+      const float* p = fb.pixel(bx, by);
+      throw ValidationError("validate: pixel " + std::to_string(bx) + "," + std::to_string(by) +
+                            " is not finite (rgb " + std::to_string(p[0]) + " " + std::to_string(p[1]) +
+                            " " + std::to_string(p[2]) + ", depth " +
+                            std::to_string(fb.depth[size_t(by) * fb.width + bx]) +
+                            "); re-render it alone with --pixel " + std::to_string(bx) + "," +
+                            std::to_string(by));
+    }
+  }
   stats.seconds.render = std::chrono::duration<double>(Clock::now() - t0).count();
 }
 

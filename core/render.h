@@ -18,6 +18,12 @@ struct FrameResult {
   std::vector<Counters> tileCounters;  // per tile (grid index order)
 };
 
+// Thrown by Renderer::renderFrame with options.validate when a buffer holds NaN/Inf;
+// the message names the first bad pixel so it can be re-rendered alone (--pixel x,y).
+struct ValidationError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
 // A prepared render: backend prepared for the scene once; frames rendered on demand.
 class Renderer {
  public:

@@ -71,7 +71,8 @@ std::vector<TileRecord> Scheduler::run(const TileGrid& grid,
                                        const std::function<void(const Tile&, int)>& fn,
                                        const std::function<void()>& onTileDone) {
   using Clock = std::chrono::steady_clock;
-  std::vector<TileRecord> records(grid.tiles.size());
+  // indexed by grid index; a filtered grid (crop) leaves gaps that are removed below
+  std::vector<TileRecord> records(size_t(grid.cols) * grid.rows, TileRecord{-1, 0, 0, 0, 0, 0, 0, 0});
   const auto t0 = Clock::now();
   impl_->arena.execute([&] {
     tbb::parallel_for(tbb::blocked_range<size_t>(0, grid.tiles.size(), 1),
@@ -92,6 +93,7 @@ std::vector<TileRecord> Scheduler::run(const TileGrid& grid,
                       },
                       tbb::simple_partitioner());
   });
+  std::erase_if(records, [](const TileRecord& r) { return r.index < 0; });
   return records;
 }
 
