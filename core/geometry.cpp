@@ -4,6 +4,7 @@
 
 #include <glm/gtc/matrix_transform.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <unordered_map>
 
@@ -114,10 +115,16 @@ Mesh makeBox(const Vec3& lo, const Vec3& hi) {
 Mesh makeQuad(const std::array<Vec3, 4>& corners) {
   Mesh m;
   m.name = "quad";
-  m.convex = true;
   m.positions.assign(corners.begin(), corners.end());
   m.indices = {{0, 1, 2}, {0, 2, 3}};
   computeVertexNormals(m);
+  // A planar quad cannot shadow itself; a folded (non-planar) one can, on its concave side.
+  // Planar: corner 3 lies within a relative 1e-9 of the plane through corners 0, 1, 2
+  // (far above double rounding, far below any fold one could see).
+  const Vec3 n = safeNormalize(glm::cross(corners[1] - corners[0], corners[2] - corners[0]));
+  double size = 0;
+  for (const Vec3& c : corners) size = std::max(size, glm::length(c - corners[0]));
+  m.convex = std::abs(glm::dot(n, corners[3] - corners[0])) <= 1e-9 * size;
   return m;
 }
 

@@ -82,6 +82,13 @@ TEST(Geometry, QuadNormalsFollowWinding) {
   EXPECT_EQ(m.indices[0], (std::array<uint32_t, 3>{0, 1, 2}));
   EXPECT_EQ(m.indices[1], (std::array<uint32_t, 3>{0, 2, 3}));
   for (const Vec3& n : m.normals) EXPECT_NEAR(glm::length(n - Vec3(0, 0, 1)), 0.0, 1e-15);
+  EXPECT_TRUE(m.convex);
+  // A folded quad can shadow itself on its concave side: not convex.
+  EXPECT_FALSE(makeQuad({Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(1, 1, 0), Vec3(0, 1, 0.5)}).convex);
+  // planar but far from the origin, with rounding in the corners: still convex
+  EXPECT_TRUE(makeQuad({Vec3(1e6 + 0.1, 0, 0), Vec3(1e6 + 1.1, 0, 0.3), Vec3(1e6 + 1.1, 1, 0.3),
+                        Vec3(1e6 + 0.1, 1, 0)})
+                  .convex);
 }
 
 TEST(Geometry, TerrainCountDeterminismAndRange) {
