@@ -1,0 +1,90 @@
+// The engine behind `tegel sweep`: what accuracy costs in time. Each point of the sweep is
+// a set of real `tegel render` options (CliRenderFlags overrides of the scene's settings);
+// it is rendered N times (median prepare and render time) and compared with a ground
+// truth from the reference backend (core/image_metrics.h: mean LDR-FLIP, PSNR, MRE, max
+// error, diff>2). Outputs in the sweep folder: results.csv, results.json, results.md,
+// maps/<point>.png (FLIP maps) and plot.png (scripts/plot_sweep.py, matplotlib).
+//
+// Axes (DESIGN.md knobs; each value is the `tegel render` flag of the same name):
+//   backend (raster|ray|reference), shading (flat|gouraud|phong), specular (phong|blinn),
+//   spp, max_depth, min_weight, tessellation, math (exact|fast), sah_bins, tile.
+// One axis at a time around the base settings (the scene's, with the sweep's own render
+// flags applied), or with grid = true the cross product of the given axes. In the
+// one-axis mode a knob that only acts in some backends (tessellation: raster; sah_bins:
+// ray; math: raster and ray; max_depth and min_weight: ray and reference) is swept on the
+// first such backend when the base backend ignores it; the point's settings say so.
+#pragma once
+
+#include "options.h"
+
+#include "core/image_metrics.h"
+
+#include <filesystem>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace tegel {
+
+struct SweepAxis {
+  std::string name;                 // canonical name (max_depth, not max-depth)
+  std::vector<std::string> values;  // as given, validated against the flag's parser
+};
+
+// Every axis, in the order of the default sweep.
+const std::vector<std::string>& sweepAxisNames();
+// The values swept when an axis is named without values or when no axis is given.
+std::vector<std::string> defaultAxisValues(const std::string& axis);
+// Parses "NAME=V1,V2,..." (or just "NAME" for the defaults). InputError names --axis.
+SweepAxis parseAxisSpec(const std::string& spec);
+// Sets the render flag of `axis` to `value` (InputError on a malformed number).
+void applyAxisValue(CliRenderFlags& flags, const std::string& axis, const std::string& value);
+
+struct SweepConfig {
+  std::filesystem::path scene, out;
+  CliRenderFlags base;              // render flags given to the sweep itself
+  std::vector<SweepAxis> axes;      // empty: every axis with its default values
+  bool grid = false;
+  int reps = 3;
+  int truthSpp = 256, truthDepth = 16;
+  double ppd = kFlipDefaultPpd;
+  bool plot = true;                 // run scripts/plot_sweep.py
+  bool maps = true;                 // write the FLIP map of every point
+  bool saveImages = false;          // also write each point's render as PNG (images/)
+  bool quiet = false;
+};
+
+struct SweepPoint {
+  std::string series;  // the axis (one-axis mode) or the fixed axes' values (grid)
+  std::string label;   // the varied value, e.g. "spp=4"
+  std::vector<std::pair<std::string, std::string>> settings;  // axis=value pairs applied
+  std::string note;    // e.g. "on raster (tessellation has no effect in ray)"
+  RenderOptions opt;
+  bool skipped = false;
+  std::string skipReason;
+  int reps = 0;
+  double prepareSeconds = 0, renderSeconds = 0, totalSeconds = 0;  // medians
+  ImageMetrics metrics;
+  bool pareto = false;
+  std::string mapFile;  // relative to the sweep folder
+  std::vector<std::string> dropped;  // effects the backend did not simulate
+};
+
+struct SweepResult {
+  std::string scene;
+  int width = 0, height = 0, threads = 0;
+  std::string truthFile;           // relative to the sweep folder
+  std::string truthSettings;       // human-readable
+  double truthSeconds = -1;        // render time of the truth (-1: loaded from the cache)
+  RenderOptions baseOptions;
+  std::vector<SweepPoint> points;  // measured and skipped, in sweep order
+};
+
+// Pareto front of (time, error) pairs, both minimised: true where no other point is at
+// least as good in both and better in one.
+std::vector<bool> paretoFront(const std::vector<std::pair<double, double>>& timeError);
+
+// Runs the whole sweep and writes its outputs. InputError on bad axes, values or scene.
+SweepResult runSweep(const SweepConfig& config);
+
+}  // namespace tegel
