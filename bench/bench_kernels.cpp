@@ -75,7 +75,8 @@ struct BenchData {
   SampleBuffer buf;
 };
 
-BenchData makeData(int lights) {
+// coherent: materials in runs of 256 samples (as in a tile of one object), else random per sample
+BenchData makeData(int lights, bool coherent) {
   BenchData d;
   std::mt19937_64 rng(42);
   std::uniform_real_distribution<double> u(0, 1);
@@ -102,19 +103,19 @@ BenchData makeData(int lights) {
     d.buf.px[i] = float(g(rng)), d.buf.py[i] = float(g(rng)), d.buf.pz[i] = float(g(rng) - 5);
     d.buf.nx[i] = float(g(rng)), d.buf.ny[i] = float(g(rng)), d.buf.nz[i] = float(g(rng));
     d.buf.ex[i] = -d.buf.px[i], d.buf.ey[i] = -d.buf.py[i], d.buf.ez[i] = -d.buf.pz[i];
-    d.buf.material[i] = uint32_t(rng() % 8);
+    d.buf.material[i] = coherent ? uint32_t(i / 256 % 8) : uint32_t(rng() % 8);
     d.buf.lightMask[i] = ~0u;
   }
   return d;
 }
 
 void bmShade(benchmark::State& state, std::string target, MathMode math, SpecularModel model,
-             int lights, uint32_t effects) {
+             int lights, uint32_t effects, bool coherent) {
   if (!forceSimdTarget(target)) {
     state.SkipWithError("target not available");
     return;
   }
-  BenchData d = makeData(lights);
+  BenchData d = makeData(lights, coherent);
   const ShadingSetup setup = ShadingSetup::make(d.scene, model, math, Vec3(0));
   const SampleBatch batch = d.buf.batch();
   for (auto _ : state) {
@@ -150,16 +151,27 @@ int main(int argc, char** argv) {
         for (int lights : {1, 4}) {
           const std::string name = "shade/" + t + "/" + toString(math) + "/" + toString(model) +
                                    "/lights:" + std::to_string(lights);
-          benchmark::RegisterBenchmark(name.c_str(), bmShade, t, math, model, lights, kSpecular)
+          benchmark::RegisterBenchmark(name.c_str(), bmShade, t, math, model, lights, kSpecular,
+                                       false)
               ->MinTime(0.1);
         }
-  // the cost of the effect set on the best target: no specular (Lambert only) and the
-  // general kernel (every effect on), 4 lights, exact Blinn
-  for (auto [label, fx] : {std::pair<const char*, uint32_t>{"lambert", 0u},
-                           std::pair<const char*, uint32_t>{"all", uint32_t(kAllEffects)}}) {
-    const std::string name = "shade/" + targets.front() + "/exact/blinn/lights:4/effects:" + label;
-    benchmark::RegisterBenchmark(name.c_str(), bmShade, targets.front(), MathMode::Exact,
-                                 SpecularModel::Blinn, 4, fx)
+  // on the best target, 4 lights, Blinn: the cost of the effect set (no specular: Lambert
+  // only; every effect on: the general kernel), and tile-coherent materials (one broadcast
+  // instead of per-lane gathers)
+  struct Extra {
+    const char* label;
+    MathMode math;
+    uint32_t effects;
+    bool coherent;
+  };
+  for (const Extra& x : {Extra{"effects:lambert", MathMode::Exact, 0u, false},
+                         Extra{"effects:all", MathMode::Exact, uint32_t(kAllEffects), false},
+                         Extra{"material:coherent", MathMode::Exact, kSpecular, true},
+                         Extra{"material:coherent", MathMode::Fast, kSpecular, true}}) {
+    const std::string name = "shade/" + targets.front() + "/" + toString(x.math) +
+                             "/blinn/lights:4/" + x.label;
+    benchmark::RegisterBenchmark(name.c_str(), bmShade, targets.front(), x.math,
+                                 SpecularModel::Blinn, 4, x.effects, x.coherent)
         ->MinTime(0.1);
   }
   benchmark::Initialize(&argc, argv);

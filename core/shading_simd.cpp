@@ -17,16 +17,26 @@
 // the rounding of the normalised vectors themselves (about 2^-24 per component), which
 // moves d by about |n-h| * 2^-24; with p*d ~ k for a visible highlight (value e^-k) the
 // relative error of the term is about p * |n-h| * 2^-24 = sqrt(2 k p) * 2^-24, e.g. 1e-5 at
-// p = 10^4, k = 2 (tests/test_shading.cpp measures it by exponent range).
+// p = 10^4, k = 2. Blinn adds a factor 1/|e + l| (normalising e + l amplifies the rounding of
+// the unit e and l; large where the eye looks almost against the light). Measured over 10^6
+// random samples per model (tests/test_shading.cpp, max |simd - ref| / max(|ref|, 1e-3)):
+//   exponent        [1,10)   [10,100)  [100,1e3)  [1e3,1e4]
+//   Phong exact     1e-5     4e-6      8e-6       2.2e-5
+//   Blinn exact     2e-6     1.7e-5    1.1e-4     3.9e-4   (the 1/|e + l| cases)
+// 99.92% (Blinn) and 99.99% (Phong) of channels are within 1e-5; every sample is within
+// the conditioned bound the test states.
 //
 // Exact mode (MathMode::Exact): normalisation by Div(1, Sqrt(x)); hwy::contrib Log1p and Exp
 // (a few ULP each).
 // Fast mode (MathMode::Fast, `--math fast`): no division and no library transcendental:
 //  - normalisation: ApproximateReciprocalSqrt (rsqrt14 on AVX-512: 2^-14 relative;
 //    rsqrtps on SSE4/AVX2: 1.5 * 2^-12) plus one Newton-Raphson step (relative error
-//    about 1.5 * e0^2 < 1e-6). Without the Newton step the norm error (up to 3.7e-4) would
-//    shift d by that much and cos^p by a factor exp(p * 3.7e-4): 40x at p = 10^4; with it,
-//    exp(p * 2e-7) - 1 = 0.2% at p = 10^4.
+//    about 1.5 * e0^2 < 1e-6; the one-lane targets take two more, see invSqrt). Measured
+//    without the Newton step: max error 0.4 (AVX3) and 0.64 (AVX2) at exponents >= 1e3,
+//    7% at [100, 1e3), only 25-55% of channels within 1e-5, for an 8% saving (Blinn,
+//    4 lights, AVX3): the step stays. With it, fast mode is as accurate as exact mode up to
+//    the pow approximation below (measured max 1.4e-5 .. 6e-4 by exponent range, the same
+//    conditioning-limited cases).
 //  - pow: log2/exp2 by bit tricks. cos = 2^k * m, m in (0.5, 1], d' = 1 - m (for k = 0 the
 //    accurate d itself; else exact by Sterbenz), log2(cos) = k - d' * Q(d') with Q a
 //    degree-5 polynomial for -log2(1-d)/d on [0, 0.5] (max relative error 6.5e-6);
@@ -126,9 +136,6 @@ HWY_NOINLINE void shadeKernel(const ShadingSetup& s, const SampleBatch& b) {
   const V zero = hn::Zero(d);
   const V half = hn::Set(d, 0.5f);
   const V one = hn::Set(d, 1.0f);
-  const float* kdR = s.kdR.data();
-  const float* kdG = s.kdG.data();
-  const float* kdB = s.kdB.data();
   const int32_t* lightMask = reinterpret_cast<const int32_t*>(b.lightMask);
 
   for (size_t i = 0; i < b.count; i += W) {
@@ -143,26 +150,58 @@ HWY_NOINLINE void shadeKernel(const ShadingSetup& s, const SampleBatch& b) {
     V nx = hn::LoadU(d, b.nx + i), ny = hn::LoadU(d, b.ny + i), nz = hn::LoadU(d, b.nz + i);
     V ex = hn::LoadU(d, b.ex + i), ey = hn::LoadU(d, b.ey + i), ez = hn::LoadU(d, b.ez + i);
 
+    // material parameters: one broadcast when every lane has the same material (the
+    // common case inside a tile), else per-lane gathers
+    V crR, crG, crB, amb, shin = zero, ksR = zero, ksG = zero, ksB = zero;
+    V chkInv = zero, chkOffX = zero, chkOffZ = zero, chkIs = zero;
+    V chkAR = zero, chkAG = zero, chkAB = zero, chkBR = zero, chkBG = zero, chkBB = zero;
+    auto chkPar = hn::Zero(di);
+    auto fetchAll = [&](auto fetch, auto fetchInt) HWY_ATTR {
+      crR = fetch(s.kdR.data());
+      crG = fetch(s.kdG.data());
+      crB = fetch(s.kdB.data());
+      amb = fetch(s.ambient.data());
+      if constexpr (kSpec) {
+        shin = fetch(s.shininess.data());
+        ksR = fetch(s.ksR.data());
+        ksG = fetch(s.ksG.data());
+        ksB = fetch(s.ksB.data());
+      }
+      if constexpr (kChecker) {
+        chkInv = fetch(s.chkInvScale.data());
+        chkOffX = fetch(s.chkOffX.data());
+        chkOffZ = fetch(s.chkOffZ.data());
+        chkIs = fetch(s.hasChecker.data());
+        chkAR = fetch(s.chkAR.data());
+        chkAG = fetch(s.chkAG.data());
+        chkAB = fetch(s.chkAB.data());
+        chkBR = fetch(s.chkBR.data());
+        chkBG = fetch(s.chkBG.data());
+        chkBB = fetch(s.chkBB.data());
+        chkPar = fetchInt(s.chkParity.data());
+      }
+    };
+    const int32_t m0 = hn::GetLane(mid);
+    if (hn::AllTrue(di, hn::Eq(mid, hn::Set(di, m0)))) {
+      fetchAll([&](const float* a) HWY_ATTR { return hn::Set(d, a[m0]); },
+               [&](const int32_t* a) HWY_ATTR { return hn::Set(di, a[m0]); });
+    } else {
+      fetchAll([&](const float* a) HWY_ATTR { return hn::GatherIndex(d, a, mid); },
+               [&](const int32_t* a) HWY_ATTR { return hn::GatherIndex(di, a, mid); });
+    }
+
     // diffuse colour cr (checker in world x/z: origin folded into per-material offsets)
-    V crR = hn::GatherIndex(d, kdR, mid);
-    V crG = hn::GatherIndex(d, kdG, mid);
-    V crB = hn::GatherIndex(d, kdB, mid);
     if constexpr (kChecker) {
-      const V inv = hn::GatherIndex(d, s.chkInvScale.data(), mid);
-      const V cx = hn::Floor(hn::MulAdd(px, inv, hn::GatherIndex(d, s.chkOffX.data(), mid)));
-      const V cz = hn::Floor(hn::MulAdd(pz, inv, hn::GatherIndex(d, s.chkOffZ.data(), mid)));
-      const auto cell = hn::Add(hn::Add(hn::ConvertTo(di, cx), hn::ConvertTo(di, cz)),
-                                hn::GatherIndex(di, s.chkParity.data(), mid));
+      const V cx = hn::Floor(hn::MulAdd(px, chkInv, chkOffX));
+      const V cz = hn::Floor(hn::MulAdd(pz, chkInv, chkOffZ));
+      const auto cell = hn::Add(hn::Add(hn::ConvertTo(di, cx), hn::ConvertTo(di, cz)), chkPar);
       const auto odd = hn::RebindMask(d, hn::TestBit(cell, hn::Set(di, 1)));
-      const auto isChk = hn::Gt(hn::GatherIndex(d, s.hasChecker.data(), mid), zero);
+      const auto isChk = hn::Gt(chkIs, zero);
       const auto useA = hn::AndNot(odd, isChk);
       const auto useB = hn::And(odd, isChk);
-      crR = hn::IfThenElse(useA, hn::GatherIndex(d, s.chkAR.data(), mid), crR);
-      crG = hn::IfThenElse(useA, hn::GatherIndex(d, s.chkAG.data(), mid), crG);
-      crB = hn::IfThenElse(useA, hn::GatherIndex(d, s.chkAB.data(), mid), crB);
-      crR = hn::IfThenElse(useB, hn::GatherIndex(d, s.chkBR.data(), mid), crR);
-      crG = hn::IfThenElse(useB, hn::GatherIndex(d, s.chkBG.data(), mid), crG);
-      crB = hn::IfThenElse(useB, hn::GatherIndex(d, s.chkBB.data(), mid), crB);
+      crR = hn::IfThenElse(useB, chkBR, hn::IfThenElse(useA, chkAR, crR));
+      crG = hn::IfThenElse(useB, chkBG, hn::IfThenElse(useA, chkAG, crG));
+      crB = hn::IfThenElse(useB, chkBB, hn::IfThenElse(useA, chkAB, crB));
     }
 
     // unit e; unit n flipped toward e (sign of n.e xor-ed into n)
@@ -179,15 +218,13 @@ HWY_NOINLINE void shadeKernel(const ShadingSetup& s, const SampleBatch& b) {
       nz = hn::Mul(nz, in);
     }
 
-    V shin = zero;
-    if constexpr (kSpec) shin = hn::GatherIndex(d, s.shininess.data(), mid);
     auto vis = hn::Set(di, -1);  // light visibility bits (kShadows only)
     if constexpr (kShadows) {
       if (lightMask) vis = hn::LoadU(di, lightMask + i);
     }
     (void)vis;
 
-    V difR = hn::GatherIndex(d, s.ambient.data(), mid);  // ca + sum cl * max(0, n.l)
+    V difR = amb;  // ca + sum cl * max(0, n.l)
     V difG = difR, difB = difR;
     V spR = zero, spG = zero, spB = zero;  // sum cl * spec^p
     for (size_t li = 0; li < nLights; ++li) {
@@ -217,7 +254,8 @@ HWY_NOINLINE void shadeKernel(const ShadingSetup& s, const SampleBatch& b) {
       difG = hn::MulAdd(clG, nlc, difG);
       difB = hn::MulAdd(clB, nlc, difB);
 
-      if constexpr (kSpec) {
+      // specular (skipped when no lane is lit: a light behind a whole vector of samples)
+      if constexpr (kSpec) if (!hn::AllFalse(d, lit)) {
         // d = 1 - cos from the difference of two unit vectors
         V dx, dy, dz;
         if constexpr (kBlinn) {
@@ -245,9 +283,9 @@ HWY_NOINLINE void shadeKernel(const ShadingSetup& s, const SampleBatch& b) {
     // c = cr * (ca + sum cl max(0,n.l)) + ks * sum cl spec^p
     V outR = hn::Mul(crR, difR), outG = hn::Mul(crG, difG), outB = hn::Mul(crB, difB);
     if constexpr (kSpec) {
-      outR = hn::MulAdd(hn::GatherIndex(d, s.ksR.data(), mid), spR, outR);
-      outG = hn::MulAdd(hn::GatherIndex(d, s.ksG.data(), mid), spG, outG);
-      outB = hn::MulAdd(hn::GatherIndex(d, s.ksB.data(), mid), spB, outB);
+      outR = hn::MulAdd(ksR, spR, outR);
+      outG = hn::MulAdd(ksG, spG, outG);
+      outB = hn::MulAdd(ksB, spB, outB);
     }
     if (!tail) {
       hn::StoreU(outR, d, b.outR + i);
