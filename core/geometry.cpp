@@ -135,7 +135,9 @@ Mesh makeTerrain(int size, double extent, double height, uint32_t seed) {
   Mesh m;
   m.name = "terrain";
   const int n = size + 1;
-  const int octaves = std::max(1, std::min(12, int(std::ceil(std::log2(double(size)))) + 1));
+  // Octave k has 4 * 2^k noise cells across the grid; stop before a noise cell is smaller
+  // than 2 grid cells (finer octaves would only alias).
+  const int octaves = std::max(1, int(std::floor(std::log2(size / 8.0))) + 1);
   double ampSum = 0;
   for (int k = 0; k < octaves; ++k) ampSum += std::ldexp(1.0, -k);
   m.positions.resize(size_t(n) * n);
