@@ -28,17 +28,18 @@ int clipTriangle(const ClipVertex v[3], const uint32_t flags[3], double nearW, C
   int n = 3;
   for (int k = 0; k < 3; ++k) cur[k] = v[k];
   const uint32_t planeBits[5] = {kOutNear, kOutLeft, kOutRight, kOutTop, kOutBottom};
-  uint32_t all = flags[0] | flags[1] | flags[2];
   for (int plane = 0; plane < 5 && n > 0; ++plane) {
-    if (!(all & planeBits[plane])) continue;  // no original vertex outside: nothing to cut
     double d[9];
-    bool in[9];
+    bool in[9], allIn = true;
     for (int k = 0; k < n; ++k) {
       d[k] = planeDistance(cur[k], plane, nearW);
       // original vertices keep the vertex stage's classification (consistent with the
-      // neighbours that were not clipped); new vertices are classified here
+      // neighbours that were not clipped); new vertices (which may lie outside the guard
+      // band after the near cut) are classified here
       in[k] = cur[k].original >= 0 ? !(flags[cur[k].original] & planeBits[plane]) : d[k] >= 0;
+      allIn = allIn && in[k];
     }
+    if (allIn) continue;
     int m = 0;
     for (int k = 0; k < n; ++k) {
       const int k1 = (k + 1) % n;

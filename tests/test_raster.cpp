@@ -1,0 +1,451 @@
+// Raster backend (raster/): watertightness, the fill rule, near-plane clipping, agreement
+// with the reference backend, determinism across threads / tiles / hierarchical z, the
+// SIMD coverage kernel against its scalar reference at every SIMD width, and the counters.
+#include "core/camera.h"
+#include "core/image_io.h"
+#include "core/image_metrics.h"
+#include "core/render.h"
+#include "core/shading.h"
+#include "raster/clip.h"
+#include "raster/raster_backend.h"
+#include "raster/raster_internal.h"
+#include "raytrace/reference_backend.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <functional>
+#include <random>
+
+namespace tegel {
+namespace {
+
+struct Rendered {
+  std::unique_ptr<Scene> scene;
+  Framebuffer fb;
+  RenderStats stats;
+};
+
+Rendered renderScene(std::unique_ptr<Scene> scene, const std::function<void(RenderOptions&)>& tweak,
+                     std::unique_ptr<Backend> backend = createRasterBackend(),
+                     const Camera* camera = nullptr) {
+  Rendered r;
+  r.scene = std::move(scene);
+  RenderOptions opt = optionsFromScene(*r.scene);
+  opt.threads = 2;
+  if (tweak) tweak(opt);
+  Renderer renderer(*r.scene, opt, std::move(backend));
+  renderer.renderFrame(camera ? *camera : r.scene->camera, r.fb, r.stats);
+  return r;
+}
+
+Rendered renderJson(const std::string& json, const std::function<void(RenderOptions&)>& tweak = {},
+                    std::unique_ptr<Backend> backend = createRasterBackend()) {
+  return renderScene(std::make_unique<Scene>(loadSceneFromString(json, "test.json")), tweak,
+                     std::move(backend));
+}
+
+size_t countBackground(const Framebuffer& fb) {
+  size_t n = 0;
+  for (float d : fb.depth) n += std::isinf(d) ? 1 : 0;
+  return n;
+}
+
+bool sameImage(const Framebuffer& a, const Framebuffer& b) {
+  return a.width == b.width && a.height == b.height && a.rgb == b.rgb && a.depth == b.depth;
+}
+
+std::string closedScene(const std::string& object) {
+  return R"({ "version": 1,
+    "camera": { "eye": [0, 0, 0], "target": [0, 0, -1], "up": [0, 1, 0], "fov_y": 70 },
+    "image": { "width": 96, "height": 54, "background": [1, 0, 1] },
+    "render": { "shading": "phong", "cull_backfaces": false },
+    "lights": [ { "type": "point", "position": [0, 0, 0], "shadows": false } ],
+    "materials": { "m": { "diffuse": [0.5, 0.5, 0.5] } },
+    "objects": [ )" + object + R"( ] })";
+}
+
+// Camera inside closed meshes at random positions and orientations: no sample may leak
+// through a crack between triangles (the background is never seen).
+TEST(RasterWatertight, CameraInsideIcosphereAndBox) {
+  std::mt19937 rng(12345);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int sub = 0; sub <= 4; ++sub) {
+    for (const bool box : {false, true}) {
+      const std::string obj =
+          box ? R"({ "type": "box", "min": [-1.3, -0.7, -2.1], "max": [1.7, 0.9, 1.1], "material": "m" })"
+              : R"({ "type": "icosphere", "center": [0.1, -0.2, 0.05], "radius": 1.5, "subdivisions": )" +
+                    std::to_string(sub) + R"(, "material": "m" })";
+      auto scene = std::make_unique<Scene>(loadSceneFromString(closedScene(obj), "test.json"));
+      RenderOptions opt = optionsFromScene(*scene);
+      opt.threads = 2;
+      opt.tile = 16;
+      Renderer renderer(*scene, opt, createRasterBackend());
+      for (int trial = 0; trial < (box && sub > 0 ? 4 : 12); ++trial) {
+        Camera cam;
+        cam.eye = Vec3(0.3 * u(rng), 0.3 * u(rng), 0.3 * u(rng));
+        Vec3 dir(u(rng), u(rng), u(rng));
+        if (glm::length(dir) < 1e-3) dir = Vec3(0, 0, -1);
+        cam.target = cam.eye + dir;
+        cam.up = glm::normalize(Vec3(u(rng), u(rng) + 2.0, u(rng)));
+        cam.fovY = 30 + 100 * (0.5 + 0.5 * u(rng));
+        Framebuffer fb;
+        RenderStats stats;
+        renderer.renderFrame(cam, fb, stats);
+        EXPECT_EQ(countBackground(fb), 0u) << (box ? "box" : "icosphere") << " sub " << sub
+                                           << " trial " << trial;
+        EXPECT_GT(stats.counters.trianglesClipped + stats.counters.trianglesCulledFrustum, 0u);
+      }
+    }
+  }
+}
+
+// A fan of triangles around one vertex, with vertices and shared edges placed exactly on
+// pixel centres: with coverage counting, every covered pixel is counted exactly once and
+// every pixel whose centre lies strictly inside the fan's outline is covered.
+TEST(RasterFillRule, FanCountsEveryPixelOnce) {
+  const int W = 64, H = 48;
+  // camera looking at the z = 0 plane; raster points are unprojected onto it
+  const std::string head = R"({ "version": 1,
+    "camera": { "eye": [0, 0, 4], "target": [0, 0, 0], "up": [0, 1, 0], "fov_y": 50 },
+    "image": { "width": 64, "height": 48, "background": [0, 0, 0] },
+    "render": { "shading": "flat", "cull_backfaces": false },
+    "lights": [ { "type": "directional", "direction": [0, 0, -1], "shadows": false } ],
+    "materials": { "m": { "diffuse": [0.5, 0.5, 0.5] } },
+    "objects": [ { "type": "triangles", "material": "m", "positions": [)";
+  Camera c;
+  c.eye = Vec3(0, 0, 4);
+  c.target = Vec3(0, 0, 0);
+  c.fovY = 50;
+  const CameraFrame cam = CameraFrame::make(c, W, H);
+  auto unproject = [&](double x, double y) {
+    const Vec3 d = cam.rayDirection(x, y);
+    const double t = -cam.eye.z / d.z;
+    return cam.eye + t * d;
+  };
+  // outline: 16 points around the centre pixel (31.5, 23.5), radii 6..20 pixels, every
+  // point on a pixel centre or a pixel corner, so edges run exactly through centres
+  const double cx = 31.5, cy = 23.5;
+  std::vector<std::pair<double, double>> ring;
+  const int nSeg = 16;
+  for (int k = 0; k < nSeg; ++k) {
+    const double a = 2 * M_PI * k / nSeg;
+    const double r = 8 + 10 * ((k * 7) % 5) / 4.0;
+    ring.push_back({std::round(cx + r * std::cos(a) - 0.5) + 0.5, std::round(cy + r * std::sin(a))});
+  }
+  std::string pos, idx;
+  auto addPoint = [&](double x, double y) {
+    const Vec3 p = unproject(x, y);
+    char buf[128];
+    std::snprintf(buf, sizeof buf, "%s[%.17g, %.17g, %.17g]", pos.empty() ? "" : ", ", p.x, p.y, p.z);
+    pos += buf;
+  };
+  addPoint(cx, cy);
+  for (auto& [x, y] : ring) addPoint(x, y);
+  for (int k = 0; k < nSeg; ++k) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%s[0, %d, %d]", idx.empty() ? "" : ", ", 1 + k, 1 + (k + 1) % nSeg);
+    idx += buf;
+  }
+  const std::string json = head + pos + R"(], "indices": [)" + idx + "] } ] }";
+  const Rendered r = renderJson(json, [](RenderOptions& o) { o.coverageDebug = true; });
+  // inside test against the outline (a star-shaped polygon around the centre)
+  auto inside = [&](double x, double y, double margin) {
+    for (int k = 0; k < nSeg; ++k) {
+      const auto [ax, ay] = ring[k];
+      const auto [bx, by] = ring[(k + 1) % nSeg];
+      // inside the fan triangle (centre, a, b)?
+      auto side = [](double px, double py, double qx, double qy, double x, double y) {
+        return (qx - px) * (y - py) - (qy - py) * (x - px);
+      };
+      const double s0 = side(cx, cy, ax, ay, x, y), s1 = side(ax, ay, bx, by, x, y),
+                   s2 = side(bx, by, cx, cy, x, y);
+      const double len = 1.0;
+      if ((s0 > margin * len && s1 > margin * len && s2 > margin * len) ||
+          (s0 < -margin * len && s1 < -margin * len && s2 < -margin * len))
+        return true;
+    }
+    return false;
+  };
+  size_t covered = 0;
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const uint32_t n = r.fb.cost[size_t(y) * W + x];
+      EXPECT_LE(n, 1u) << "pixel " << x << "," << y << " counted " << n << " times";
+      covered += n;
+      if (inside(x + 0.5, y + 0.5, 0.5)) {
+        EXPECT_EQ(n, 1u) << "pixel " << x << "," << y << " missed";
+      }
+    }
+  EXPECT_GT(covered, 400u);
+  EXPECT_EQ(r.stats.counters.fragments, covered);
+}
+
+// The SIMD block rasterizer against the one-pixel-at-a-time scalar reference, at every SIMD
+// width, on random triangles (small, large and huge) and tie cases on pixel centres: depth
+// and triangle ids match exactly.
+TEST(RasterKernel, SimdMatchesScalarAtEveryWidth) {
+  using namespace raster;
+  std::mt19937 rng(7);
+  std::vector<VertexOut> verts;
+  std::vector<std::array<uint32_t, 3>> tris;
+  auto coord = [&](double range) {
+    std::uniform_real_distribution<double> u(-range, 64 + range);
+    return int32_t(std::lround(u(rng) * kSubPixel));
+  };
+  for (int t = 0; t < 400; ++t) {
+    const double range = t < 200 ? 4 : (t < 350 ? 200 : 5000);  // small, large, huge (int64 path)
+    const uint32_t base = uint32_t(verts.size());
+    for (int k = 0; k < 3; ++k) {
+      int32_t x = coord(range), y = coord(range);
+      if (t % 5 == 0) {  // snap to pixel centres / corners: fill-rule ties
+        x = (x / kSubPixel) * kSubPixel + (t % 10 == 0 ? kHalfPixel : 0);
+        y = (y / kSubPixel) * kSubPixel + kHalfPixel;
+      }
+      verts.push_back({x, y, std::uniform_real_distribution<float>(0.1f, 2.0f)(rng), 0});
+    }
+    tris.push_back({base, base + 1, base + 2});
+  }
+  std::vector<uint32_t> entries(tris.size());
+  for (size_t i = 0; i < entries.size(); ++i) entries[i] = uint32_t(i);
+  // a tile of 40 x 36 at (12, 8): partial blocks on the right and bottom
+  auto run = [&](bool simd, bool hiz, int32_t sx, int32_t sy, std::vector<float>& depth,
+                 std::vector<uint32_t>& id, std::vector<uint32_t>& cov) {
+    TileRasterJob job;
+    job.entries = entries.data();
+    job.count = entries.size();
+    job.indices = tris.data();
+    job.verts = verts.data();
+    job.x0 = 12; job.y0 = 8; job.x1 = 52; job.y1 = 44;
+    job.blocksX = 5; job.blocksY = 5;
+    job.sampleX = sx; job.sampleY = sy;
+    job.hiz = hiz;
+    depth.assign(25 * 64, 0.f);
+    for (int b = 0; b < 25; ++b)
+      for (int p = 0; p < 64; ++p)
+        if ((b % 5) * 8 + p % 8 >= 40 || (b / 5) * 8 + p / 8 >= 36) depth[b * 64 + p] = INFINITY;
+    id.assign(25 * 64, kNoTriangle);
+    cov.assign(25 * 64, 0);
+    std::vector<float> far(25, 0.f);
+    job.depth = depth.data();
+    job.id = id.data();
+    job.blockFar = far.data();
+    job.coverage = cov.data();
+    if (simd) rasterTile(job); else rasterTileScalar(job);
+    return job.fragments;
+  };
+  std::vector<float> d0, d1;
+  std::vector<uint32_t> i0, i1, c0, c1;
+  const auto targets = simdTargets();
+  ASSERT_FALSE(targets.empty());
+  for (const auto& [sx, sy] : std::vector<std::pair<int, int>>{{0, 0}, {-32, -96}, {96, -32}}) {
+    const uint64_t f0 = run(false, false, sx, sy, d0, i0, c0);
+    EXPECT_GT(f0, 1000u);
+    for (const std::string& t : targets) {
+      ASSERT_TRUE(forceSimdTarget(t));
+      for (const bool hiz : {false, true}) {
+        const uint64_t f1 = run(true, hiz, sx, sy, d1, i1, c1);
+        if (!hiz) {
+          EXPECT_EQ(f0, f1) << t;
+          EXPECT_EQ(c0, c1) << t;
+        }
+        EXPECT_EQ(d0, d1) << t << " hiz " << hiz;
+        for (size_t k = 0; k < d0.size(); ++k)
+          if (d0[k] != d1[k]) {
+            ADD_FAILURE() << "first depth difference at " << k << ": " << d0[k] << " vs " << d1[k]
+                          << " ids " << i0[k] << " " << i1[k];
+            break;
+          }
+        EXPECT_EQ(i0, i1) << t << " hiz " << hiz;
+      }
+    }
+    forceSimdTarget("");
+  }
+}
+
+// Two triangles sharing an edge cut by the near plane stay watertight after clipping.
+TEST(RasterClip, SharedEdgeProducesSamePoint) {
+  using namespace raster;
+  // `original` is the vertex's position in its triangle (indexing the flags)
+  const ClipVertex a{10, 20, 5, 0}, b{-300, 40, -2, 1}, c{50, -70, 3, 2}, d{-20, -60, -1, 2};
+  const uint32_t fa[3] = {0, kOutNear, 0}, fb[3] = {kOutNear, 0, kOutNear};
+  ClipVertex p[9], q[9];
+  const ClipVertex t1[3] = {a, b, c};
+  const ClipVertex t2[3] = {{b.x, b.y, b.w, 0}, {a.x, a.y, a.w, 1}, {d.x, d.y, d.w, 2}};
+  const int n1 = clipTriangle(t1, fa, 1e-3, p);
+  const int n2 = clipTriangle(t2, fb, 1e-3, q);
+  ASSERT_GE(n1, 3);
+  ASSERT_GE(n2, 3);
+  // the point on edge a-b appears in both polygons bit for bit
+  int found = 0;
+  for (int i = 0; i < n1; ++i)
+    for (int j = 0; j < n2; ++j)
+      if (p[i].original < 0 && q[j].original < 0 && p[i].x == q[j].x && p[i].y == q[j].y && p[i].w == q[j].w)
+        ++found;
+  EXPECT_EQ(found, 1);
+  for (int i = 0; i < n1; ++i) EXPECT_GE(p[i].w, 1e-3 - 1e-12);
+}
+
+// A floor quad that extends behind the camera: the visible part renders (every pixel below
+// the horizon), nothing above it, and a quad entirely behind the eye never shows.
+TEST(RasterClip, NearPlaneQuad) {
+  const std::string json = R"({ "version": 1,
+    "camera": { "eye": [0, 1, 0], "target": [0, 1, -1], "up": [0, 1, 0], "fov_y": 60 },
+    "image": { "width": 80, "height": 45, "background": [0, 0, 0] },
+    "render": { "shading": "phong", "cull_backfaces": true },
+    "lights": [ { "type": "directional", "direction": [0, -1, 0], "shadows": false } ],
+    "materials": { "m": { "diffuse": [0.5, 0.5, 0.5] }, "behind": { "diffuse": [1, 0, 0] } },
+    "objects": [
+      { "type": "quad", "material": "m", "corners": [[-50, 0, 50], [50, 0, 50], [50, 0, -50], [-50, 0, -50]] },
+      { "type": "quad", "material": "behind", "corners": [[-1, 0, 3], [1, 0, 3], [1, 2, 3], [-1, 2, 3]] }
+    ] })";
+  for (const bool cull : {true, false}) {
+    const Rendered r = renderJson(json, [&](RenderOptions& o) { o.cullBackfaces = cull; });
+    EXPECT_GT(r.stats.counters.trianglesClipped, 0u);
+    for (int y = 0; y < 45; ++y)
+      for (int x = 0; x < 80; ++x) {
+        const float d = r.fb.depth[size_t(y) * 80 + x];
+        const float* c = r.fb.pixel(x, y);
+        EXPECT_EQ(c[0], c[2]) << "red quad behind the eye visible at " << x << "," << y;
+        // row centre y + 0.5 is below the horizon (22.5) by at least 1: the floor is there,
+        // 50 units away at most, i.e. depth at most ~50
+        if (y >= 24) {
+          EXPECT_TRUE(std::isfinite(d) && d > 0) << x << "," << y;
+        }
+        if (y <= 21) {
+          EXPECT_TRUE(std::isinf(d)) << x << "," << y;
+        }
+      }
+  }
+}
+
+double psnrAgainstReference(const std::string& sceneFile, ShadingModel model) {
+  auto tweak = [&](RenderOptions& o) {
+    o.shading = model;
+    o.shadingForced = true;
+    o.width = 640;
+    o.height = 360;
+    o.spp = 1;
+  };
+  auto load = [&] { return std::make_unique<Scene>(loadScene(sceneFile)); };
+  const Rendered ras = renderScene(load(), tweak, createRasterBackend());
+  const Rendered ref = renderScene(load(), tweak, createReferenceBackend());
+  return computeSimpleMetrics(toImage(ref.fb), toImage(ras.fb)).psnr;
+}
+
+TEST(RasterAgreement, MatchesReferenceFlat) {
+  EXPECT_GE(psnrAgainstReference(TEGEL_SOURCE_DIR "/scenes/shading.json", ShadingModel::Flat), 40.0);
+}
+TEST(RasterAgreement, MatchesReferenceGouraud) {
+  EXPECT_GE(psnrAgainstReference(TEGEL_SOURCE_DIR "/scenes/shading.json", ShadingModel::Gouraud), 40.0);
+}
+TEST(RasterAgreement, MatchesReferencePhong) {
+  EXPECT_GE(psnrAgainstReference(TEGEL_SOURCE_DIR "/scenes/shading.json", ShadingModel::Phong), 40.0);
+}
+
+// Per-material shading keys (no --shading): the three spheres of shading.json, one model each.
+TEST(RasterAgreement, PerMaterialShadingKeys) {
+  auto load = [] { return std::make_unique<Scene>(loadScene(TEGEL_SOURCE_DIR "/scenes/shading.json")); };
+  auto small = [](RenderOptions& o) { o.width = 160; o.height = 90; };
+  const Rendered ras = renderScene(load(), small, createRasterBackend());
+  const Rendered ref = renderScene(load(), small, createReferenceBackend());
+  EXPECT_GE(computeSimpleMetrics(toImage(ref.fb), toImage(ras.fb)).psnr, 35.0);
+}
+
+// Output is a function of the scene alone: threads, tile size and hierarchical z change
+// nothing, at 1 and 4 samples per pixel (bunny: overlapping, tiny and large triangles).
+TEST(RasterDeterminism, ThreadsTilesHizBitIdentical) {
+  const Scene bunny = loadScene(TEGEL_SOURCE_DIR "/scenes/bunny.json");
+  auto load = [&] { return std::make_unique<Scene>(bunny); };
+  for (const int spp : {1, 4}) {
+    auto base = [&](RenderOptions& o) { o.width = 160; o.height = 90; o.spp = spp; };
+    const Rendered a = renderScene(load(), [&](RenderOptions& o) { base(o); o.threads = 1; o.tile = 32; });
+    EXPECT_LT(countBackground(a.fb), size_t(160 * 90));
+    for (const int tile : {16, 32, 64, 13}) {
+      for (const int threads : {1, 2}) {
+        const Rendered b = renderScene(load(), [&](RenderOptions& o) {
+          base(o);
+          o.threads = threads;
+          o.tile = tile;
+        });
+        EXPECT_TRUE(sameImage(a.fb, b.fb)) << "spp " << spp << " tile " << tile << " threads " << threads;
+      }
+    }
+    const Rendered c = renderScene(load(), [&](RenderOptions& o) { base(o); o.hiz = false; });
+    EXPECT_TRUE(sameImage(a.fb, c.fb)) << "hiz off, spp " << spp;
+  }
+}
+
+// Counters: triangles in, back-face and frustum culls, near-plane clips, hierarchical-z
+// rejections, pixels and samples shaded, overdraw; effects the z-buffer cannot simulate.
+TEST(RasterStats, Counters) {
+  const std::string json = R"({ "version": 1,
+    "camera": { "eye": [0, 0, 6], "target": [0, 0, 0], "up": [0, 1, 0], "fov_y": 40 },
+    "image": { "width": 96, "height": 54, "background": [0, 0, 0] },
+    "render": { "shading": "phong" },
+    "lights": [ { "type": "point", "position": [3, 3, 6], "shadows": true } ],
+    "materials": { "m": { "diffuse": [0.5, 0.5, 0.5], "specular": 0.3, "shininess": 20, "reflect": 0.5 } },
+    "objects": [
+      { "type": "icosphere", "center": [0, 0, 0], "radius": 1, "subdivisions": 3, "material": "m" },
+      { "type": "icosphere", "center": [0, 0, -3], "radius": 1.5, "subdivisions": 3, "material": "m" },
+      { "type": "icosphere", "center": [40, 0, 0], "radius": 1, "subdivisions": 1, "material": "m" }
+    ] })";
+  const Rendered r = renderJson(json, [](RenderOptions& o) { o.tile = 64; });
+  const Counters& c = r.stats.counters;
+  EXPECT_EQ(c.trianglesIn, 2u * 1280u + 80u);
+  // the far-right sphere is off screen: its front faces are frustum-culled, its back faces
+  // are culled as back-facing first; about half of each visible sphere faces away
+  EXPECT_GE(c.trianglesCulledFrustum, 30u);
+  EXPECT_LE(c.trianglesCulledFrustum, 50u);
+  EXPECT_GT(c.trianglesCulledBackface, 1100u + 30u);
+  EXPECT_LT(c.trianglesCulledBackface, 1500u + 50u);
+  EXPECT_EQ(c.trianglesClipped, 0u);
+  EXPECT_GT(c.trianglesHizRejected + c.blocksHizRejected, 0u);  // the back sphere hides behind
+  size_t visible = 0;
+  for (float d : r.fb.depth) visible += std::isfinite(d) ? 1 : 0;
+  EXPECT_EQ(c.pixelsShaded, visible);
+  EXPECT_EQ(c.samplesShaded, visible);
+  EXPECT_GE(c.fragments, visible);
+  const auto j = r.stats.toJson();
+  EXPECT_GE(j["raster"]["overdraw"].get<double>(), 1.0);
+  // shadows and reflection are listed as not simulated, with the reason
+  ASSERT_EQ(r.stats.effects.dropped.size(), 2u);
+  EXPECT_FALSE(r.stats.effects.has(kShadows));
+  EXPECT_FALSE(r.stats.effects.has(kReflection));
+  EXPECT_NE(r.stats.effects.dropped[0].second.find("local lighting"), std::string::npos);
+  EXPECT_EQ(j["extra"]["raster"]["aa_pattern"], "1 sample at the pixel centre");
+  // without back-face culling nothing is culled as back-facing, the image is the same
+  const Rendered nc = renderJson(json, [](RenderOptions& o) { o.tile = 64; o.cullBackfaces = false; });
+  EXPECT_EQ(nc.stats.counters.trianglesCulledBackface, 0u);
+  EXPECT_EQ(countBackground(nc.fb), countBackground(r.fb));
+}
+
+// 4x rotated grid: edge pixels blend, the pattern and sample counts are reported, and the
+// depth-only mode writes the same depth as the full render.
+TEST(RasterAntiAlias, RotatedGridAndDepthOnly) {
+  const std::string json = R"({ "version": 1,
+    "camera": { "eye": [0, 0, 4], "target": [0, 0, 0], "up": [0, 1, 0], "fov_y": 40 },
+    "image": { "width": 64, "height": 36, "background": [0, 0, 0] },
+    "render": { "shading": "phong", "spp": 4 },
+    "lights": [ { "type": "directional", "direction": [0, 0, -1], "shadows": false } ],
+    "materials": { "m": { "diffuse": [1, 1, 1] } },
+    "objects": [ { "type": "icosphere", "center": [0, 0, 0], "radius": 1, "subdivisions": 3, "material": "m" } ] })";
+  const Rendered r = renderJson(json);
+  EXPECT_EQ(r.stats.toJson()["extra"]["raster"]["aa_pattern"], "4x rotated grid (D3D standard 4x), box filter");
+  size_t partial = 0;
+  for (int y = 0; y < 36; ++y)
+    for (int x = 0; x < 64; ++x) {
+      const float v = r.fb.pixel(x, y)[1];
+      partial += (v > 0.02f && v < 0.5f) ? 1 : 0;  // edge pixels: between background and lit
+    }
+  EXPECT_GT(partial, 20u);
+  EXPECT_GT(r.stats.counters.samplesShaded, 3 * r.stats.counters.pixelsShaded);
+  RasterConfig depthOnly;
+  depthOnly.depthOnly = true;
+  const Rendered d = renderJson(json, {}, createRasterBackend(depthOnly));
+  EXPECT_EQ(d.fb.depth, r.fb.depth);
+  EXPECT_EQ(d.stats.counters.samplesShaded, 0u);
+}
+
+}  // namespace
+}  // namespace tegel
