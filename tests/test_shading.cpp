@@ -309,6 +309,61 @@ struct RandomSet {
 
 constexpr double kGrazingCut = 1e-6;
 
+// Fills ref, alt and cond of every sample from `scene` (the reference sees the light
+// directions the kernel sees, rounded to float). allVisible: ignore the light masks.
+void computeReference(RandomSet& r, const Scene& scene, SpecularModel model, bool allVisible) {
+  ShadingSetup s = ShadingSetup::make(scene, model, MathMode::Exact, Vec3(0));
+  for (ShadingLight& l : s.lights) l.toLight = toFloat(l.toLight);
+  const size_t count = r.px.size();
+  r.refR.resize(count), r.refG.resize(count), r.refB.resize(count);
+  r.altR.resize(count), r.altG.resize(count), r.altB.resize(count);
+  r.condR.resize(count), r.condG.resize(count), r.condB.resize(count);
+  r.grazingAmbiguous = 0;
+  for (size_t i = 0; i < count; ++i) {
+    const Vec3 p(r.px[i], r.py[i], r.pz[i]), n(r.nx[i], r.ny[i], r.nz[i]),
+        e(r.ex[i], r.ey[i], r.ez[i]);
+    const uint32_t mat = r.material[i], mask = allVisible ? ~0u : r.mask[i];
+    const Material& m = s.materials[mat];
+    const Vec3 c = shadeReference(s, p, n, e, mat, mask);
+    r.refR[i] = c.x, r.refG[i] = c.y, r.refB[i] = c.z;
+    uint32_t altMask = mask;
+    for (size_t li = 0; li < s.lights.size(); ++li) {
+      const ShadingLight& Li = s.lights[li];
+      const Vec3 ll = Li.point ? glm::normalize(Li.position - p) : Li.toLight;
+      if (std::abs(glm::dot(glm::normalize(n), ll)) < kGrazingCut) altMask &= ~(1u << li);
+    }
+    const Vec3 a = altMask == mask ? c : shadeReference(s, p, n, e, mat, altMask);
+    r.grazingAmbiguous += altMask != mask;
+    r.altR[i] = a.x, r.altG[i] = a.y, r.altB[i] = a.z;
+    Vec3 cond(0);
+    {
+      const Vec3 ev = glm::normalize(e);
+      Vec3 nv = glm::normalize(n);
+      if (glm::dot(nv, ev) < 0) nv = -nv;
+      for (size_t li = 0; li < s.lights.size(); ++li) {
+        if (!((mask >> li) & 1u)) continue;
+        const ShadingLight& Li = s.lights[li];
+        const Vec3 ll = Li.point ? glm::normalize(Li.position - p) : Li.toLight;
+        const double cosNL = glm::dot(nv, ll);
+        if (cosNL <= 0) continue;
+        cond += diffuseAt(m, p) * Li.color;  // Lambert: n.l has an absolute error of ~eps
+        if (m.specular == Vec3(0)) continue;
+        double dist, kappa = 1;
+        if (model == SpecularModel::Blinn) {
+          const Vec3 h = glm::normalize(ev + ll);
+          dist = glm::length(nv - h);
+          kappa = 1 / std::max(glm::length(ev + ll), 1e-30);
+        } else {
+          dist = glm::length(ev - (2 * cosNL * nv - ll));
+        }
+        const double cosS = std::max(0.0, 1 - dist * dist / 2);
+        cond += m.specular * Li.color * std::pow(cosS, m.shininess) * m.shininess * dist * kappa;
+      }
+    }
+    r.condR[i] = cond.x, r.condG[i] = cond.y, r.condB[i] = cond.z;
+  }
+}
+
 // Scene and samples for the random check. Every input is float-representable, so the
 // reference sees exactly what the kernel sees. Samples mix: uniform random directions
 // (n.l < 0, n.h < 0 occur), grazing light (|n.l| < 1e-3), and samples inside the specular
@@ -398,44 +453,8 @@ RandomSet makeRandomSet(uint64_t seed, size_t count, SpecularModel model) {
     r.ex[i] = float(e.x), r.ey[i] = float(e.y), r.ez[i] = float(e.z);
     r.material[i] = mat;
     r.mask[i] = (rng() % 4 == 0) ? uint32_t(rng()) : ~0u;
-    const Vec3 c = shadeReference(s, p, n, e, mat, r.mask[i]);
-    r.refR[i] = c.x, r.refG[i] = c.y, r.refB[i] = c.z;
-    uint32_t altMask = r.mask[i];
-    for (size_t li = 0; li < s.lights.size(); ++li) {
-      const ShadingLight& Li = s.lights[li];
-      const Vec3 ll = Li.point ? glm::normalize(Li.position - p) : Li.toLight;
-      if (std::abs(glm::dot(glm::normalize(n), ll)) < kGrazingCut) altMask &= ~(1u << li);
-    }
-    const Vec3 a = altMask == r.mask[i] ? c : shadeReference(s, p, n, e, mat, altMask);
-    r.grazingAmbiguous += altMask != r.mask[i];
-    r.altR[i] = a.x, r.altG[i] = a.y, r.altB[i] = a.z;
-    Vec3 cond(0);
-    {
-      const Vec3 ev = glm::normalize(e);
-      Vec3 nv = glm::normalize(n);
-      if (glm::dot(nv, ev) < 0) nv = -nv;
-      for (size_t li = 0; li < s.lights.size(); ++li) {
-        if (!((r.mask[i] >> li) & 1u)) continue;
-        const ShadingLight& Li = s.lights[li];
-        const Vec3 ll = Li.point ? glm::normalize(Li.position - p) : Li.toLight;
-        const double cosNL = glm::dot(nv, ll);
-        if (cosNL <= 0) continue;
-        cond += diffuseAt(m, p) * Li.color;  // Lambert: n.l has an absolute error of ~eps
-        if (m.specular == Vec3(0)) continue;
-        double dist, kappa = 1;
-        if (model == SpecularModel::Blinn) {
-          const Vec3 h = glm::normalize(ev + ll);
-          dist = glm::length(nv - h);
-          kappa = 1 / std::max(glm::length(ev + ll), 1e-30);
-        } else {
-          dist = glm::length(ev - (2 * cosNL * nv - ll));
-        }
-        const double cosS = std::max(0.0, 1 - dist * dist / 2);
-        cond += m.specular * Li.color * std::pow(cosS, m.shininess) * m.shininess * dist * kappa;
-      }
-    }
-    r.condR[i] = cond.x, r.condG[i] = cond.y, r.condB[i] = cond.z;
   }
+  computeReference(r, r.scene, model, false);
   return r;
 }
 
@@ -603,6 +622,37 @@ TEST_P(ShadingRandom, EveryTargetMatchesDoubleReference) {
                   targets.back().c_str(), (long long)maxUlp,
                   100.0 * double(over4) / double(3 * R.size()), outside);
       EXPECT_EQ(outside, 0u) << t << " vs " << targets.back();
+    }
+  }
+}
+
+// Every one of the 32 kernel instantiations (kSpecular x kChecker x kShadows x model x
+// math) on the best target: an effect that is off is not simulated (no specular term,
+// checker materials keep their plain diffuse colour, light masks ignored), and what is on
+// matches the reference of the correspondingly reduced scene, to the same bounds.
+TEST_P(ShadingRandom, EveryEffectInstantiationMatchesReference) {
+  const SpecularModel model = GetParam();
+  RandomSet r = makeRandomSet(model == SpecularModel::Blinn ? 3 : 4, 50000, model);
+  const Scene original = r.scene;
+  std::vector<float> R, G, B;
+  for (uint32_t fx = 0; fx < 8; ++fx) {
+    const uint32_t effects = ((fx & 1) ? kSpecular : 0u) | ((fx & 2) ? kChecker : 0u) |
+                             ((fx & 4) ? kShadows : 0u);
+    Scene reduced = original;
+    for (Material& m : reduced.materials) {
+      if (!(effects & kSpecular)) m.specular = Vec3(0);
+      if (!(effects & kChecker)) m.checker.reset();
+    }
+    computeReference(r, reduced, model, !(effects & kShadows));
+    for (MathMode math : {MathMode::Exact, MathMode::Fast}) {
+      const ShadingSetup s = ShadingSetup::make(original, model, math, Vec3(0));
+      shadeSet(s, r, effects, R, G, B);
+      const double base = math == MathMode::Exact ? 1e-5 : 1e-4;
+      const double condFactor = math == MathMode::Exact ? 16 : 64;
+      const ErrorStats st = measure(r, R, G, B, base, condFactor);
+      EXPECT_EQ(st.violations, 0u) << "effects " << fx << " " << toString(math)
+                                   << ": worst error/bound " << st.worstRatio << " at sample "
+                                   << st.worst;
     }
   }
 }
