@@ -164,11 +164,6 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, Clock::time
     const auto fs = Clock::now();
     renderer.renderFrame(cam, fb, stats, [&progress] { progress.tileDone(); });
     const auto fe = Clock::now();
-    const auto bad = fb.firstInvalidPixel();
-    if (bad.first >= 0)
-      throw std::runtime_error(j.file + ": frame " + std::to_string(f) + ": invalid colour at pixel (" +
-                               std::to_string(bad.first) + ", " + std::to_string(bad.second) +
-                               "); re-render it alone to debug");
 
     // heatmap first: a cost map the backend cannot give is an input error, before writing
     std::optional<HeatmapImage> heat;

@@ -100,7 +100,9 @@ void drawLegend(HeatmapImage& img) {
   const int y0 = img.height - stripH;
   darken(img, 0, y0, img.width, img.height, 0.2);
   const std::string lo = formatValue(img.minValue);
-  const std::string hi = formatValue(img.maxValue) + " " + img.unit;
+  const bool clipped = img.scaleMax < img.maxValue;
+  std::string hi = formatValue(img.scaleMax) + (clipped ? "+ " : " ") + img.unit;
+  if (clipped) hi += " max " + formatValue(img.maxValue);
   const int pad = 2 * s;
   const int ty = y0 + s + 1;
   int barX0 = pad + textWidth(lo, s) + pad;
@@ -158,10 +160,19 @@ HeatmapImage makeTileHeatmap(int width, int height, const std::vector<TileRecord
   img.height = height;
   img.rgb.assign(size_t(3) * width * height, 0);
   img.unit = "ms/tile";
-  double maxMs = 0;
-  for (const TileRecord& r : tiles) maxMs = std::max(maxMs, r.seconds * 1e3);
+  std::vector<double> times;
+  for (const TileRecord& r : tiles) times.push_back(r.seconds * 1e3);
+  std::sort(times.begin(), times.end());
+  const double dataMax = times.empty() ? 0.0 : times.back();
+  double maxMs = dataMax;
+  if (opt.robustScale && times.size() >= 10) {
+    const size_t n = times.size();
+    const double p95 = times[std::min(n - 1, size_t(std::ceil(0.95 * double(n))) - 1)];
+    if (dataMax > 2 * p95 && p95 > 0) maxMs = p95;
+  }
   img.minValue = 0;
-  img.maxValue = maxMs;
+  img.maxValue = dataMax;
+  img.scaleMax = maxMs;
   const bool underlay = opt.underlay && frame && frame->width == width && frame->height == height;
   for (const TileRecord& r : tiles) {
     const double ms = r.seconds * 1e3;
@@ -203,6 +214,7 @@ HeatmapImage makeCostHeatmap(const Framebuffer& fb, const std::string& unit, con
   img.unit = unit + "/px";
   img.minValue = 0;
   img.maxValue = maxCost;
+  img.scaleMax = maxCost;
   for (int y = 0; y < fb.height; ++y)
     for (int x = 0; x < fb.width; ++x) {
       const auto c = turboColor(double(fb.cost[size_t(y) * fb.width + x]) / maxCost);

@@ -6,7 +6,7 @@
 // Colormap for Visualization", Google AI blog; polynomial fit by Ruofei Du), whose output
 // is display-encoded (sRGB) 8-bit. The scale is linear from 0 to the maximum value, so
 // colours compare across tiles of one image (not across images: each legend states its
-// own maximum). The legend is a strip along the bottom edge: the lowest and highest value
+// own maximum; see HeatmapOptions::robustScale for outliers). The legend is a strip along the bottom edge: the lowest and highest value
 // and the unit ("ms" per tile, or the cost unit) beside a gradient bar; text uses a
 // built-in 3x5 pixel font scaled by an integer factor, so no font files are needed.
 // In tile mode each tile is filled with its colour, outlined, tinted by the rendered
@@ -31,7 +31,8 @@ const char* toString(HeatmapMode m);
 struct HeatmapImage {
   int width = 0, height = 0;
   std::vector<uint8_t> rgb;  // 3 * width * height, sRGB 8-bit
-  double minValue = 0, maxValue = 0;
+  double minValue = 0, maxValue = 0;  // of the data
+  double scaleMax = 0;                // the value drawn in the top colour (<= maxValue)
   std::string unit;
   uint8_t* at(int x, int y) { return &rgb[3 * (size_t(y) * width + x)]; }
   const uint8_t* at(int x, int y) const { return &rgb[3 * (size_t(y) * width + x)]; }
@@ -41,6 +42,11 @@ struct HeatmapOptions {
   bool legend = true;       // legend strip along the bottom edge
   bool tileLabels = true;   // tile mode: the ms value inside each tile where it fits
   bool underlay = true;     // tile mode: tint by the rendered image's luminance
+  // Tile mode: when the slowest tile took more than twice the 95th percentile (typically a
+  // worker preempted by another process), the scale ends at the 95th percentile, slower
+  // tiles saturate, and the legend says "P95+ ... max M" so one outlier does not turn every
+  // other tile the bottom colour.
+  bool robustScale = true;
 };
 
 // Turbo colour for t in [0, 1] (clamped), 8-bit display values.

@@ -49,6 +49,25 @@ TEST(Heatmap, TileColoursFollowTimeOnALinearScale) {
   EXPECT_EQ(px(img, 24, 8), turboColor(1.0));
 }
 
+TEST(Heatmap, OneOutlierTileDoesNotFlattenTheScale) {
+  // 20 tiles of 1 ms and one of 100 ms (a preempted worker)
+  std::vector<TileRecord> tiles;
+  for (int i = 0; i < 21; ++i) tiles.push_back(TileRecord{i, i * 8, 0, i * 8 + 8, 8, 0, 0.0, i == 20 ? 0.1 : 0.001});
+  HeatmapOptions o;
+  o.legend = false;
+  o.tileLabels = false;
+  o.underlay = false;
+  const HeatmapImage robust = makeTileHeatmap(168, 8, tiles, nullptr, o);
+  EXPECT_DOUBLE_EQ(robust.maxValue, 100.0);
+  EXPECT_DOUBLE_EQ(robust.scaleMax, 1.0);
+  EXPECT_EQ(px(robust, 4, 4), turboColor(1.0));
+  EXPECT_EQ(px(robust, 164, 4), turboColor(1.0));  // saturated
+  o.robustScale = false;
+  const HeatmapImage plain = makeTileHeatmap(168, 8, tiles, nullptr, o);
+  EXPECT_DOUBLE_EQ(plain.scaleMax, 100.0);
+  EXPECT_EQ(px(plain, 4, 4), turboColor(0.01));
+}
+
 TEST(Heatmap, LegendAndLabelsAreDrawnIntoTheImage) {
   HeatmapOptions plain;
   plain.legend = false;
