@@ -1,6 +1,7 @@
 // Macro benchmarks: whole frames of the bundled scenes (scenes/*.json) per backend, shading
 // model and thread count, in ms/frame (real time) with rate counters Mpixels, Mrays and
-// Mtriangles (printed as "Mpixels=12.3/s": millions per second of real time). Names: scene/backend/shading/threads:N, e.g. cornell/ray/phong/threads:2.
+// Mtriangles (printed as "Mpixels=12.3/s": millions per second of real time).
+// Names: scene/backend/shading/threads:N, e.g. cornell/ray/phong/threads:2.
 // Scene load and backend prepare (BVH build, static geometry) happen before the timed loop
 // and are cached across the runs Google Benchmark makes of one benchmark; only
 // Renderer::renderFrame (camera setup, binning, tiles) is timed. Unavailable backends are
