@@ -96,6 +96,13 @@ std::string contentHash(const fs::path& p) {
   return buf;
 }
 
+double loadAverage() {
+  std::ifstream f("/proc/loadavg");
+  double v = -1;
+  f >> v;
+  return v;
+}
+
 std::string cpuName() {
   std::ifstream f("/proc/cpuinfo");
   std::string line;
@@ -131,7 +138,7 @@ std::string describeOptions(const RenderOptions& o) {
 }
 
 struct Rendered {
-  double prepare = 0, render = 0;
+  double prepare = 0, render = 0, renderMin = 0;
   Framebuffer fb;
   std::vector<std::string> dropped;
   int threads = 0;
@@ -158,6 +165,7 @@ Rendered renderReps(const Scene& scene, const RenderOptions& opt, int reps) {
   r.threads = stats.threads;
   r.prepare = median(prep);
   r.render = median(rend);
+  r.renderMin = *std::min_element(rend.begin(), rend.end());
   return r;
 }
 
@@ -190,7 +198,7 @@ void writeOutputs(const SweepConfig& cfg, const SweepResult& res, const std::str
   // CSV: measured points only, so that every row has a time and every metric
   std::ostringstream csv;
   csv << "series,label,backend,shading,specular,spp,max_depth,min_weight,tessellation,math,sah_bins,tile,"
-         "threads,width,height,reps,prepare_s,render_s,total_s,flip_mean,psnr_db,mre,max_error,diff2,pareto,map\n";
+         "threads,width,height,reps,prepare_s,render_s,render_min_s,total_s,flip_mean,psnr_db,mre,max_error,diff2,pareto,map\n";
   for (const SweepPoint& p : res.points) {
     if (p.skipped) continue;
     const RenderOptions& o = p.opt;
@@ -199,6 +207,7 @@ void writeOutputs(const SweepConfig& cfg, const SweepResult& res, const std::str
         << tessellationText(o) << ',' << toString(o.math) << ',' << o.sahBins << ',' << o.tile << ','
         << res.threads << ',' << o.width << ',' << o.height << ',' << p.reps << ','
         << fmt("%.6g", p.prepareSeconds) << ',' << fmt("%.6g", p.renderSeconds) << ','
+        << fmt("%.6g", p.renderMinSeconds) << ','
         << fmt("%.6g", p.totalSeconds) << ',' << fmt("%.6f", p.metrics.flipMean) << ','
         << fmt("%.4f", p.metrics.simple.psnr) << ',' << fmt("%.6f", p.metrics.simple.mre) << ','
         << fmt("%.6f", p.metrics.simple.maxError) << ',' << fmt("%.6f", p.metrics.simple.diff2) << ','
@@ -215,6 +224,7 @@ void writeOutputs(const SweepConfig& cfg, const SweepResult& res, const std::str
   j["cpu"] = cpu;
   j["hardware_threads"] = hardwareThreads();
   j["ppd"] = cfg.ppd;
+  j["load_average"] = {{"start", res.loadStart}, {"end", res.loadEnd}};
   j["mode"] = cfg.grid ? "grid" : "one-axis";
   j["truth"] = {{"file", res.truthFile}, {"settings", res.truthSettings},
                 {"render_s", res.truthSeconds < 0 ? nlohmann::json(nullptr) : nlohmann::json(res.truthSeconds)}};
@@ -234,6 +244,7 @@ void writeOutputs(const SweepConfig& cfg, const SweepResult& res, const std::str
       q["reps"] = p.reps;
       q["prepare_s"] = p.prepareSeconds;
       q["render_s"] = p.renderSeconds;
+      q["render_min_s"] = p.renderMinSeconds;
       q["total_s"] = p.totalSeconds;
       q["flip_mean"] = p.metrics.flipMean;
       q["psnr_db"] = finiteOrNull(p.metrics.simple.psnr);
@@ -255,22 +266,25 @@ void writeOutputs(const SweepConfig& cfg, const SweepResult& res, const std::str
      << (res.truthSeconds >= 0 ? ", rendered in " + fmt("%.2f", res.truthSeconds) + " s" : ", from the cache")
      << ").\n";
   md << "- Base settings (the scene's, with the sweep's flags): " << describeOptions(res.baseOptions) << ".\n";
-  md << "- Times: median of " << reps << " runs, " << res.threads << " threads on " << cpu
-     << "; render = one frame after a warm-up frame, prepare = backend set-up (BVH build etc.), timed separately.\n";
+  md << "- Times: median of " << reps << " runs, " << res.threads << " threads on " << cpu << " ("
+     << hardwareThreads() << " hardware threads; 1-minute load average " << fmt("%.1f", res.loadStart) << " at the start, "
+     << fmt("%.1f", res.loadEnd) << " at the end); render = one frame after a warm-up frame (min = fastest run), "
+        "prepare = backend set-up (BVH build etc.), timed separately.\n";
   md << "- Error against the ground truth: mean LDR-FLIP at " << fmt("%.4f", cfg.ppd)
      << " ppd, PSNR on sRGB 8-bit values, MRE = mean |t-r|/(r+0.01), max = largest channel "
         "difference (linear, clamped), diff>2 = pixels with an 8-bit channel off by more than 2.\n";
   md << "- **P** marks the Pareto front (no other point is both faster and more accurate).\n\n";
-  md << "| axis | setting | render ms | prepare ms | mean FLIP | PSNR dB | MRE | max err | diff>2 % | P |\n";
-  md << "|---|---|---:|---:|---:|---:|---:|---:|---:|:-:|\n";
+  md << "| axis | setting | render ms | min ms | prepare ms | mean FLIP | PSNR dB | MRE | max err | diff>2 % | P |\n";
+  md << "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|:-:|\n";
   for (const SweepPoint& p : res.points) {
     std::string setting = p.label;
     if (!p.note.empty()) setting += " (" + p.note + ")";
     if (p.skipped) {
-      md << "| " << p.series << " | " << setting << " | skipped: " << p.skipReason << " | | | | | | | |\n";
+      md << "| " << p.series << " | " << setting << " | skipped: " << p.skipReason << " | | | | | | | | |\n";
       continue;
     }
     md << "| " << p.series << " | " << setting << " | " << fmt("%.2f", 1e3 * p.renderSeconds) << " | "
+       << fmt("%.2f", 1e3 * p.renderMinSeconds) << " | "
        << fmt("%.2f", 1e3 * p.prepareSeconds) << " | " << fmt("%.4f", p.metrics.flipMean) << " | "
        << fmt("%.2f", p.metrics.simple.psnr) << " | " << fmt("%.4f", p.metrics.simple.mre) << " | "
        << fmt("%.3f", p.metrics.simple.maxError) << " | " << fmt("%.2f", 100.0 * p.metrics.simple.diff2)
@@ -368,6 +382,7 @@ SweepResult runSweep(const SweepConfig& cfg) {
   };
 
   const Scene scene = loadScene(cfg.scene);
+  const double loadStart = loadAverage();
   for (const std::string& w : scene.warnings) log("warning: " + w);
   SweepResult res;
   res.scene = cfg.scene.string();
@@ -487,6 +502,11 @@ SweepResult runSweep(const SweepConfig& cfg) {
     throw InputError((cfg.out / truthName).string() + ": cached ground truth has the wrong size");
 
   // ---- measure every point (equal options are rendered once) ------------------------
+  // one untimed frame first, so that the first point does not pay for process-wide start-up
+  try {
+    (void)renderReps(scene, res.baseOptions, 1);
+  } catch (const InputError&) {  // base backend unavailable: its points are skipped below
+  }
   std::map<std::string, size_t> measured;  // options key -> index of the measured point
   std::map<BackendKind, std::string> unavailable;
   for (size_t i = 0; i < points.size(); ++i) {
@@ -499,6 +519,7 @@ SweepResult runSweep(const SweepConfig& cfg) {
       p.reps = src.reps;
       p.prepareSeconds = src.prepareSeconds;
       p.renderSeconds = src.renderSeconds;
+      p.renderMinSeconds = src.renderMinSeconds;
       p.totalSeconds = src.totalSeconds;
       p.metrics = src.metrics;
       p.mapFile = src.mapFile;
@@ -533,6 +554,7 @@ SweepResult runSweep(const SweepConfig& cfg) {
     p.reps = cfg.reps;
     p.prepareSeconds = r.prepare;
     p.renderSeconds = r.render;
+    p.renderMinSeconds = r.renderMin;
     p.totalSeconds = r.prepare + r.render;
     p.dropped = r.dropped;
     const Image img = toImage(r.fb);
@@ -563,6 +585,8 @@ SweepResult runSweep(const SweepConfig& cfg) {
   const std::vector<bool> front = paretoFront(te);
   for (size_t k = 0; k < which.size(); ++k) points[which[k]].pareto = front[k];
   res.points = std::move(points);
+  res.loadStart = loadStart;
+  res.loadEnd = loadAverage();
 
   writeOutputs(cfg, res, cpuName(), cfg.reps);
   log("wrote " + (cfg.out / "results.csv").string() + ", results.json, results.md");

@@ -64,6 +64,7 @@ struct SweepPoint {
   std::string skipReason;
   int reps = 0;
   double prepareSeconds = 0, renderSeconds = 0, totalSeconds = 0;  // medians
+  double renderMinSeconds = 0;  // fastest rep (less sensitive to a busy machine)
   ImageMetrics metrics;
   bool pareto = false;
   std::string mapFile;  // relative to the sweep folder
@@ -76,6 +77,7 @@ struct SweepResult {
   std::string truthFile;           // relative to the sweep folder
   std::string truthSettings;       // human-readable
   double truthSeconds = -1;        // render time of the truth (-1: loaded from the cache)
+  double loadStart = -1, loadEnd = -1;  // 1-minute load average (/proc/loadavg) around the sweep
   RenderOptions baseOptions;
   std::vector<SweepPoint> points;  // measured and skipped, in sweep order
 };

@@ -19,6 +19,27 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 
+def place_labels(fig, ax, labels):
+    """Labels each point beside it, trying a few offsets so that labels do not overlap;
+    a label with no free spot is left out (its point stays, its value is in results.md)."""
+    fig.canvas.draw()
+    to_px = ax.transData.transform
+    placed = []  # boxes in display pixels
+    offsets = [(4, 3), (4, -11), (-4, 3), (-4, -11), (4, 12), (4, -20), (-4, 12), (-4, -20)]
+    for x, y, text, colour in sorted(labels, key=lambda l: (len(l[2]), l[0])):
+        px, py = to_px((x, y))
+        k = fig.dpi / 72.0  # points -> pixels
+        w, h = k * (4.3 * len(text) + 1), k * 8.0  # 7 pt text
+        for dx, dy in offsets:
+            x0 = px + k * dx if dx > 0 else px + k * dx - w
+            box = (x0, py + k * dy, x0 + w, py + k * dy + h)
+            if all(box[2] < b[0] or box[0] > b[2] or box[3] < b[1] or box[1] > b[3] for b in placed):
+                placed.append(box)
+                ax.annotate(text, (x, y), textcoords="offset points", xytext=(dx, dy), fontsize=7,
+                            color=colour, ha="left" if dx > 0 else "right")
+                break
+
+
 def main(argv):
     if len(argv) != 3:
         sys.stderr.write("usage: plot_sweep.py results.json out.png\n")
@@ -41,9 +62,22 @@ def main(argv):
         if p["series"] not in series:
             series.append(p["series"])
 
-    fig, ax = plt.subplots(figsize=(10, 6.5), dpi=110)
+    # axes whose error does not change (tile, usually sah_bins and math): pure time knobs,
+    # shown again as bars on the right, where they do not pile up on one spot
+    time_only = []
+    for s in series:
+        ys = [p["flip_mean"] for p in pts if p["series"] == s]
+        if s != "scene" and len(ys) > 1 and max(ys) - min(ys) <= 0.01 * max(max(ys), 1e-9):
+            time_only.append(s)
+    if time_only:
+        fig, (ax, bx) = plt.subplots(1, 2, figsize=(13, 6.5), dpi=110,
+                                     gridspec_kw={"width_ratios": [3.2, 1]})
+    else:
+        fig, ax = plt.subplots(figsize=(10, 6.5), dpi=110)
+        bx = None
     markers = "osD^vP*Xh<>p"
     cmap = plt.get_cmap("tab10")
+    labels = []  # (x, y, text, colour), placed after the axes limits are known
     for i, s in enumerate(series):
         sp = [p for p in pts if p["series"] == s]
         xs = [1e3 * p["total_s"] for p in sp]
@@ -57,8 +91,7 @@ def main(argv):
             text = p["label"].split("=", 1)[-1] if s != "scene" else "scene"
             if p["flip_mean"] <= 0:
                 text += " (= truth)"
-            ax.annotate(text, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=7,
-                        color=cmap(i % 10))
+            labels.append((x, y, text, cmap(i % 10)))
 
     # Pareto front: a staircase through the non-dominated points, sorted by time
     front = sorted((1e3 * p["total_s"], y_of(p)) for p in pts if p.get("pareto"))
@@ -73,6 +106,7 @@ def main(argv):
 
     ax.set_xscale("log")
     ax.set_yscale("log")
+    place_labels(fig, ax, labels)
     ax.set_xlabel("time per frame, prepare + render (ms, median of %d)" % res.get("reps", 1))
     ax.set_ylabel("mean LDR-FLIP against the ground truth (lower is better)")
     scene = res["scene"].split("/")[-1]
@@ -80,6 +114,25 @@ def main(argv):
                  (scene, res["width"], res["height"], res["threads"]))
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8, loc="best")
+    if bx is not None:
+        names, times, fastest, colours = [], [], [], []
+        for s in time_only:
+            i = series.index(s)
+            for p in pts:
+                if p["series"] == s:
+                    names.append(p["label"])
+                    times.append(1e3 * p["total_s"])
+                    fastest.append(1e3 * (p["prepare_s"] + p.get("render_min_s", p["render_s"])))
+                    colours.append(cmap(i % 10))
+        ypos = list(range(len(names)))[::-1]
+        bx.barh(ypos, times, color=colours, alpha=0.85, label="median")
+        bx.plot(fastest, ypos, "k|", markersize=12, label="fastest run")
+        bx.legend(fontsize=7, loc="lower right")
+        bx.set_yticks(ypos)
+        bx.set_yticklabels(names, fontsize=7)
+        bx.set_xlabel("time per frame (ms)")
+        bx.set_title("knobs that change only the time", fontsize=9)
+        bx.grid(True, axis="x", alpha=0.3)
     fig.text(0.01, 0.005, "truth: " + res["truth"]["settings"], fontsize=6, color="0.4")
     fig.tight_layout(rect=(0, 0.02, 1, 1))
     fig.savefig(argv[2])
