@@ -210,6 +210,24 @@ std::pair<size_t, size_t> dropBadTriangles(Mesh& m) {
     m.indices[out++] = t;
   }
   m.indices.resize(out);
+  if (invalid > 0) {
+    // Remove the vertices no triangle uses, so that no non-finite position is left for
+    // consumers that look at all positions (bounds, BVH builds).
+    std::vector<uint32_t> remap(m.positions.size(), UINT32_MAX);
+    std::vector<Vec3> positions, normals;
+    for (auto& t : m.indices) {
+      for (uint32_t& k : t) {
+        if (remap[k] == UINT32_MAX) {
+          remap[k] = uint32_t(positions.size());
+          positions.push_back(m.positions[k]);
+          if (k < m.normals.size()) normals.push_back(m.normals[k]);
+        }
+        k = remap[k];
+      }
+    }
+    m.positions = std::move(positions);
+    if (!m.normals.empty()) m.normals = std::move(normals);
+  }
   return {degenerate, invalid};
 }
 

@@ -23,6 +23,7 @@ Mesh tessellateSphere(const Sphere& s, int level);
 // Area-weighted per-vertex normals (zero vector where undefined).
 void computeVertexNormals(Mesh& m);
 // Removes triangles of zero area or with non-finite vertices; returns {degenerate, invalid}.
+// When any were invalid, unused vertices are removed too (no non-finite position remains).
 std::pair<size_t, size_t> dropBadTriangles(Mesh& m);
 // Applies scale, then rotation about X, then Y, then Z (degrees), then translation.
 Mat4 makeTransform(const Vec3& translate, const Vec3& rotateDeg, const Vec3& scale);

@@ -517,6 +517,8 @@ void Loader::loadObject(const Json& o, const std::string& path) {
                                 "' (mesh, sphere, icosphere, box, quad, triangles, terrain)");
   }
   m.material = materialOf(o, path);
+  // Computed (area-weighted) normals need no recomputation after the transform: the sum of
+  // cross products maps exactly by the inverse transpose, cross(Ma, Mb) = det(M) M^-T cross(a, b).
   if (find(o, "transform")) transformMesh(m, loadTransform(o, path));
   addMesh(std::move(m), path, name);
 }

@@ -167,6 +167,8 @@ TEST(Geometry, DropBadTriangles) {
   EXPECT_EQ(invalid, 2u);
   ASSERT_EQ(m.indices.size(), 1u);
   EXPECT_EQ(m.indices[0], (std::array<uint32_t, 3>{0, 1, 2}));
+  // the non-finite (and all unused) vertices are gone
+  EXPECT_EQ(m.positions, (std::vector<Vec3>{{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}));
   // tiny but representable area is kept
   Mesh k;
   k.positions = {{0, 0, 0}, {1e-100, 0, 0}, {0, 1e-100, 0}};
@@ -201,6 +203,18 @@ TEST(Geometry, TransformMeshNormalsInverseTranspose) {
     EXPECT_NEAR(glm::dot(n, edge), 0.0, 1e-12);
     EXPECT_NEAR(glm::dot(n, glm::normalize(faceCross(m, 0))), 1.0, 1e-12);
   }
+}
+
+TEST(Geometry, AreaWeightedNormalsCommuteWithTransform) {
+  // cross(Ma, Mb) = det(M) M^-T cross(a, b): normals computed then transformed equal normals
+  // of the transformed mesh, even under non-uniform scale and rotation.
+  Mesh a = makeTerrain(6, 2.0, 1.5, 11);
+  Mesh b = a;
+  const Mat4 xf = makeTransform({1, 2, 3}, {20, -35, 70}, {3, 0.5, 1.7});
+  transformMesh(a, xf);
+  transformMesh(b, xf);
+  computeVertexNormals(b);
+  for (size_t i = 0; i < a.normals.size(); ++i) ASSERT_NEAR(glm::length(a.normals[i] - b.normals[i]), 0.0, 1e-12);
 }
 
 TEST(Geometry, MirrorTransformKeepsOutwardWinding) {
