@@ -1,0 +1,242 @@
+// Side-by-side with Embree 3 (optional target, built when libembree-dev is installed):
+// the same triangles (BVH space, float), the same camera rays (1920x1080, 4x4 pixel packets
+// of 16) and the same shadow rays toward the first light, 2 threads for both (a oneTBB arena
+// of 2 around every trace loop; Embree's device created with threads=2). Embree's side:
+// default build quality, rtcIntersect16 / rtcOccluded16 with the coherent context flag, and
+// rtcIntersect1 / rtcOccluded1 for single rays. Each measurement is the best of `reps`
+// runs, tegel and Embree interleaved so that a busy machine slows both alike; the table
+// prints both figures and the ratio tegel / Embree from this one run.
+//
+// Usage: bench_embree [scene ...] [--reps N]   (scenes from scenes/, default: bunny terrain)
+#include "core/scene.h"
+#include "core/shading.h"
+#include "raytrace/ray_workload.h"
+
+#include <embree3/rtcore.h>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+using namespace tegel;
+
+namespace {
+
+constexpr int kThreads = 2;
+constexpr int kWidth = 1920, kHeight = 1080;
+
+double bestOf(int reps, const std::function<void()>& fn) {
+  double best = 1e30;
+  for (int i = 0; i < reps; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    fn();
+    best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  return best;
+}
+
+struct Row {
+  std::string what;
+  double tegel, embree;  // rates
+  const char* unit;
+};
+
+void print(const std::string& scene, const std::vector<Row>& rows) {
+  std::printf("\n%-10s %-22s %14s %14s %8s\n", scene.c_str(), "measure", "tegel", "embree", "ratio");
+  for (const Row& r : rows)
+    std::printf("%-10s %-22s %10.2f %-3s %10.2f %-3s %8.2f\n", "", r.what.c_str(), r.tegel, r.unit, r.embree,
+                r.unit, r.tegel / r.embree);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> scenes;
+  int reps = 5;
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--reps") == 0 && i + 1 < argc) reps = std::max(1, std::atoi(argv[++i]));
+    else scenes.emplace_back(argv[i]);
+  }
+  if (scenes.empty()) scenes = {"bunny", "terrain"};
+  std::printf("tegel ray backend vs Embree %s, %dx%d, %d threads, best of %d, tegel SIMD target %s\n",
+              RTC_VERSION_STRING, kWidth, kHeight, kThreads, reps, currentSimdTarget().c_str());
+
+  RTCDevice device = rtcNewDevice("threads=2");
+  if (!device) {
+    std::fprintf(stderr, "bench_embree: rtcNewDevice failed\n");
+    return 1;
+  }
+  tbb::task_arena arena(kThreads);
+
+  for (const std::string& name : scenes) {
+    const Scene scene = loadScene(std::filesystem::path(TEGEL_SOURCE_DIR) / "scenes" / (name + ".json"));
+    const RayWorkload w = RayWorkload::make(scene, kWidth, kHeight, 16, kThreads);
+    const size_t nTri = w.input.triangles();
+    if (w.input.spheres() > 0)
+      std::printf("note: %s has %zu analytic spheres, which the Embree side leaves out\n", name.c_str(),
+                  w.input.spheres());
+    std::vector<Row> rows;
+
+    // --- BVH build
+    RTCScene es = nullptr;
+    auto buildEmbree = [&] {
+      if (es) rtcReleaseScene(es);
+      es = rtcNewScene(device);
+      RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
+      float* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                                             3 * sizeof(float), 3 * nTri));
+      std::memcpy(v, w.input.triVerts.data(), sizeof(float) * 9 * nTri);
+      unsigned* ix = static_cast<unsigned*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                                                    3 * sizeof(unsigned), nTri));
+      for (size_t i = 0; i < 3 * nTri; ++i) ix[i] = unsigned(i);
+      rtcCommitGeometry(g);
+      rtcAttachGeometry(es, g);
+      rtcReleaseGeometry(g);
+      rtcCommitScene(es);
+    };
+    double tBuildT = 1e30, tBuildE = 1e30;
+    for (int i = 0; i < reps; ++i) {
+      tBuildT = std::min(tBuildT, bestOf(1, [&] {
+        Bvh8 b;
+        b.build(w.input, 16, kThreads);
+      }));
+      tBuildE = std::min(tBuildE, bestOf(1, buildEmbree));
+    }
+    rows.push_back({"bvh build", double(nTri) / tBuildT * 1e-6, double(nTri) / tBuildE * 1e-6, "Mt/s"});
+
+    // --- agreement: hits of the primary rays
+    std::atomic<size_t> hitsT{0}, hitsE{0};
+    arena.execute([&] {
+      tbb::parallel_for(tbb::blocked_range<size_t>(0, w.primary.size(), 256), [&](const tbb::blocked_range<size_t>& r) {
+        TraversalCounters tc;
+        HitPacket hp;
+        RTCIntersectContext ctx;
+        rtcInitIntersectContext(&ctx);
+        size_t ht = 0, he = 0;
+        for (size_t p = r.begin(); p != r.end(); ++p) {
+          intersectPacket(w.bvh, w.primary[p], w.primaryActive[p], hp, tc);
+          for (int i = 0; i < kPacketSize; ++i) {
+            if (!((w.primaryActive[p] >> i) & 1)) continue;
+            ht += hp.prim[i] != kNoHit;
+            RTCRayHit rh{};
+            rh.ray.org_x = w.primary[p].o[0][i]; rh.ray.org_y = w.primary[p].o[1][i]; rh.ray.org_z = w.primary[p].o[2][i];
+            rh.ray.dir_x = w.primary[p].d[0][i]; rh.ray.dir_y = w.primary[p].d[1][i]; rh.ray.dir_z = w.primary[p].d[2][i];
+            rh.ray.tnear = 0; rh.ray.tfar = kRayInf; rh.ray.mask = ~0u;
+            rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+            rtcIntersect1(es, &ctx, &rh);
+            he += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+          }
+        }
+        hitsT += ht;
+        hitsE += he;
+      });
+    });
+    std::printf("\n%s: %zu triangles, %zu primary rays (%zu hits tegel, %zu hits embree), %zu shadow rays\n",
+                name.c_str(), nTri, w.primaryRays, hitsT.load(), hitsE.load(), w.shadowRays);
+
+    // --- packets of 16
+    auto embreePackets = [&](bool shadow) {
+      const auto& packets = shadow ? w.shadow : w.primary;
+      const auto& active = shadow ? w.shadowActive : w.primaryActive;
+      arena.execute([&] {
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, packets.size(), 256), [&](const tbb::blocked_range<size_t>& r) {
+          RTCIntersectContext ctx;
+          rtcInitIntersectContext(&ctx);
+          ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+          alignas(64) RTCRayHit16 rh;
+          alignas(64) int valid[16];
+          for (size_t p = r.begin(); p != r.end(); ++p) {
+            const RayPacket& pk = packets[p];
+            for (int i = 0; i < 16; ++i) {
+              valid[i] = ((active[p] >> i) & 1) ? -1 : 0;
+              rh.ray.org_x[i] = pk.o[0][i]; rh.ray.org_y[i] = pk.o[1][i]; rh.ray.org_z[i] = pk.o[2][i];
+              rh.ray.dir_x[i] = pk.d[0][i]; rh.ray.dir_y[i] = pk.d[1][i]; rh.ray.dir_z[i] = pk.d[2][i];
+              rh.ray.tnear[i] = 0; rh.ray.tfar[i] = pk.tmax[i]; rh.ray.time[i] = 0;
+              rh.ray.mask[i] = ~0u; rh.ray.id[i] = 0; rh.ray.flags[i] = 0;
+              rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+            }
+            if (shadow) rtcOccluded16(valid, es, &ctx, &rh.ray);
+            else rtcIntersect16(valid, es, &ctx, &rh);
+          }
+        });
+      });
+    };
+    auto tegelPackets = [&](bool shadow) {
+      const auto& packets = shadow ? w.shadow : w.primary;
+      const auto& active = shadow ? w.shadowActive : w.primaryActive;
+      arena.execute([&] {
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, packets.size(), 256), [&](const tbb::blocked_range<size_t>& r) {
+          TraversalCounters tc;
+          HitPacket hp;
+          volatile uint32_t sink = 0;
+          for (size_t p = r.begin(); p != r.end(); ++p) {
+            if (shadow) sink = sink + occludedPacket(w.bvh, packets[p], active[p], tc);
+            else intersectPacket(w.bvh, packets[p], active[p], hp, tc);
+          }
+        });
+      });
+    };
+    const std::vector<Ray1> primary1 = RayWorkload::flatten(w.primary, w.primaryActive);
+    const std::vector<Ray1> shadow1 = RayWorkload::flatten(w.shadow, w.shadowActive);
+    auto embreeSingle = [&](bool shadow) {
+      const auto& rays = shadow ? shadow1 : primary1;
+      arena.execute([&] {
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, rays.size(), 4096), [&](const tbb::blocked_range<size_t>& r) {
+          RTCIntersectContext ctx;
+          rtcInitIntersectContext(&ctx);
+          for (size_t i = r.begin(); i != r.end(); ++i) {
+            RTCRayHit rh;
+            rh.ray.org_x = rays[i].o[0]; rh.ray.org_y = rays[i].o[1]; rh.ray.org_z = rays[i].o[2];
+            rh.ray.dir_x = rays[i].d[0]; rh.ray.dir_y = rays[i].d[1]; rh.ray.dir_z = rays[i].d[2];
+            rh.ray.tnear = 0; rh.ray.tfar = rays[i].tmax; rh.ray.time = 0;
+            rh.ray.mask = ~0u; rh.ray.id = 0; rh.ray.flags = 0;
+            rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+            if (shadow) rtcOccluded1(es, &ctx, &rh.ray);
+            else rtcIntersect1(es, &ctx, &rh);
+          }
+        });
+      });
+    };
+    auto tegelSingle = [&](bool shadow) {
+      const auto& rays = shadow ? shadow1 : primary1;
+      arena.execute([&] {
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, rays.size(), 4096), [&](const tbb::blocked_range<size_t>& r) {
+          TraversalCounters tc;
+          constexpr size_t kChunk = 64;
+          Hit1 hits[kChunk];
+          uint8_t occ[kChunk];
+          for (size_t i = r.begin(); i < r.end(); i += kChunk) {
+            const size_t n = std::min(kChunk, r.end() - i);
+            if (shadow) occludedRays(w.bvh, &rays[i], occ, n, tc);
+            else intersectRays(w.bvh, &rays[i], hits, n, tc);
+          }
+        });
+      });
+    };
+    for (bool shadow : {false, true}) {
+      const double nr = double(shadow ? w.shadowRays : w.primaryRays);
+      double tp = 1e30, ep = 1e30, ts = 1e30, esg = 1e30;
+      for (int i = 0; i < reps; ++i) {
+        tp = std::min(tp, bestOf(1, [&] { tegelPackets(shadow); }));
+        ep = std::min(ep, bestOf(1, [&] { embreePackets(shadow); }));
+        ts = std::min(ts, bestOf(1, [&] { tegelSingle(shadow); }));
+        esg = std::min(esg, bestOf(1, [&] { embreeSingle(shadow); }));
+      }
+      const std::string kind = shadow ? "shadow" : "primary";
+      rows.push_back({kind + " packet16", nr / tp * 1e-6, nr / ep * 1e-6, "Mr/s"});
+      rows.push_back({kind + " single", nr / ts * 1e-6, nr / esg * 1e-6, "Mr/s"});
+    }
+    print(name, rows);
+    rtcReleaseScene(es);
+  }
+  rtcReleaseDevice(device);
+  return 0;
+}
