@@ -45,6 +45,8 @@
 //    (iteratively reweighted least squares) near-minimax fits of the relative error.
 //    Relative error of spec^p: about |y| * ln2 * 6.5e-6 + 2.6e-6, i.e. < 5e-5 wherever
 //    the term is above 1e-3 of its maximum (|y| < 10).
+//  Fast-mode results differ between targets (each has its own rsqrt estimate); on one
+//  machine they are still deterministic (same target for every tile and thread).
 #include "shading.h"
 
 #include <array>
@@ -137,10 +139,14 @@ HWY_NOINLINE void shadeKernel(const ShadingSetup& s, const SampleBatch& b) {
   const V half = hn::Set(d, 0.5f);
   const V one = hn::Set(d, 1.0f);
   const int32_t* lightMask = reinterpret_cast<const int32_t*>(b.lightMask);
+  const auto lastMaterial = hn::Set(hn::RebindToUnsigned<decltype(d)>(),
+                                    static_cast<uint32_t>(s.materials.size() - 1));
 
   for (size_t i = 0; i < b.count; i += W) {
     // material ids; padded tail lanes read material 0 (always valid) and are not stored
-    auto mid = hn::BitCast(di, hn::LoadU(hn::RebindToUnsigned<decltype(d)>(), b.material + i));
+    // (unsigned min: out-of-range ids shade as the last material, as in the reference)
+    const hn::RebindToUnsigned<decltype(d)> du;
+    auto mid = hn::BitCast(di, hn::Min(hn::LoadU(du, b.material + i), lastMaterial));
     const bool tail = i + W > b.count;
     const auto live = hn::FirstN(d, b.count - i);
     if (tail) mid = hn::IfThenElseZero(hn::RebindMask(di, live), mid);

@@ -248,6 +248,15 @@ TEST(ShadingHand, PointLightDirectionInShadingSpace) {
               Vec3(kSqrt1_2), 0, ~0u, origin);
 }
 
+TEST(ShadingBatch, OutOfRangeMaterialShadesAsLastLikeTheReference) {
+  Scene sc = sceneWith({matte(Vec3(0.5)), matte(Vec3(0.25))}, {dirLight(Vec3(0, 1, 0))}, 0.0);
+  const ShadingSetup s = ShadingSetup::make(sc, SpecularModel::Blinn, MathMode::Exact, Vec3(0));
+  for (uint32_t id : {2u, 1000u, 0x80000000u, ~0u}) {
+    EXPECT_EQ(shadeReference(s, Vec3(0), Vec3(0, 1, 0), Vec3(0, 1, 0), id).x, 0.25);
+    EXPECT_EQ(shadeOne(s, Vec3(0), Vec3(0, 1, 0), Vec3(0, 1, 0), id, kAllEffects).x, 0.25f);
+  }
+}
+
 TEST(ShadingBatch, TailsAndPaddingAreNotWritten) {
   Scene sc = sceneWith({matte(Vec3(0.5))}, {dirLight(Vec3(0, 1, 0))}, 0.0);
   const ShadingSetup s = ShadingSetup::make(sc, SpecularModel::Blinn, MathMode::Exact, Vec3(0));
