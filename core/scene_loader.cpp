@@ -298,7 +298,12 @@ uint32_t Loader::materialOf(const Json& o, const std::string& path) {
   }
   const std::string name = string(*v, key(path, "material"));
   const uint32_t i = scene_.materialIndex(name);
-  if (i == UINT32_MAX) fail(key(path, "material"), "unknown material '" + name + "'");
+  if (i == UINT32_MAX) {
+    std::string known;
+    for (const Material& m : scene_.materials) known += (known.empty() ? "" : ", ") + m.name;
+    fail(key(path, "material"), "unknown material '" + name + "' (" +
+                                    (known.empty() ? "no materials defined" : "defined: " + known) + ")");
+  }
   return i;
 }
 
