@@ -5,12 +5,14 @@
 #include "core/render.h"
 #include "core/shading.h"
 #include "raytrace/reference_backend.h"
+#include "raytrace/reference_bvh.h"
 #include "raytrace/reference_tracer.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <memory>
 
 namespace tegel {
@@ -330,6 +332,130 @@ TEST(Reference, OutputIsFiniteAndStatsCarryTheBvh) {
   ASSERT_TRUE(r.stats.extra.contains("reference"));
   EXPECT_GT(r.stats.extra["reference"]["bvh_nodes"].get<int>(), 0);
   EXPECT_EQ(r.stats.counters.raysPrimary, 4u * 64u * 36u);
+}
+
+}  // namespace
+}  // namespace tegel
+
+namespace tegel {
+namespace {
+
+// H3: no self-shadowing (acne) on a lit plane, also far from the origin, at grazing light.
+TEST(Reference, NoShadowAcneOnAFarPlaneAtGrazingLight) {
+  for (double offset : {0.0, 1e5})
+    for (double elevationDeg : {45.0, 1.0}) {
+      const double el = elevationDeg * M_PI / 180;
+      auto at = [&](double x, double y, double z) {
+        return "[" + std::to_string(x + offset) + ", " + std::to_string(y) + ", " + std::to_string(z + offset) + "]";
+      };
+      const std::string json = R"({ "version": 1,
+        "camera": { "eye": )" + at(0, 3, 8) + R"(, "target": )" + at(0, 0, 0) + R"(, "up": [0, 1, 0], "fov_y": 40 },
+        "image": { "width": 64, "height": 36, "background": [0, 0, 0] },
+        "render": { "max_depth": 0 },
+        "ambient": 0.1,
+        "lights": [ { "type": "directional", "direction": [)" + std::to_string(-std::cos(el)) + ", " +
+                               std::to_string(-std::sin(el)) + R"(, 0] } ],
+        "materials": { "m": { "diffuse": [0.5, 0.5, 0.5] } },
+        "objects": [
+          { "type": "quad", "corners": [)" + at(-1000, 0, -1000) + ", " + at(-1000, 0, 1000) + ", " +
+                               at(1000, 0, 1000) + ", " + at(1000, 0, -1000) + R"(], "material": "m" },
+          { "type": "sphere", "center": )" + at(0, 1, -500) + R"(, "radius": 1, "material": "m" } ] })";
+      const Rendered r = render(json);
+      ASSERT_TRUE(r.stats.effects.has(kShadows));
+      const Vec3 want(0.5 * (0.1 + std::sin(el)));
+      int plane = 0;
+      for (int y = 0; y < 36; ++y)
+        for (int x = 0; x < 64; ++x) {
+          if (!std::isfinite(r.fb.depth[y * 64 + x]) || r.fb.depth[y * 64 + x] > 400) continue;
+          ++plane;
+          const Vec3 c = r.at(x, y);
+          EXPECT_NEAR(c.x, want.x, 1e-4 * want.x) << "offset " << offset << " elevation " << elevationDeg
+                                                  << " pixel " << x << "," << y;
+        }
+      EXPECT_GT(plane, 64 * 36 / 3);
+    }
+}
+
+// H1: rays from inside a closed icosphere always hit it, also far from the origin.
+TEST(Reference, WatertightClosedMeshFromInside) {
+  for (const Vec3 centre : {Vec3(0, 0, 0), Vec3(148376, 1234, -223423)}) {
+    const std::string c = "[" + std::to_string(centre.x) + ", " + std::to_string(centre.y) + ", " + std::to_string(centre.z) + "]";
+    const Scene scene = loadSceneFromString(R"({ "version": 1,
+      "camera": { "eye": [0, 0, 5], "target": [0, 0, 0], "up": [0, 1, 0], "fov_y": 40 },
+      "materials": { "m": {} },
+      "objects": [ { "type": "icosphere", "center": )" + c + R"(, "radius": 2, "subdivisions": 4, "material": "m" } ] })",
+                                            "watertight.json");
+    ref::RefBvh bvh;
+    bvh.build(scene);
+    Counters counters;
+    uint64_t state = 12345;
+    auto uniform = [&] {  // xorshift64*, fixed seed
+      state ^= state >> 12;
+      state ^= state << 25;
+      state ^= state >> 27;
+      return double((state * 2685821657736338717ull) >> 11) * 0x1.0p-53;
+    };
+    int misses = 0;
+    for (int i = 0; i < 20000; ++i) {
+      const Vec3 o = centre + Vec3(uniform() - 0.5, uniform() - 0.5, uniform() - 0.5);
+      const Vec3 d = glm::normalize(Vec3(uniform() - 0.5, uniform() - 0.5, uniform() - 0.5));
+      ref::BvhHit h;
+      misses += !bvh.intersect(ref::RefRay::make(o, d), std::numeric_limits<double>::infinity(), h, counters);
+    }
+    EXPECT_EQ(misses, 0) << "centre " << c;
+  }
+}
+
+// H2: the BVH finds exactly the closest hit a brute-force loop finds (same primitive, same t).
+TEST(Reference, BvhClosestHitEqualsBruteForce) {
+  const Scene scene = loadSceneFromString(R"({ "version": 1,
+    "camera": { "eye": [0, 0, 5], "target": [0, 0, 0], "up": [0, 1, 0], "fov_y": 40 },
+    "materials": { "m": {} },
+    "objects": [ { "type": "terrain", "size": 24, "extent": 3, "height": 1.5, "seed": 3, "material": "m" },
+                 { "type": "icosphere", "center": [0, 1, 0], "radius": 0.7, "subdivisions": 2, "material": "m" },
+                 { "type": "sphere", "center": [1, 1.5, 1], "radius": 0.5, "material": "m" },
+                 { "type": "box", "min": [-2, 0, -2], "max": [-1, 2, -1], "material": "m" } ] })",
+                                          "bvh.json");
+  ref::RefBvh bvh;
+  bvh.build(scene);
+  uint64_t state = 777;
+  auto uniform = [&] {
+    state ^= state >> 12;
+    state ^= state << 25;
+    state ^= state >> 27;
+    return double((state * 2685821657736338717ull) >> 11) * 0x1.0p-53;
+  };
+  const uint32_t nTri = uint32_t(bvh.triangleCount());
+  int hits = 0;
+  for (int i = 0; i < 3000; ++i) {
+    const Vec3 o(6 * uniform() - 3, 4 * uniform() - 0.5, 6 * uniform() - 3);
+    Vec3 d(uniform() - 0.5, uniform() - 0.5, uniform() - 0.5);
+    if (i % 10 == 0) d = Vec3(0, -1, 0);  // axis-aligned: zero direction components
+    d = glm::normalize(d);
+    const ref::RefRay ray = ref::RefRay::make(o, d);
+    // brute force
+    double bestT = std::numeric_limits<double>::infinity();
+    int64_t best = -1;
+    for (uint32_t p = 0; p < nTri; ++p) {
+      const ref::RefTriangle& t = bvh.triangle(p);
+      ref::TriangleHit th;
+      if (ref::intersectTriangle(ray, t.v0, t.v1, t.v2, bestT, th) && th.t < bestT) bestT = th.t, best = p;
+    }
+    for (uint32_t s = 0; s < scene.spheres.size(); ++s) {
+      double t;
+      if (ref::intersectSphere(ray, scene.spheres[s].center, scene.spheres[s].radius, bestT, t) && t < bestT)
+        bestT = t, best = nTri + s;
+    }
+    Counters c;
+    ref::BvhHit h;
+    const bool found = bvh.intersect(ray, std::numeric_limits<double>::infinity(), h, c);
+    ASSERT_EQ(found, best >= 0) << "ray " << i;
+    if (!found) continue;
+    ++hits;
+    EXPECT_EQ(h.t, bestT) << "ray " << i;  // bit for bit (the primitive may differ only on a tie)
+    EXPECT_EQ(bvh.occluded(ray, std::numeric_limits<double>::infinity(), c), true);
+  }
+  EXPECT_GT(hits, 1000);
 }
 
 }  // namespace
