@@ -406,8 +406,8 @@ SweepResult runSweep(const SweepConfig& cfg) {
   std::vector<SweepPoint> points;
   {
     SweepPoint base;
-    base.series = "scene";
-    base.label = "scene settings";
+    base.series = "base";
+    base.label = "base settings";
     base.opt = res.baseOptions;
     points.push_back(base);
   }
@@ -560,7 +560,7 @@ SweepResult runSweep(const SweepConfig& cfg) {
     const Image img = toImage(r.fb);
     FlipResult flip;
     p.metrics = compareImages(truth, img, cfg.ppd, &flip, p.label);
-    const std::string name = p.series == "scene" ? "scene" : slug(p.series == p.settings.front().first
+    const std::string name = p.series == "base" ? "base" : slug(p.series == p.settings.front().first
                                                                      ? p.label
                                                                      : p.series + "_" + p.label);
     if (cfg.maps) {

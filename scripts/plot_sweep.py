@@ -67,7 +67,7 @@ def main(argv):
     time_only = []
     for s in series:
         ys = [p["flip_mean"] for p in pts if p["series"] == s]
-        if s != "scene" and len(ys) > 1 and max(ys) - min(ys) <= 0.01 * max(max(ys), 1e-9):
+        if s != "base" and len(ys) > 1 and max(ys) - min(ys) <= 0.01 * max(max(ys), 1e-9):
             time_only.append(s)
     if time_only:
         fig, (ax, bx) = plt.subplots(1, 2, figsize=(13, 6.5), dpi=110,
@@ -83,12 +83,12 @@ def main(argv):
         xs = [1e3 * p["total_s"] for p in sp]
         ys = [y_of(p) for p in sp]
         style = dict(color=cmap(i % 10), marker=markers[i % len(markers)])
-        if s == "scene":
-            ax.scatter(xs, ys, s=90, label="scene settings", zorder=4, edgecolors="black", **style)
+        if s == "base":
+            ax.scatter(xs, ys, s=90, label="base settings (scene + sweep flags)", zorder=4, edgecolors="black", **style)
         else:
             ax.plot(xs, ys, linewidth=1.2, markersize=6, label=s, alpha=0.9, zorder=3, **style)
         for p, x, y in zip(sp, xs, ys):
-            text = p["label"].split("=", 1)[-1] if s != "scene" else "scene"
+            text = p["label"].split("=", 1)[-1] if s != "base" else "base"
             if p["flip_mean"] <= 0:
                 text += " (= truth)"
             labels.append((x, y, text, cmap(i % 10)))

@@ -190,7 +190,7 @@ TEST_F(MirrorSweep, TileSizeIsAPureTimeAxis) {
 }
 
 TEST_F(MirrorSweep, EveryRowHasATimeAndEveryMetric) {
-  ASSERT_EQ(rows_->size(), 7u);  // scene settings + 2 + 2 + 2
+  ASSERT_EQ(rows_->size(), 7u);  // base settings + 2 + 2 + 2
   for (const auto& r : *rows_) {
     for (const char* k : {"prepare_s", "render_s", "total_s", "flip_mean", "psnr_db", "mre", "max_error", "diff2"}) {
       ASSERT_TRUE(r.count(k)) << k;
