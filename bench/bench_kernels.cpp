@@ -30,6 +30,7 @@ constexpr size_t kBatch = 1024;
 // Convention: FMA = 2; add, sub, mul, min, max, floor = 1; div, sqrt, rsqrt = 1 (although
 // they cost far more than an FMA); compares, selects, bit and integer ops, conversions = 0.
 //   invSqrt:          exact Div+Sqrt = 2;  fast rsqrt + Newton (4 mul/FMA flops) + mul = 6
+//                     (one-lane targets: Div+Sqrt in fast mode too)
 //   normalise vector: dot (mul + 2 FMA = 5) + invSqrt + 3 mul = 10 exact / 14 fast
 //   per sample:       normalise e and n (2x), n.e (5), output 3 mul (+ 3 FMA = 6 with ks)
 //   per light:        point: 3 sub + normalise; directional: 0
@@ -45,9 +46,9 @@ constexpr size_t kBatch = 1024;
 // (the checker and shadow-mask work of the effects:all variant is not counted: it is
 // gathers, selects and integer ops, plus 2 FMA and 2 floor per sample)
 double flopsPerSample(SpecularModel model, MathMode math, int pointLights, int dirLights,
-                      bool specular) {
+                      bool specular, int lanes) {
   const bool fast = math == MathMode::Fast;
-  const double invSqrt = fast ? 6 : 2;
+  const double invSqrt = fast && lanes > 1 ? 6 : 2;
   const double normalise = 5 + invSqrt + 3;
   double f = 2 * normalise + 5 + 3 + (specular ? 6 : 0);
   double perLight = 5 + 6;
@@ -125,7 +126,8 @@ void bmShade(benchmark::State& state, std::string target, MathMode math, Specula
   }
   const double samples = double(state.iterations()) * kBatch;
   const int pointLights = (lights + 1) / 2, dirLights = lights / 2;
-  const double flops = flopsPerSample(model, math, pointLights, dirLights, effects & kSpecular);
+  const double flops =
+      flopsPerSample(model, math, pointLights, dirLights, effects & kSpecular, simdLanes());
   const double peak = simdLanes() * 2.0 * 2.0 * cpuMHz() * 1e6;  // flop/s, estimate
   state.counters["Gsamples/s"] = benchmark::Counter(samples * 1e-9, benchmark::Counter::kIsRate);
   state.counters["flops/sample"] = flops;

@@ -31,7 +31,7 @@
 // Fast mode (MathMode::Fast, `--math fast`): no division and no library transcendental:
 //  - normalisation: ApproximateReciprocalSqrt (rsqrt14 on AVX-512: 2^-14 relative;
 //    rsqrtps on SSE4/AVX2: 1.5 * 2^-12) plus one Newton-Raphson step (relative error
-//    about 1.5 * e0^2 < 1e-6; the one-lane targets take two more, see invSqrt). Measured
+//    about 1.5 * e0^2 < 1e-6; the one-lane targets use sqrt + div, see invSqrt). Measured
 //    without the Newton step: max error 0.4 (AVX3) and 0.64 (AVX2) at exponents >= 1e3,
 //    7% at [100, 1e3), only 25-55% of channels within 1e-5, for an 8% saving (Blinn,
 //    4 lights, AVX3): the step stays. With it, fast mode is as accurate as exact mode up to
@@ -71,14 +71,15 @@ namespace hn = hwy::HWY_NAMESPACE;
 // 1/sqrt(x): exact (Div + Sqrt) or approximate plus one Newton step.
 template <bool kFast, class D, class V>
 HWY_INLINE V invSqrt(D d, V x) {
-  if constexpr (kFast) {
-    V y = hn::ApproximateReciprocalSqrt(x);
-    // Newton: y' = y * (1.5 - 0.5 * x * y^2). The one-lane targets' estimate is the
-    // 0x5F3759DF bit trick plus one step (1.75e-3), so they take two more steps.
+  // The one-lane targets have no hardware estimate (theirs is the 0x5F3759DF bit trick plus
+  // a Newton step, 1.75e-3, which would need two more steps): there scalar sqrt + div is
+  // the faster choice in fast mode too.
+  constexpr bool kOneLane = HWY_TARGET == HWY_SCALAR || HWY_TARGET == HWY_EMU128;
+  if constexpr (kFast && !kOneLane) {
+    const V y = hn::ApproximateReciprocalSqrt(x);
+    // Newton: y' = y * (1.5 - 0.5 * x * y^2)
     const V hx = hn::Mul(x, hn::Set(d, 0.5f));
-    constexpr int kSteps = (HWY_TARGET == HWY_SCALAR || HWY_TARGET == HWY_EMU128) ? 2 : 1;
-    for (int k = 0; k < kSteps; ++k) y = hn::Mul(y, hn::NegMulAdd(hx, hn::Mul(y, y), hn::Set(d, 1.5f)));
-    return y;
+    return hn::Mul(y, hn::NegMulAdd(hx, hn::Mul(y, y), hn::Set(d, 1.5f)));
   } else {
     return hn::Div(hn::Set(d, 1.0f), hn::Sqrt(x));
   }
