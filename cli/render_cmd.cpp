@@ -32,6 +32,7 @@ struct RenderArgs {
   std::string tracePath;
   std::string heatmapPath;
   std::string heatmapMode = "tile";
+  std::string heatmapScale = "linear";
   std::string frames;
   bool quiet = false;
   CliRenderFlags flags;
@@ -60,10 +61,10 @@ void checkFolder(const std::string& p, const std::string& flag) {
   if (!std::filesystem::is_directory(dir, ec)) throw InputError(flag + ": " + p + ": folder does not exist");
 }
 
-std::vector<Job> planJobs(const RenderArgs& a, HeatmapMode& heatmapMode) {
+std::vector<Job> planJobs(const RenderArgs& a, HeatmapMode& heatmapMode, HeatmapOptions& heatmapOpt) {
   if (a.scenes.empty()) throw InputError("render: no scene file given");
-  if (!a.heatmapPath.empty() || a.heatmapMode != "tile")
-    heatmapMode = parseHeatmapMode(a.heatmapMode, "--heatmap-mode");
+  heatmapMode = parseHeatmapMode(a.heatmapMode, "--heatmap-mode");
+  heatmapOpt.scale = parseHeatmapScale(a.heatmapScale, "--heatmap-scale");
   std::optional<FrameRange> range;
   if (!a.frames.empty()) range = parseFrameRange(a.frames, "--frames");
   const bool several = a.scenes.size() > 1;
@@ -127,13 +128,19 @@ std::vector<Job> planJobs(const RenderArgs& a, HeatmapMode& heatmapMode) {
   return jobs;
 }
 
+// What Framebuffer::cost counts: the backend may say so in stats.extra["cost_unit"];
+// otherwise the ray tracers count rays per pixel and the rasterizer (--coverage-debug)
+// coverage per pixel.
 std::string costUnit(const RenderStats& stats) {
   if (stats.extra.is_object() && stats.extra.contains("cost_unit") && stats.extra["cost_unit"].is_string())
     return stats.extra["cost_unit"].get<std::string>();
+  if (stats.backend == "ray" || stats.backend == "reference") return "rays";
+  if (stats.backend == "raster") return "coverage";
   return "cost";
 }
 
-void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, Clock::time_point t0, Progress& progress) {
+void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const HeatmapOptions& heatmapOpt,
+               Clock::time_point t0, Progress& progress) {
   const RenderOptions& opt = j.opt;
   TraceRecorder trace(t0);
   trace.complete("load", "phase", trace.micros(j.loadStart), secondsBetween(j.loadStart, j.loadEnd) * 1e6,
@@ -168,8 +175,9 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, Clock::time
     // heatmap first: a cost map the backend cannot give is an input error, before writing
     std::optional<HeatmapImage> heat;
     if (!j.heatmapPattern.empty()) {
-      heat = heatmapMode == HeatmapMode::Tile ? makeTileHeatmap(fb.width, fb.height, stats.tiles, &fb)
-                                              : makeCostHeatmap(fb, costUnit(stats), "--heatmap-mode cost");
+      heat = heatmapMode == HeatmapMode::Tile
+                 ? makeTileHeatmap(fb.width, fb.height, stats.tiles, &fb, heatmapOpt)
+                 : makeCostHeatmap(fb, costUnit(stats), "--heatmap-mode cost", heatmapOpt);
     }
     const std::string img = substituteFrame(j.imagePattern, f);
     const auto ws = Clock::now();
@@ -239,12 +247,13 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, Clock::time
 int runRender(const RenderArgs& a) {
   const auto t0 = Clock::now();
   HeatmapMode heatmapMode = HeatmapMode::Tile;
-  std::vector<Job> jobs = planJobs(a, heatmapMode);
+  HeatmapOptions heatmapOpt;
+  std::vector<Job> jobs = planJobs(a, heatmapMode, heatmapOpt);
   ProgressConfig pc;
   pc.quiet = a.quiet;
   pc.terminal = ::isatty(::fileno(stderr)) != 0;
   Progress progress(stderr, pc);
-  for (Job& j : jobs) renderJob(a, j, heatmapMode, t0, progress);
+  for (Job& j : jobs) renderJob(a, j, heatmapMode, heatmapOpt, t0, progress);
   return 0;
 }
 
@@ -269,7 +278,10 @@ void registerRenderCommand(CLI::App& app, int& exitCode) {
   cmd->add_option("--heatmap", args->heatmapPath,
                   "write a cost heatmap image of the frame's size with a legend (per frame, like -o)");
   cmd->add_option("--heatmap-mode", args->heatmapMode,
-                  "tile (ms per tile, default) | cost (per-pixel work, from backends that record it)");
+                  "tile (ms per tile, default) | cost (per-pixel work: rays per pixel in the ray "
+                  "tracers; an error where the backend records none)");
+  cmd->add_option("--heatmap-scale", args->heatmapScale,
+                  "linear (0..max, default) | p95 (linear to the 95th percentile, slower saturate) | log");
   cmd->add_option("--frames", args->frames, "render only frames A-B (inclusive, 0-based) of an animation");
   cmd->add_flag("-q,--quiet", args->quiet, "no progress or summary on stderr");
   args->flags.add(*cmd);

@@ -17,6 +17,17 @@ HeatmapMode parseHeatmapMode(const std::string& s, const std::string& where) {
 
 const char* toString(HeatmapMode m) { return m == HeatmapMode::Tile ? "tile" : "cost"; }
 
+HeatmapScale parseHeatmapScale(const std::string& s, const std::string& where) {
+  if (s == "linear") return HeatmapScale::Linear;
+  if (s == "p95") return HeatmapScale::P95;
+  if (s == "log") return HeatmapScale::Log;
+  throw InputError(where + ": unknown heatmap scale '" + s + "' (linear, p95, log)");
+}
+
+const char* toString(HeatmapScale s) {
+  return s == HeatmapScale::Linear ? "linear" : s == HeatmapScale::P95 ? "p95" : "log";
+}
+
 std::array<uint8_t, 3> turboColor(double t) {
   // Polynomial fit of Turbo (Ruofei Du, Google, Apache-2.0), a degree-5 polynomial per channel.
   t = std::clamp(std::isfinite(t) ? t : 0.0, 0.0, 1.0);
@@ -53,6 +64,42 @@ constexpr Glyph kFont[] = {
     {'Y', {5, 5, 2, 2, 2}}, {'Z', {7, 1, 2, 4, 7}},
 };
 constexpr uint8_t kBox[5] = {7, 5, 5, 5, 7};
+
+// Sets img.minValue / scaleMax / maxValue for `values` and returns the map value -> [0, 1].
+struct ScaleMap {
+  HeatmapScale scale = HeatmapScale::Linear;
+  double lo = 0, top = 0;
+  double operator()(double v) const {
+    if (!(top > 0)) return 0.0;
+    if (scale == HeatmapScale::Log) {
+      if (!(v > lo)) return 0.0;
+      return top > lo ? std::min(1.0, std::log(v / lo) / std::log(top / lo)) : 1.0;
+    }
+    return std::min(1.0, v / top);
+  }
+};
+
+ScaleMap makeScale(std::vector<double> values, HeatmapScale scale, HeatmapImage& img) {
+  std::sort(values.begin(), values.end());
+  ScaleMap m;
+  m.scale = scale;
+  const double dataMax = values.empty() ? 0.0 : values.back();
+  m.top = dataMax;
+  if (scale == HeatmapScale::P95 && !values.empty()) {
+    const size_t n = values.size();
+    const double p95 = values[std::min(n - 1, size_t(std::ceil(0.95 * double(n))) - 1)];
+    if (p95 > 0) m.top = p95;
+  }
+  if (scale == HeatmapScale::Log) {
+    const auto pos = std::upper_bound(values.begin(), values.end(), 0.0);
+    m.lo = pos == values.end() ? 0.0 : *pos;
+  }
+  img.scale = scale;
+  img.minValue = m.lo;
+  img.scaleMax = m.top;
+  img.maxValue = dataMax;
+  return m;
+}
 
 const uint8_t* glyphRows(char c) {
   const char u = char(std::toupper(static_cast<unsigned char>(c)));
@@ -102,6 +149,7 @@ void drawLegend(HeatmapImage& img) {
   const std::string lo = formatValue(img.minValue);
   const bool clipped = img.scaleMax < img.maxValue;
   std::string hi = formatValue(img.scaleMax) + (clipped ? "+ " : " ") + img.unit;
+  if (img.scale == HeatmapScale::Log) hi += " log";
   if (clipped) hi += " max " + formatValue(img.maxValue);
   const int pad = 2 * s;
   const int ty = y0 + s + 1;
@@ -162,21 +210,11 @@ HeatmapImage makeTileHeatmap(int width, int height, const std::vector<TileRecord
   img.unit = "ms/tile";
   std::vector<double> times;
   for (const TileRecord& r : tiles) times.push_back(r.seconds * 1e3);
-  std::sort(times.begin(), times.end());
-  const double dataMax = times.empty() ? 0.0 : times.back();
-  double maxMs = dataMax;
-  if (opt.robustScale && times.size() >= 10) {
-    const size_t n = times.size();
-    const double p95 = times[std::min(n - 1, size_t(std::ceil(0.95 * double(n))) - 1)];
-    if (dataMax > 2 * p95 && p95 > 0) maxMs = p95;
-  }
-  img.minValue = 0;
-  img.maxValue = dataMax;
-  img.scaleMax = maxMs;
+  const ScaleMap map = makeScale(std::move(times), opt.scale, img);
   const bool underlay = opt.underlay && frame && frame->width == width && frame->height == height;
   for (const TileRecord& r : tiles) {
     const double ms = r.seconds * 1e3;
-    const auto c = turboColor(maxMs > 0 ? ms / maxMs : 0.0);
+    const auto c = turboColor(map(ms));
     for (int y = std::max(0, r.y0); y < std::min(height, r.y1); ++y)
       for (int x = std::max(0, r.x0); x < std::min(width, r.x1); ++x) {
         double f = 1.0;
@@ -212,12 +250,10 @@ HeatmapImage makeCostHeatmap(const Framebuffer& fb, const std::string& unit, con
   img.height = fb.height;
   img.rgb.assign(size_t(3) * fb.width * fb.height, 0);
   img.unit = unit + "/px";
-  img.minValue = 0;
-  img.maxValue = maxCost;
-  img.scaleMax = maxCost;
+  const ScaleMap map = makeScale(std::vector<double>(fb.cost.begin(), fb.cost.end()), opt.scale, img);
   for (int y = 0; y < fb.height; ++y)
     for (int x = 0; x < fb.width; ++x) {
-      const auto c = turboColor(double(fb.cost[size_t(y) * fb.width + x]) / maxCost);
+      const auto c = turboColor(map(double(fb.cost[size_t(y) * fb.width + x])));
       uint8_t* q = img.at(x, y);
       q[0] = c[0];
       q[1] = c[1];

@@ -4,9 +4,12 @@
 //
 // Conventions: the colour map is Turbo (Mikhailov 2019, "Turbo, An Improved Rainbow
 // Colormap for Visualization", Google AI blog; polynomial fit by Ruofei Du), whose output
-// is display-encoded (sRGB) 8-bit. The scale is linear from 0 to the maximum value, so
-// colours compare across tiles of one image (not across images: each legend states its
-// own maximum; see HeatmapOptions::robustScale for outliers). The legend is a strip along the bottom edge: the lowest and highest value
+// is display-encoded (sRGB) 8-bit. Scales (HeatmapScale): linear from 0 to the maximum
+// (default: colours are proportional to cost within one image; each legend states its own
+// maximum), p95 (linear up to the 95th percentile, slower tiles saturate: for a loaded
+// machine where a preempted worker makes one tile an outlier), log (from the smallest
+// non-zero value to the maximum: structure across several orders of magnitude).
+// The legend is a strip along the bottom edge: the lowest and highest value
 // and the unit ("ms" per tile, or the cost unit) beside a gradient bar; text uses a
 // built-in 3x5 pixel font scaled by an integer factor, so no font files are needed.
 // In tile mode each tile is filled with its colour, outlined, tinted by the rendered
@@ -27,12 +30,17 @@ namespace tegel {
 enum class HeatmapMode : uint8_t { Tile, Cost };
 HeatmapMode parseHeatmapMode(const std::string& s, const std::string& where);
 const char* toString(HeatmapMode m);
+enum class HeatmapScale : uint8_t { Linear, P95, Log };
+HeatmapScale parseHeatmapScale(const std::string& s, const std::string& where);
+const char* toString(HeatmapScale s);
 
 struct HeatmapImage {
   int width = 0, height = 0;
   std::vector<uint8_t> rgb;  // 3 * width * height, sRGB 8-bit
-  double minValue = 0, maxValue = 0;  // of the data
-  double scaleMax = 0;                // the value drawn in the top colour (<= maxValue)
+  double minValue = 0;   // the value drawn in the bottom colour
+  double scaleMax = 0;   // the value drawn in the top colour (< maxValue: slower ones saturate)
+  double maxValue = 0;   // the largest value in the data
+  HeatmapScale scale = HeatmapScale::Linear;
   std::string unit;
   uint8_t* at(int x, int y) { return &rgb[3 * (size_t(y) * width + x)]; }
   const uint8_t* at(int x, int y) const { return &rgb[3 * (size_t(y) * width + x)]; }
@@ -42,11 +50,7 @@ struct HeatmapOptions {
   bool legend = true;       // legend strip along the bottom edge
   bool tileLabels = true;   // tile mode: the ms value inside each tile where it fits
   bool underlay = true;     // tile mode: tint by the rendered image's luminance
-  // Tile mode: when the slowest tile took more than twice the 95th percentile (typically a
-  // worker preempted by another process), the scale ends at the 95th percentile, slower
-  // tiles saturate, and the legend says "P95+ ... max M" so one outlier does not turn every
-  // other tile the bottom colour.
-  bool robustScale = true;
+  HeatmapScale scale = HeatmapScale::Linear;
 };
 
 // Turbo colour for t in [0, 1] (clamped), 8-bit display values.

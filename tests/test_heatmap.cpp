@@ -57,15 +57,25 @@ TEST(Heatmap, OneOutlierTileDoesNotFlattenTheScale) {
   o.legend = false;
   o.tileLabels = false;
   o.underlay = false;
+  const HeatmapImage plain = makeTileHeatmap(168, 8, tiles, nullptr, o);
+  EXPECT_DOUBLE_EQ(plain.scaleMax, 100.0);
+  EXPECT_EQ(px(plain, 4, 4), turboColor(0.01));
+  o.scale = HeatmapScale::P95;
   const HeatmapImage robust = makeTileHeatmap(168, 8, tiles, nullptr, o);
   EXPECT_DOUBLE_EQ(robust.maxValue, 100.0);
   EXPECT_DOUBLE_EQ(robust.scaleMax, 1.0);
   EXPECT_EQ(px(robust, 4, 4), turboColor(1.0));
   EXPECT_EQ(px(robust, 164, 4), turboColor(1.0));  // saturated
-  o.robustScale = false;
-  const HeatmapImage plain = makeTileHeatmap(168, 8, tiles, nullptr, o);
-  EXPECT_DOUBLE_EQ(plain.scaleMax, 100.0);
-  EXPECT_EQ(px(plain, 4, 4), turboColor(0.01));
+  o.scale = HeatmapScale::Log;
+  const HeatmapImage logScale = makeTileHeatmap(168, 8, tiles, nullptr, o);
+  EXPECT_DOUBLE_EQ(logScale.minValue, 1.0);
+  EXPECT_EQ(px(logScale, 4, 4), turboColor(0.0));
+  EXPECT_EQ(px(logScale, 164, 4), turboColor(1.0));
+  std::vector<TileRecord> three = {TileRecord{0, 0, 0, 8, 8, 0, 0.0, 0.001}, TileRecord{1, 8, 0, 16, 8, 0, 0.0, 0.01},
+                                   TileRecord{2, 16, 0, 24, 8, 0, 0.0, 0.1}};
+  EXPECT_EQ(px(makeTileHeatmap(24, 8, three, nullptr, o), 12, 4), turboColor(0.5));  // a decade of two
+  EXPECT_EQ(parseHeatmapScale("log", "x"), HeatmapScale::Log);
+  EXPECT_THROW(parseHeatmapScale("cubic", "x"), InputError);
 }
 
 TEST(Heatmap, LegendAndLabelsAreDrawnIntoTheImage) {
@@ -139,6 +149,7 @@ TEST(Heatmap, RenderCommandWritesFrameSizedHeatmap) {
   testing::writeFile(dir / "s.json", testing::tinyScene(64, 36));
   const auto r = testing::runTegel({"render", (dir / "s.json").string(), "-o", (dir / "img.png").string(),
                                     "--heatmap", (dir / "heat.png").string(), "--width", "80", "--height", "45",
+                                    "--heatmap-scale", "log",
                                     "--backend", *backend, "--tile", "16", "-q"});
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const Image heat = readImage(dir / "heat.png");
@@ -169,6 +180,10 @@ TEST(Heatmap, CostModeWithoutCostDataWritesNothing) {
   const auto bad = testing::runTegel({"render", (dir / "s.json").string(), "-o", (dir / "out" / "i.png").string(),
                                       "--heatmap", (dir / "out" / "h.png").string(), "--heatmap-mode", "bogus"});
   EXPECT_EQ(bad.exitCode, 2);
+  const auto badScale = testing::runTegel({"render", (dir / "s.json").string(), "-o", (dir / "out" / "i.png").string(),
+                                           "--heatmap", (dir / "out" / "h.png").string(), "--heatmap-scale", "cubic"});
+  EXPECT_EQ(badScale.exitCode, 2);
+  EXPECT_NE(badScale.err.find("--heatmap-scale"), std::string::npos) << badScale.err;
   fs::remove_all(dir);
 }
 
