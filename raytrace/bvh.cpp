@@ -2,6 +2,10 @@
 // big nodes, parallel_invoke on the two halves), then a greedy collapse into Bvh8: each wide
 // node starts from a binary node's two children and repeatedly opens the inner child with
 // the largest surface area until it has 8 children (Wald, Benthin and Boulos 2008).
+// Binning works on 4-float boxes (SSE on x86, plain arrays elsewhere): per primitive one
+// vector computes the bin of all three axes, and each bin grows by one min and one max.
+// Bins keep only bounds and counts; the children's centroid bounds come out of the
+// partition loop (as in Wald 2007).
 #include "raytrace/bvh.h"
 
 #include <tbb/blocked_range.h>
@@ -15,6 +19,10 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace tegel {
 
@@ -29,20 +37,70 @@ constexpr float kIntersectCost = 1.0f;
 // below it a task costs more than it saves.
 constexpr uint32_t kParallelBinning = 65536;
 constexpr uint32_t kParallelSplit = 4096;
+constexpr int kMaxBins = 256;
+
+// x, y, z and an unused lane.
+struct alignas(16) F4 {
+#if defined(__SSE2__)
+  __m128 v;
+  static F4 set(float x, float y, float z) { return {_mm_set_ps(0.0f, z, y, x)}; }
+  static F4 splat(float x) { return {_mm_set1_ps(x)}; }
+  friend F4 min(F4 a, F4 b) { return {_mm_min_ps(a.v, b.v)}; }
+  friend F4 max(F4 a, F4 b) { return {_mm_max_ps(a.v, b.v)}; }
+  friend F4 operator+(F4 a, F4 b) { return {_mm_add_ps(a.v, b.v)}; }
+  friend F4 operator-(F4 a, F4 b) { return {_mm_sub_ps(a.v, b.v)}; }
+  friend F4 operator*(F4 a, F4 b) { return {_mm_mul_ps(a.v, b.v)}; }
+  float operator[](int i) const { return v[i]; }  // GCC/Clang vector subscript
+  // truncated integer lanes
+  void toInt(int32_t* out) const { _mm_storeu_si128(reinterpret_cast<__m128i*>(out), _mm_cvttps_epi32(v)); }
+#else
+  float f[4];
+  static F4 set(float x, float y, float z) { return {{x, y, z, 0.0f}}; }
+  static F4 splat(float x) { return {{x, x, x, x}}; }
+  template <class Op>
+  static F4 map(F4 a, F4 b, Op op) {
+    return {{op(a.f[0], b.f[0]), op(a.f[1], b.f[1]), op(a.f[2], b.f[2]), op(a.f[3], b.f[3])}};
+  }
+  friend F4 min(F4 a, F4 b) { return map(a, b, [](float x, float y) { return y < x ? y : x; }); }
+  friend F4 max(F4 a, F4 b) { return map(a, b, [](float x, float y) { return y > x ? y : x; }); }
+  friend F4 operator+(F4 a, F4 b) { return map(a, b, [](float x, float y) { return x + y; }); }
+  friend F4 operator-(F4 a, F4 b) { return map(a, b, [](float x, float y) { return x - y; }); }
+  friend F4 operator*(F4 a, F4 b) { return map(a, b, [](float x, float y) { return x * y; }); }
+  float operator[](int i) const { return f[i]; }
+  void toInt(int32_t* out) const {
+    for (int i = 0; i < 4; ++i) out[i] = int32_t(f[i]);
+  }
+#endif
+};
+
+struct Box4 {
+  F4 lo, hi;
+  static Box4 empty() { return {F4::splat(kInf), F4::splat(-kInf)}; }
+  void grow(const Box4& b) {
+    lo = min(lo, b.lo);
+    hi = max(hi, b.hi);
+  }
+  void grow(F4 p) {
+    lo = min(lo, p);
+    hi = max(hi, p);
+  }
+  bool valid() const { return lo[0] <= hi[0]; }
+  float area() const {
+    if (!valid()) return 0;
+    const F4 d = hi - lo;
+    const float dx = d[0], dy = d[1], dz = d[2];
+    return 2.0f * (dx * dy + dy * dz + dz * dx);
+  }
+};
 
 struct Aabb {
   float lo[3] = {kInf, kInf, kInf};
   float hi[3] = {-kInf, -kInf, -kInf};
-  void grow(const Aabb& b) {
+  Aabb() = default;
+  explicit Aabb(const Box4& b) {
     for (int a = 0; a < 3; ++a) {
-      lo[a] = std::min(lo[a], b.lo[a]);
-      hi[a] = std::max(hi[a], b.hi[a]);
-    }
-  }
-  void grow(const float* p) {
-    for (int a = 0; a < 3; ++a) {
-      lo[a] = std::min(lo[a], p[a]);
-      hi[a] = std::max(hi[a], p[a]);
+      lo[a] = b.lo[a];
+      hi[a] = b.hi[a];
     }
   }
   bool valid() const { return lo[0] <= hi[0]; }
@@ -53,103 +111,124 @@ struct Aabb {
   }
 };
 
+// Binary node; no default initialisers, so the node array is not touched before use.
 struct BNode {
   Aabb box;
-  uint32_t left = 0;  // index of the left child; right = left + 1 (inner nodes)
-  uint32_t start = 0, count = 0;  // leaf range in the index array (count > 0: leaf)
+  uint32_t left;   // index of the left child; right = left + 1 (inner nodes)
+  uint32_t start;  // leaf range in the index array
+  uint32_t count;  // > 0: leaf
 };
 
 struct Bin {
-  Aabb box, cbox;
-  uint32_t count = 0;
+  Box4 box;
+  uint32_t count;
+};
+
+struct Bins {
+  Bin b[3][kMaxBins];
+  void clear(int n) {
+    for (int a = 0; a < 3; ++a)
+      for (int i = 0; i < n; ++i) b[a][i] = {Box4::empty(), 0};
+  }
 };
 
 struct Builder {
-  const BvhInput& in;
   int bins;
-  std::vector<Aabb> primBox;
-  std::vector<float> centroid;  // 3 per primitive
+  std::vector<Box4> primBox;
+  std::vector<F4> centroid2;  // lo + hi (twice the centroid: one add less per primitive)
   std::vector<uint32_t> idx;
   std::vector<BNode> nodes;
   std::atomic<uint32_t> nextNode{1};
 
-  Builder(const BvhInput& input, int nb) : in(input), bins(nb) {}
+  explicit Builder(int nb) : bins(nb) {}
 
-  // Bins of [begin, end) over the centroid bounds `cb`: bins * 3 entries (axis-major).
-  void binRange(uint32_t begin, uint32_t end, const Aabb& cb, const float* scale, Bin* out) const {
+  // Bin coordinate of a doubled centroid on axis a, as a float in [0, bins - 1]; the same
+  // operations in binning (all axes at once) and partitioning (one axis).
+  static F4 binCoord(F4 c, F4 lo, F4 scale, F4 top) { return min(max((c - lo) * scale, F4::splat(0.0f)), top); }
+
+  void binRange(uint32_t begin, uint32_t end, F4 lo, F4 scale, Bins& out) const {
+    const F4 top = F4::splat(float(bins - 1));
     for (uint32_t i = begin; i < end; ++i) {
       const uint32_t p = idx[i];
-      const float* c = &centroid[3 * p];
+      alignas(16) int32_t b[4];
+      binCoord(centroid2[p], lo, scale, top).toInt(b);
+      const Box4& pb = primBox[p];
       for (int a = 0; a < 3; ++a) {
-        const int b = std::clamp(int((c[a] - cb.lo[a]) * scale[a]), 0, bins - 1);
-        Bin& bin = out[a * bins + b];
-        bin.box.grow(primBox[p]);
-        bin.cbox.grow(c);
+        Bin& bin = out.b[a][b[a]];
+        bin.box.grow(pb);
         bin.count++;
       }
     }
   }
 
-  void makeLeaf(BNode& n, uint32_t begin, uint32_t end) {
-    n.start = begin;
-    n.count = end - begin;
-  }
-
-  void build(uint32_t nodeIndex, uint32_t begin, uint32_t end, const Aabb& cb, int depth) {
+  void build(uint32_t nodeIndex, uint32_t begin, uint32_t end, const Box4& cb, int depth) {
     BNode& node = nodes[nodeIndex];
     const uint32_t n = end - begin;
-    if (n == 1) return makeLeaf(node, begin, end);
-
+    node.count = 0;
+    if (n == 1) {
+      node.start = begin;
+      node.count = 1;
+      return;
+    }
     if (depth >= kMaxBinaryDepth && n > uint32_t(kMaxLeafPrims)) return medianSplit(nodeIndex, begin, end, depth);
 
+    // bins over the (doubled) centroid bounds; (1 - 2^-20) keeps the largest inside
     float scale[3];
     bool flat = true;
     for (int a = 0; a < 3; ++a) {
       const float ext = cb.hi[a] - cb.lo[a];
-      // (1 - 2^-20) keeps the largest centroid inside the last bin
       scale[a] = ext > 0 ? float(bins) * (1.0f - 1.0f / 1048576.0f) / ext : 0.0f;
       flat &= !(ext > 0);
     }
+    const F4 lo4 = cb.lo, scale4 = F4::set(scale[0], scale[1], scale[2]);
     int bestAxis = -1, bestSplit = 0;
-    Aabb leftBox, rightBox, leftC, rightC;
-    uint32_t leftCount = 0;
+    Box4 leftBox = Box4::empty(), rightBox = Box4::empty();
     float bestCost = kInf;
     if (!flat) {
       // per-thread scratch: only used before this node recurses
-      thread_local std::vector<Bin> binArr;
-      thread_local std::vector<float> rightCost;
-      binArr.assign(size_t(3) * bins, Bin());
-      rightCost.assign(bins, 0.0f);
+      thread_local std::unique_ptr<Bins> scratch;
+      if (!scratch) scratch = std::make_unique<Bins>();
+      Bins& bn = *scratch;
+      bn.clear(bins);
       if (n >= kParallelBinning) {
-        binArr = tbb::parallel_reduce(
-            tbb::blocked_range<uint32_t>(begin, end, 16384), std::vector<Bin>(size_t(3) * bins),
-            [&](const tbb::blocked_range<uint32_t>& r, std::vector<Bin> acc) {
-              binRange(r.begin(), r.end(), cb, scale, acc.data());
+        auto merged = tbb::parallel_reduce(
+            tbb::blocked_range<uint32_t>(begin, end, 16384), std::shared_ptr<Bins>(),
+            [&](const tbb::blocked_range<uint32_t>& r, std::shared_ptr<Bins> acc) {
+              if (!acc) {
+                acc = std::make_shared<Bins>();
+                acc->clear(bins);
+              }
+              binRange(r.begin(), r.end(), lo4, scale4, *acc);
               return acc;
             },
-            [](std::vector<Bin> a, const std::vector<Bin>& b) {
-              for (size_t i = 0; i < a.size(); ++i) {
-                a[i].box.grow(b[i].box);
-                a[i].cbox.grow(b[i].cbox);
-                a[i].count += b[i].count;
-              }
+            [&](std::shared_ptr<Bins> a, const std::shared_ptr<Bins>& b) {
+              if (!a) return b;
+              if (!b) return a;
+              for (int ax = 0; ax < 3; ++ax)
+                for (int i = 0; i < bins; ++i) {
+                  a->b[ax][i].box.grow(b->b[ax][i].box);
+                  a->b[ax][i].count += b->b[ax][i].count;
+                }
               return a;
             });
+        for (int ax = 0; ax < 3; ++ax)
+          for (int i = 0; i < bins; ++i) bn.b[ax][i] = merged->b[ax][i];
       } else {
-        binRange(begin, end, cb, scale, binArr.data());
+        binRange(begin, end, lo4, scale4, bn);
       }
       // sweep: cost of splitting between bin i-1 and bin i
+      float rightCost[kMaxBins];
       for (int a = 0; a < 3; ++a) {
         if (scale[a] == 0) continue;
-        const Bin* b = &binArr[size_t(a) * bins];
-        Aabb acc;
+        const Bin* b = bn.b[a];
+        Box4 acc = Box4::empty();
         uint32_t cnt = 0;
         for (int i = bins - 1; i >= 1; --i) {
           acc.grow(b[i].box);
           cnt += b[i].count;
           rightCost[i] = acc.area() * float(cnt);
         }
-        acc = Aabb();
+        acc = Box4::empty();
         cnt = 0;
         for (int i = 1; i < bins; ++i) {
           acc.grow(b[i - 1].box);
@@ -163,83 +242,75 @@ struct Builder {
           }
         }
       }
-      if (bestAxis >= 0) {
-        const Bin* b = &binArr[size_t(bestAxis) * bins];
-        for (int i = 0; i < bins; ++i) {
-          if (i < bestSplit) {
-            leftBox.grow(b[i].box);
-            leftC.grow(b[i].cbox);
-            leftCount += b[i].count;
-          } else {
-            rightBox.grow(b[i].box);
-            rightC.grow(b[i].cbox);
-          }
-        }
-      }
+      if (bestAxis >= 0)
+        for (int i = 0; i < bins; ++i) (i < bestSplit ? leftBox : rightBox).grow(bn.b[bestAxis][i].box);
     }
 
     const float area = node.box.area();
     const float leafCost = kIntersectCost * float(n) * area;
     const float splitCost = kTraversalCost * area + kIntersectCost * bestCost;
-    if (bestAxis < 0 || (n <= uint32_t(kMaxLeafPrims) && leafCost <= splitCost)) {
-      if (n <= uint32_t(kMaxLeafPrims)) return makeLeaf(node, begin, end);
-      if (bestAxis < 0) {
-        // all centroids coincide: split the range in the middle
-        leftCount = n / 2;
-        leftBox = rightBox = leftC = rightC = Aabb();
-        for (uint32_t i = begin; i < end; ++i) {
-          Aabb& b = i < begin + leftCount ? leftBox : rightBox;
-          Aabb& c = i < begin + leftCount ? leftC : rightC;
-          b.grow(primBox[idx[i]]);
-          c.grow(&centroid[3 * idx[i]]);
-        }
-      }
+    if (n <= uint32_t(kMaxLeafPrims) && (bestAxis < 0 || leafCost <= splitCost)) {
+      node.start = begin;
+      node.count = n;
+      return;
     }
-    if (bestAxis >= 0) {
-      const int a = bestAxis;
-      const float lo = cb.lo[a], s = scale[a];
-      std::partition(idx.begin() + begin, idx.begin() + end, [&](uint32_t p) {
-        return std::clamp(int((centroid[3 * p + a] - lo) * s), 0, bins - 1) < bestSplit;
-      });
+    if (bestAxis < 0) return medianSplit(nodeIndex, begin, end, depth);
+
+    // partition (Hoare), growing the children's centroid bounds on the way
+    const int a = bestAxis;
+    const float loA = cb.lo[a], sA = scale[a], topA = float(bins - 1);
+    auto isLeft = [&](uint32_t p) {
+      const float f = std::min(std::max((centroid2[p][a] - loA) * sA, 0.0f), topA);
+      return int32_t(f) < bestSplit;
+    };
+    Box4 leftC = Box4::empty(), rightC = Box4::empty();
+    uint32_t i = begin, j = end;
+    while (true) {
+      while (i < j && isLeft(idx[i])) leftC.grow(centroid2[idx[i++]]);
+      while (i < j && !isLeft(idx[j - 1])) rightC.grow(centroid2[idx[--j]]);
+      if (i >= j) break;
+      std::swap(idx[i], idx[j - 1]);
     }
+    const uint32_t mid = i;
+    split(nodeIndex, begin, mid, end, Aabb(leftBox), Aabb(rightBox), leftC, rightC, depth);
+  }
+
+  void split(uint32_t nodeIndex, uint32_t begin, uint32_t mid, uint32_t end, const Aabb& lb, const Aabb& rb,
+             const Box4& lc, const Box4& rc, int depth) {
     const uint32_t left = nextNode.fetch_add(2);
-    node.left = left;
-    nodes[left].box = leftBox;
-    nodes[left + 1].box = rightBox;
-    const uint32_t mid = begin + leftCount;
-    if (n >= kParallelSplit) {
-      tbb::parallel_invoke([&] { build(left, begin, mid, leftC, depth + 1); },
-                           [&] { build(left + 1, mid, end, rightC, depth + 1); });
+    nodes[nodeIndex].left = left;
+    nodes[nodeIndex].count = 0;
+    nodes[left].box = lb;
+    nodes[left + 1].box = rb;
+    if (end - begin >= kParallelSplit) {
+      tbb::parallel_invoke([&] { build(left, begin, mid, lc, depth + 1); },
+                           [&] { build(left + 1, mid, end, rc, depth + 1); });
     } else {
-      build(left, begin, mid, leftC, depth + 1);
-      build(left + 1, mid, end, rightC, depth + 1);
+      build(left, begin, mid, lc, depth + 1);
+      build(left + 1, mid, end, rc, depth + 1);
     }
   }
 
-  // Object-median split on the widest centroid axis (bounds the tree depth where the SAH
-  // keeps peeling off a few primitives per level, e.g. geometric series of object sizes).
+  // Object-median split on the widest centroid axis: bounds the tree depth where the SAH
+  // keeps peeling off a few primitives per level (e.g. geometric series of object sizes),
+  // and splits ranges whose centroids all coincide.
   void medianSplit(uint32_t nodeIndex, uint32_t begin, uint32_t end, int depth) {
-    Aabb cb;
-    for (uint32_t i = begin; i < end; ++i) cb.grow(&centroid[3 * idx[i]]);
+    Box4 cb = Box4::empty();
+    for (uint32_t i = begin; i < end; ++i) cb.grow(centroid2[idx[i]]);
     int a = 0;
     for (int k = 1; k < 3; ++k)
       if (cb.hi[k] - cb.lo[k] > cb.hi[a] - cb.lo[a]) a = k;
     const uint32_t mid = begin + (end - begin) / 2;
     std::nth_element(idx.begin() + begin, idx.begin() + mid, idx.begin() + end, [&](uint32_t p, uint32_t q) {
-      const float cp = centroid[3 * p + a], cq = centroid[3 * q + a];
+      const float cp = centroid2[p][a], cq = centroid2[q][a];
       return cp < cq || (cp == cq && p < q);
     });
-    Aabb lb, rb, lc, rc;
+    Box4 lb = Box4::empty(), rb = Box4::empty(), lc = Box4::empty(), rc = Box4::empty();
     for (uint32_t i = begin; i < end; ++i) {
       (i < mid ? lb : rb).grow(primBox[idx[i]]);
-      (i < mid ? lc : rc).grow(&centroid[3 * idx[i]]);
+      (i < mid ? lc : rc).grow(centroid2[idx[i]]);
     }
-    const uint32_t left = nextNode.fetch_add(2);
-    nodes[nodeIndex].left = left;
-    nodes[left].box = lb;
-    nodes[left + 1].box = rb;
-    build(left, begin, mid, lc, depth + 1);
-    build(left + 1, mid, end, rc, depth + 1);
+    split(nodeIndex, begin, mid, end, Aabb(lb), Aabb(rb), lc, rc, depth);
   }
 };
 
@@ -313,6 +384,7 @@ struct Collapser {
   }
 };
 
+
 }  // namespace
 
 void Bvh8::build(const BvhInput& in, int bins, int threads) {
@@ -327,45 +399,51 @@ void Bvh8::build(const BvhInput& in, int bins, int threads) {
   stats_.primitives = n;
   if (n == 0) return;
 
-  Builder b(in, std::clamp(bins, 2, 256));
+  Builder b(std::clamp(bins, 2, kMaxBins));
   b.primBox.resize(n);
-  b.centroid.resize(size_t(3) * n);
+  b.centroid2.resize(n);
   b.idx.resize(n);
   b.nodes.resize(size_t(2) * n);
 
   tbb::task_arena arena(threads <= 0 ? tbb::task_arena::automatic : threads);
   arena.execute([&] {
-    // primitive boxes and centroids
-    tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n, 8192), [&](const tbb::blocked_range<uint32_t>& r) {
-      for (uint32_t p = r.begin(); p != r.end(); ++p) {
-        Aabb box;
-        if (p < nTri) {
-          const float* v = &in.triVerts[size_t(9) * p];
-          box.grow(v);
-          box.grow(v + 3);
-          box.grow(v + 6);
-        } else {
-          const float* s = &in.sphereCR[size_t(4) * (p - nTri)];
-          for (int a = 0; a < 3; ++a) {
-            // round outward so the float box contains the exact sphere
-            box.lo[a] = std::nextafter(s[a] - s[3], -kInf);
-            box.hi[a] = std::nextafter(s[a] + s[3], kInf);
-            box.lo[a] = std::nextafter(box.lo[a], -kInf);
-            box.hi[a] = std::nextafter(box.hi[a], kInf);
+    // primitive boxes and centroids, and their bounds
+    struct Bounds {
+      Box4 box = Box4::empty(), cb = Box4::empty();
+    };
+    const Bounds all = tbb::parallel_reduce(
+        tbb::blocked_range<uint32_t>(0, n, 8192), Bounds(),
+        [&](const tbb::blocked_range<uint32_t>& r, Bounds acc) {
+          for (uint32_t p = r.begin(); p != r.end(); ++p) {
+            Box4 box = Box4::empty();
+            if (p < nTri) {
+              const float* v = &in.triVerts[size_t(9) * p];
+              for (int k = 0; k < 3; ++k) box.grow(F4::set(v[3 * k], v[3 * k + 1], v[3 * k + 2]));
+            } else {
+              const float* s = &in.sphereCR[size_t(4) * (p - nTri)];
+              float lo[3], hi[3];
+              for (int a = 0; a < 3; ++a) {
+                // rounded outward twice: the float box contains the exact sphere
+                lo[a] = std::nextafter(std::nextafter(s[a] - s[3], -kInf), -kInf);
+                hi[a] = std::nextafter(std::nextafter(s[a] + s[3], kInf), kInf);
+              }
+              box = {F4::set(lo[0], lo[1], lo[2]), F4::set(hi[0], hi[1], hi[2])};
+            }
+            b.primBox[p] = box;
+            b.centroid2[p] = box.lo + box.hi;
+            b.idx[p] = p;
+            acc.box.grow(box);
+            acc.cb.grow(b.centroid2[p]);
           }
-        }
-        b.primBox[p] = box;
-        for (int a = 0; a < 3; ++a) b.centroid[3 * p + a] = 0.5f * (box.lo[a] + box.hi[a]);
-        b.idx[p] = p;
-      }
-    });
-    Aabb root, cb;
-    for (uint32_t p = 0; p < n; ++p) {
-      root.grow(b.primBox[p]);
-      cb.grow(&b.centroid[3 * p]);
-    }
-    b.nodes[0].box = root;
-    b.build(0, 0, n, cb, 0);
+          return acc;
+        },
+        [](Bounds x, const Bounds& y) {
+          x.box.grow(y.box);
+          x.cb.grow(y.cb);
+          return x;
+        });
+    b.nodes[0].box = Aabb(all.box);
+    b.build(0, 0, n, all.cb, 0);
 
     // primitives in leaf order
     prims_.resize(n);
