@@ -3,8 +3,10 @@
 // untimed runs, then `reps` timed runs, each a full prepare (new Renderer: effect analysis,
 // BVH build / static geometry) plus one frame. Reports per phase (prepare, render, total)
 // the median, minimum and maximum seconds, and throughput from the median render time:
-// Mrays/s (all rays traced: primary, shadow, reflect, refract), Mtriangles/s (scene
-// triangles / render time) and Mpixels/s (width x height / render time).
+// Mrays/s (all rays traced: primary, shadow, reflect, refract), Mtriangles/s (triangles /
+// render time: the rasterizer's input triangles, which include tessellated spheres, where
+// the backend counts them, else the scene's triangles) and Mpixels/s (width x height /
+// render time).
 // `--scaling` repeats the measurement for 1, 2, ... threads up to hardwareThreads() (more
 // than 16 cores: powers of two and the core count) and adds speed-up (render median at 1
 // thread / at n) and parallel efficiency (speed-up / n). `--json`: one JSON object on
@@ -175,12 +177,14 @@ int runBench(const BenchArgs& a) {
     r["spp"] = s.spp;
     r["max_depth"] = s.maxDepth;
     r["triangles"] = s.triangles;
+    r["triangles_in"] = s.counters.trianglesIn;
+    const double tris = s.counters.trianglesIn > 0 ? double(s.counters.trianglesIn) : double(s.triangles);
     r["spheres"] = s.spheres;
     r["rays"] = s.counters.rays();
     r["samples_shaded"] = s.counters.samplesShaded;
     r["seconds"] = {{"prepare", toJson(m.prepare)}, {"render", toJson(m.render)}, {"total", toJson(m.total)}};
     r["throughput"] = {{"mrays_per_s", rt > 0 ? s.counters.rays() / rt * 1e-6 : 0.0},
-                       {"mtriangles_per_s", rt > 0 ? double(s.triangles) / rt * 1e-6 : 0.0},
+                       {"mtriangles_per_s", rt > 0 ? tris / rt * 1e-6 : 0.0},
                        {"mpixels_per_s", rt > 0 ? pixels / rt * 1e-6 : 0.0}};
     const json tiles = s.toJson()["tiles"];
     r["tiles"] = tiles;
@@ -229,9 +233,10 @@ int runBench(const BenchArgs& a) {
       std::cout << line;
     }
     const json& t = r["throughput"];
-    std::cout << "  throughput " << fmt("%.2f", t["mrays_per_s"].get<double>()) << " Mrays/s, "
-              << fmt("%.2f", t["mtriangles_per_s"].get<double>()) << " Mtriangles/s, "
-              << fmt("%.2f", t["mpixels_per_s"].get<double>()) << " Mpixels/s  (" << r["rays"] << " rays)\n";
+    std::cout << "  throughput " << fmt("%.3g", t["mrays_per_s"].get<double>()) << " Mrays/s, "
+              << fmt("%.3g", t["mtriangles_per_s"].get<double>()) << " Mtriangles/s, "
+              << fmt("%.3g", t["mpixels_per_s"].get<double>()) << " Mpixels/s  (" << r["rays"] << " rays, "
+              << (r["triangles_in"].get<uint64_t>() > 0 ? r["triangles_in"] : r["triangles"]) << " triangles)\n";
     if (r.contains("scaling")) {
       std::cout << "  threads  render [s]  speed-up  efficiency\n";
       for (const json& s : r["scaling"]) {
