@@ -227,13 +227,15 @@ struct PacketTraverser {
           const auto m = tn <= tf;
           if (!hn::AllFalse(df, m)) {
             any = true;
+            if (kAnyHit) break;  // any ray is enough to visit; no order needed
             nearest = hn::Min(nearest, hn::IfThenElse(m, tn, inf));
           }
         }
-        if (any) hit[nh++] = {nd.child[ch], nd.count[ch], hn::GetLane(hn::MinOfLanes(df, nearest))};
+        if (any) hit[nh++] = {nd.child[ch], nd.count[ch], kAnyHit ? 0.0f : hn::GetLane(hn::MinOfLanes(df, nearest))};
       }
-      // push far to near (insertion sort by entry distance, descending)
-      for (int i = 1; i < nh; ++i) {
+      // closest hit: push far to near (insertion sort by entry distance, descending); any
+      // hit: in node order (Embree's traverseAnyHit does not sort either)
+      for (int i = 1; i < nh && !kAnyHit; ++i) {
         const StackEntry x = hit[i];
         int j = i - 1;
         while (j >= 0 && hit[j].tnear < x.tnear) {
@@ -285,7 +287,33 @@ uint32_t OccludedPacketImpl(const Bvh8& bvh, const RayPacket& rp, uint32_t activ
 // ---------------------------------------------------------------------------------------
 // Single rays: one 8-lane slab test per node.
 
-template <bool kAnyHit>
+// The watertight test with the shear axis as a template constant (same operations as
+// intersectTriangle(), which the packet kernel and the tests compare against).
+template <int KZ>
+HWY_INLINE float intersectTriangleKz(const float* o, const Shear& s, const float* v0, const float* v1,
+                                     const float* v2) {
+  constexpr int KX = KZ == 2 ? 0 : KZ + 1;
+  constexpr int KY = KX == 2 ? 0 : KX + 1;
+  const float az0 = v0[KZ] - o[KZ], bz0 = v1[KZ] - o[KZ], cz0 = v2[KZ] - o[KZ];
+  const float ax = (v0[KX] - o[KX]) - s.sx * az0;
+  const float ay = (v0[KY] - o[KY]) - s.sy * az0;
+  const float bx = (v1[KX] - o[KX]) - s.sx * bz0;
+  const float by = (v1[KY] - o[KY]) - s.sy * bz0;
+  const float cx = (v2[KX] - o[KX]) - s.sx * cz0;
+  const float cy = (v2[KY] - o[KY]) - s.sy * cz0;
+  float u = cx * by - cy * bx;
+  float v = ax * cy - ay * cx;
+  float w = bx * ay - by * ax;
+  if (HWY_UNLIKELY(u == 0.0f || v == 0.0f || w == 0.0f)) edgeFunctionsDouble(ax, ay, bx, by, cx, cy, u, v, w);
+  if ((u < 0.0f || v < 0.0f || w < 0.0f) && (u > 0.0f || v > 0.0f || w > 0.0f)) return kRayInf;
+  const float det = u + v + w;
+  if (det == 0.0f) return kRayInf;
+  const float tt = u * (s.sz * az0) + v * (s.sz * bz0) + w * (s.sz * cz0);
+  const float t = tt / det;
+  return t > 0.0f ? t : kRayInf;
+}
+
+template <bool kAnyHit, int KZ>
 bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters& tc) {
   using D8 = hn::CappedTag<float, 8>;
   const D8 d8;
@@ -318,7 +346,7 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
           t = intersectSphere(ray.o, ray.d, p.v0, p.v1[0]);
         } else {
           ++tris;
-          t = intersectTriangle(ray.o, sh, p.v0, p.v1, p.v2);
+          t = intersectTriangleKz<KZ>(ray.o, sh, p.v0, p.v1, p.v2);
         }
         if (!(t < kRayInf)) continue;
         if (kAnyHit) {
@@ -359,6 +387,13 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
       hn::StoreMaskBits(d8, m, bits);
       mask |= uint32_t(bits[0]) << c;
     }
+    if (kAnyHit) {  // any hit: no order needed
+      for (; mask; mask &= mask - 1) {
+        const int ch = std::countr_zero(mask);
+        stack[sp++] = {nd.child[ch], nd.count[ch], 0.0f};
+      }
+      continue;
+    }
     // near-to-far: sort hit children by entry distance, push the farthest first
     StackEntry hitc[8];
     int nh = 0;
@@ -385,15 +420,23 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
   return found;
 }
 
+template <bool kAnyHit>
+HWY_INLINE bool traceSingleAxis(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters& tc) {
+  const int kz = dominantAxis(ray.d);
+  if (kz == 0) return traceSingle<kAnyHit, 0>(bvh, ray, hit, tc);
+  if (kz == 1) return traceSingle<kAnyHit, 1>(bvh, ray, hit, tc);
+  return traceSingle<kAnyHit, 2>(bvh, ray, hit, tc);
+}
+
 void IntersectRaysImpl(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n,
                        TraversalCounters& tc) {
-  for (size_t i = 0; i < n; ++i) traceSingle<false>(bvh, rays[i], hits[i], tc);
+  for (size_t i = 0; i < n; ++i) traceSingleAxis<false>(bvh, rays[i], hits[i], tc);
 }
 
 void OccludedRaysImpl(const Bvh8& bvh, const Ray1* rays, uint8_t* occluded, size_t n,
                       TraversalCounters& tc) {
   Hit1 unused;
-  for (size_t i = 0; i < n; ++i) occluded[i] = traceSingle<true>(bvh, rays[i], unused, tc) ? 1 : 0;
+  for (size_t i = 0; i < n; ++i) occluded[i] = traceSingleAxis<true>(bvh, rays[i], unused, tc) ? 1 : 0;
 }
 
 }  // namespace HWY_NAMESPACE
