@@ -147,6 +147,29 @@ TEST_F(MirrorSweep, TruthIsCachedWithItsSettingsInTheName) {
   EXPECT_NE(r.err.find("from the cache"), std::string::npos) << r.err;
 }
 
+TEST_F(MirrorSweep, GridIsTheCrossProduct) {
+  fs::create_directories(*dir_ / "grid");
+  for (const auto& e : fs::directory_iterator(*dir_ / "out"))
+    if (e.path().extension() == ".exr") fs::copy_file(e.path(), *dir_ / "grid" / e.path().filename());
+  const RunResult r = runTegel("sweep " + (*dir_ / "mirror.json").string() + " --out " + (*dir_ / "grid").string() +
+                                   " --backend reference --grid --axis spp=1,4 --axis max_depth=0,2,5 --reps 1"
+                                   " --no-plot --no-maps",
+                               *dir_);
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  const auto rows = readCsv(*dir_ / "grid/results.csv");
+  ASSERT_EQ(rows.size(), 7u);  // base + 2 x 3
+  std::map<std::string, int> perSeries;
+  for (const auto& row : rows) perSeries[row.at("series")]++;
+  EXPECT_EQ(perSeries["spp=1"], 3);
+  EXPECT_EQ(perSeries["spp=4"], 3);
+  // each row carries the settings of its grid cell
+  for (const auto& row : rows)
+    if (row.at("series") == "spp=4" && row.at("label") == "max_depth=0") {
+      EXPECT_EQ(row.at("spp"), "4");
+      EXPECT_EQ(row.at("max_depth"), "0");
+    }
+}
+
 TEST_F(MirrorSweep, TruthAgainstItselfIsZero) {
   fs::path truth;
   for (const auto& e : fs::directory_iterator(*dir_ / "out"))
