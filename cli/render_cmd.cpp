@@ -282,7 +282,9 @@ void registerRenderCommand(CLI::App& app, int& exitCode) {
                   "tracers; an error where the backend records none)");
   cmd->add_option("--heatmap-scale", args->heatmapScale,
                   "linear (0..max, default) | p95 (linear to the 95th percentile, slower saturate) | log");
-  cmd->add_option("--frames", args->frames, "render only frames A-B (inclusive, 0-based) of an animation");
+  cmd->add_option("--frames", args->frames, "render only frames A-B (inclusive, 0-based; or one frame A) of each animated scene; "
+                  "a still scene or a range outside the animation is an error (exit 2). Splits a "
+                  "sequence across jobs, e.g. a Slurm array");
   cmd->add_flag("-q,--quiet", args->quiet, "no progress or summary on stderr");
   args->flags.add(*cmd);
   cmd->callback([args, &exitCode] { exitCode = runGuarded("render", [&] { return runRender(*args); }); });
