@@ -79,8 +79,9 @@ SamplePattern makePattern(int spp) {
 struct TileScratch {
   std::vector<float> depth, blockFar;
   std::vector<uint32_t> id, coverage;
-  std::vector<float> accR, accG, accB, nearest;
-  std::vector<uint32_t> covered;  // samples with a visible surface, per pixel
+  std::vector<float> accR, accG, accB, nearest, viewDepth, covered2;
+  std::vector<float> colR, colG, colB;  // this layer's sample colours
+  std::vector<uint32_t> covered;
   SampleBuffer samples;
   std::vector<uint32_t> samplePixel;
 };
@@ -146,8 +147,7 @@ class RasterBackend final : public Backend {
         }
         indices_.push_back(g);
         triMaterial_.push_back(m.material);
-        triModel_.push_back(uint8_t(model == ShadingModel::Phong && zeroNormal ? kModelPhongFace
-                                                                                : uint8_t(model)));
+        triModel_.push_back(model == ShadingModel::Phong && zeroNormal ? kModelPhongFace : uint32_t(model));
         fnx_.push_back(float(fn.x));
         fny_.push_back(float(fn.y));
         fnz_.push_back(float(fn.z));
@@ -241,41 +241,46 @@ class RasterBackend final : public Backend {
     const int bxN = (tw + kBlock - 1) / kBlock, byN = (th + kBlock - 1) / kBlock;
     const size_t nb = size_t(bxN) * byN, np = nb * kBlockPixels;
     if (s.depth.size() < np) {
-      s.depth.resize(np);
+      for (auto* v : {&s.depth, &s.accR, &s.accG, &s.accB, &s.nearest, &s.colR, &s.colG, &s.colB, &s.viewDepth})
+        v->resize(np);
       s.id.resize(np);
       s.coverage.resize(np);
-      s.blockFar.resize(nb);
-      s.accR.resize(np);
-      s.accG.resize(np);
-      s.accB.resize(np);
-      s.nearest.resize(np);
       s.covered.resize(np);
-      s.samplePixel.resize(np);
-      s.samples.reserve(np);
+      s.samplePixel.resize(np + kMaxLanes);
+      s.samples.reserve(np + kMaxLanes);
     }
     if (s.blockFar.size() < nb) s.blockFar.resize(nb);
     const bool debug = opt_.coverageDebug;
-    std::fill_n(s.accR.begin(), np, 0.f);
-    std::fill_n(s.accG.begin(), np, 0.f);
-    std::fill_n(s.accB.begin(), np, 0.f);
-    std::fill_n(s.nearest.begin(), np, 0.f);  // largest q over the samples
-    std::fill_n(s.covered.begin(), np, 0u);
+    const size_t nS = pattern_.offsets.size();
+    const bool multi = nS > 1;
+    if (multi) {
+      std::fill_n(s.accR.begin(), np, 0.f);
+      std::fill_n(s.accG.begin(), np, 0.f);
+      std::fill_n(s.accB.begin(), np, 0.f);
+      std::fill_n(s.nearest.begin(), np, 0.f);  // largest q over the samples
+      std::fill_n(s.viewDepth.begin(), np, std::numeric_limits<float>::infinity());
+      std::fill_n(s.covered.begin(), np, 0u);
+    }
     if (debug) std::fill_n(s.coverage.begin(), np, 0u);
 
     const uint32_t* entries = bins_.data() + binStart_[tile.index];
     const size_t count = binStart_[tile.index + 1] - binStart_[tile.index];
+    const float inf = std::numeric_limits<float>::infinity();
     for (const auto& [ox, oy] : pattern_.offsets) {
       // clear the layer: q = 0 (far) inside the tile, +inf outside (never written, never
       // the farthest value of a block)
-      const float inf = std::numeric_limits<float>::infinity();
-      for (int by = 0; by < byN; ++by)
-        for (int bx = 0; bx < bxN; ++bx) {
-          float* d = s.depth.data() + size_t(by * bxN + bx) * kBlockPixels;
-          const int lx = tw - bx * kBlock, ly = th - by * kBlock;
-          for (int j = 0; j < kBlock; ++j)
-            for (int i = 0; i < kBlock; ++i) d[j * kBlock + i] = (i < lx && j < ly) ? 0.f : inf;
-          s.blockFar[by * bxN + bx] = 0.f;
-        }
+      std::fill_n(s.depth.begin(), np, 0.f);
+      std::fill_n(s.blockFar.begin(), nb, 0.f);
+      if (tw % kBlock || th % kBlock)
+        for (int by = 0; by < byN; ++by)
+          for (int bx = 0; bx < bxN; ++bx) {
+            const int lx = tw - bx * kBlock, ly = th - by * kBlock;
+            if (lx >= kBlock && ly >= kBlock) continue;
+            float* d = s.depth.data() + size_t(by * bxN + bx) * kBlockPixels;
+            for (int j = 0; j < kBlock; ++j)
+              for (int i = 0; i < kBlock; ++i)
+                if (i >= lx || j >= ly) d[j * kBlock + i] = inf;
+          }
       if (!cfg_.depthOnly) std::fill_n(s.id.begin(), np, kNoTriangle);
       TileRasterJob job;
       job.entries = entries;
@@ -299,36 +304,56 @@ class RasterBackend final : public Backend {
       counters.blocksHizRejected += job.blocksHizRejected;
       counters.blocksTested += job.blocksTested;
       counters.fragments += job.fragments;
-      for (size_t p = 0; p < np; ++p) s.nearest[p] = std::max(s.nearest[p], s.depth[p]);
-      if (!cfg_.depthOnly) resolveLayer(tile, bxN, ox, oy, s, counters);
+      if (cfg_.depthOnly) {
+        if (multi)
+          for (size_t p = 0; p < np; ++p) s.nearest[p] = std::max(s.nearest[p], s.depth[p]);
+        continue;
+      }
+      resolveLayer(tile, bxN, byN, ox, oy, s, counters);
+      if (multi) {
+        for (size_t p = 0; p < np; ++p) {
+          const bool hit = s.id[p] != kNoTriangle;
+          s.accR[p] += hit ? s.colR[p] : background_.x;
+          s.accG[p] += hit ? s.colG[p] : background_.y;
+          s.accB[p] += hit ? s.colB[p] : background_.z;
+          s.covered[p] |= hit ? 1u : 0u;
+        }
+      }
     }
     // write the tile: box filter over the samples, background where a sample saw nothing
-    const float inv = 1.0f / float(pattern_.offsets.size());
-    const float nS = float(pattern_.offsets.size());
+    const float invS = 1.0f / float(nS);
     for (int y = tile.y0; y < tile.y1; ++y) {
-      for (int x = tile.x0; x < tile.x1; ++x) {
-        const int li = x - tile.x0, lj = y - tile.y0;
-        const size_t at = size_t((lj / kBlock) * bxN + li / kBlock) * kBlockPixels +
-                          (lj % kBlock) * kBlock + li % kBlock;
-        const size_t fi = size_t(y) * fb.width + x;
-        const float q = s.nearest[at];
-        if (q > 0) {
-          fb.depth[fi] = 1.0f / q;
-          if (!cfg_.depthOnly) {
+      const int lj = y - tile.y0;
+      const size_t rowAt = size_t(lj / kBlock) * bxN * kBlockPixels + (lj % kBlock) * kBlock;
+      float* rgb = fb.pixel(tile.x0, y);
+      float* dep = &fb.depth[size_t(y) * fb.width + tile.x0];
+      for (int li = 0; li < tw; ++li) {
+        const size_t at = rowAt + size_t(li / kBlock) * kBlockPixels + li % kBlock;
+        if (cfg_.depthOnly) {
+          const float q = multi ? s.nearest[at] : s.depth[at];
+          if (q > 0) dep[li] = 1.0f / q;
+        } else if (!multi) {
+          if (s.id[at] != kNoTriangle) {
+            rgb[3 * li + 0] = s.colR[at];
+            rgb[3 * li + 1] = s.colG[at];
+            rgb[3 * li + 2] = s.colB[at];
+            dep[li] = s.viewDepth[at];
             ++counters.pixelsShaded;
-            const float miss = nS - float(s.covered[at]);
-            fb.set(x, y, Vec3f((s.accR[at] + miss * background_.x) * inv,
-                               (s.accG[at] + miss * background_.y) * inv,
-                               (s.accB[at] + miss * background_.z) * inv));
           }
+        } else if (s.covered[at]) {
+          rgb[3 * li + 0] = s.accR[at] * invS;
+          rgb[3 * li + 1] = s.accG[at] * invS;
+          rgb[3 * li + 2] = s.accB[at] * invS;
+          dep[li] = s.viewDepth[at];
+          ++counters.pixelsShaded;
         }
-        if (debug) fb.cost[fi] = s.coverage[at];
+        if (debug) fb.cost[size_t(y) * fb.width + tile.x0 + li] = s.coverage[at];
       }
     }
   }
 
  private:
-  static constexpr uint8_t kModelPhongFace = 3;  // Phong on a triangle with a zero vertex normal
+  static constexpr uint32_t kModelPhongFace = 3;  // Phong on a triangle with a zero vertex normal
 
   // Gouraud: the lighting model once per vertex of every Gouraud mesh (camera-relative).
   void shadeVertices(Scheduler& sched) {
@@ -544,93 +569,62 @@ class RasterBackend final : public Backend {
     (void)any;
   }
 
-  // Shades every visible sample of one layer and accumulates it into the tile.
-  void resolveLayer(const Tile& tile, int bxN, int32_t ox, int32_t oy, TileScratch& s,
+  // Shades every visible sample of one layer into colR/G/B (and its view depth into
+  // viewDepth for spp 1; the nearest over the layers otherwise).
+  void resolveLayer(const Tile& tile, int bxN, int byN, int32_t ox, int32_t oy, TileScratch& s,
                     Counters& counters) {
-    const int tw = tile.x1 - tile.x0, th = tile.y1 - tile.y0;
-    const float fx = float(cam_.forward.x), fy = float(cam_.forward.y), fz = float(cam_.forward.z);
-    const float rx = float(cam_.right.x), ry = float(cam_.right.y), rz = float(cam_.right.z);
-    const float ux = float(cam_.up.x), uy = float(cam_.up.y), uz = float(cam_.up.z);
     SampleBuffer& sb = s.samples;
-    size_t n = 0;
-    for (int lj = 0; lj < th; ++lj) {
-      const double yy = tile.y0 + lj + 0.5 + oy / double(kSubPixel);
-      const float sy = float((1.0 - 2.0 * yy / cam_.height) * cam_.tanHalfY);
-      for (int li = 0; li < tw; ++li) {
-        const size_t at = size_t((lj / kBlock) * bxN + li / kBlock) * kBlockPixels +
-                          (lj % kBlock) * kBlock + li % kBlock;
-        const uint32_t t = s.id[at];
-        if (t == kNoTriangle) continue;
-        const double xx = tile.x0 + li + 0.5 + ox / double(kSubPixel);
-        const float sx = float((2.0 * xx / cam_.width - 1.0) * cam_.tanHalfY * cam_.aspect);
-        // the pixel's ray d (camera-relative, unit forward component) against triangle t
-        const float dx = fx + sx * rx + sy * ux, dy = fy + sx * ry + sy * uy, dz = fz + sx * rz + sy * uz;
-        const auto& idx = indices_[t];
-        const uint32_t i0 = idx[0], i1 = idx[1], i2 = idx[2];
-        const float ax = pcx_[i0], ay = pcy_[i0], az = pcz_[i0];
-        const float e1x = pcx_[i1] - ax, e1y = pcy_[i1] - ay, e1z = pcz_[i1] - az;
-        const float e2x = pcx_[i2] - ax, e2y = pcy_[i2] - ay, e2z = pcz_[i2] - az;
-        // Moeller-Trumbore with the ray origin at the eye (0)
-        const float pvx = dy * e2z - dz * e2y, pvy = dz * e2x - dx * e2z, pvz = dx * e2y - dy * e2x;
-        const float det = e1x * pvx + e1y * pvy + e1z * pvz;
-        const float tvx = -ax, tvy = -ay, tvz = -az;
-        const float qvx = tvy * e1z - tvz * e1y, qvy = tvz * e1x - tvx * e1z, qvz = tvx * e1y - tvy * e1x;
-        float u = (tvx * pvx + tvy * pvy + tvz * pvz) / det;
-        float v = (dx * qvx + dy * qvy + dz * qvz) / det;
-        float tt = (e2x * qvx + e2y * qvy + e2z * qvz) / det;
-        if (!(std::isfinite(u) && std::isfinite(v) && std::isfinite(tt))) {  // edge-on
-          u = v = 1.0f / 3.0f;
-          tt = 1.0f / s.depth[at];
-        }
-        u = std::max(0.f, u);
-        v = std::max(0.f, v);
-        if (u + v > 1.f) {
-          const float k = 1.f / (u + v);
-          u *= k;
-          v *= k;
-        }
-        const float w0 = 1.f - u - v;
-        ++s.covered[at];
-        ++counters.samplesShaded;
-        const uint8_t model = triModel_[t];
-        if (model == uint8_t(ShadingModel::Gouraud)) {
-          s.accR[at] += w0 * colR_[i0] + u * colR_[i1] + v * colR_[i2];
-          s.accG[at] += w0 * colG_[i0] + u * colG_[i1] + v * colG_[i2];
-          s.accB[at] += w0 * colB_[i0] + u * colB_[i1] + v * colB_[i2];
-          continue;
-        }
-        float px, py, pz, nx, ny, nz;
-        if (model == uint8_t(ShadingModel::Flat)) {
-          px = (ax + pcx_[i1] + pcx_[i2]) * (1.0f / 3.0f);
-          py = (ay + pcy_[i1] + pcy_[i2]) * (1.0f / 3.0f);
-          pz = (az + pcz_[i1] + pcz_[i2]) * (1.0f / 3.0f);
-          nx = fnx_[t]; ny = fny_[t]; nz = fnz_[t];
-        } else {
-          px = tt * dx; py = tt * dy; pz = tt * dz;
-          if (model == kModelPhongFace) {
-            nx = fnx_[t]; ny = fny_[t]; nz = fnz_[t];
-          } else {
-            nx = w0 * nx_[i0] + u * nx_[i1] + v * nx_[i2];
-            ny = w0 * ny_[i0] + u * ny_[i1] + v * ny_[i2];
-            nz = w0 * nz_[i0] + u * nz_[i1] + v * nz_[i2];
-          }
-        }
-        sb.px[n] = px; sb.py[n] = py; sb.pz[n] = pz;
-        sb.nx[n] = nx; sb.ny[n] = ny; sb.nz[n] = nz;
-        sb.ex[n] = -px; sb.ey[n] = -py; sb.ez[n] = -pz;
-        sb.material[n] = triMaterial_[t];
-        s.samplePixel[n] = uint32_t(at);
-        ++n;
-      }
+    ResolveJob rj;
+    rj.id = s.id.data();
+    rj.q = s.depth.data();
+    rj.x0 = tile.x0;
+    rj.y0 = tile.y0;
+    rj.blocksX = bxN;
+    rj.blocksY = byN;
+    rj.sampleX = float(ox) / kSubPixel;
+    rj.sampleY = float(oy) / kSubPixel;
+    for (int k = 0; k < 3; ++k) {
+      rj.fwd[k] = float(cam_.forward[k]);
+      rj.right[k] = float(cam_.right[k]);
+      rj.up[k] = float(cam_.up[k]);
     }
-    if (n == 0) return;
-    sb.count = n;
+    // sx = (2 x / W - 1) tan(fov/2) aspect, sy = (1 - 2 y / H) tan(fov/2) (rayDirection)
+    rj.ax = float(2.0 / cam_.width * cam_.tanHalfY * cam_.aspect);
+    rj.bx = float(-cam_.tanHalfY * cam_.aspect);
+    rj.ay = float(-2.0 / cam_.height * cam_.tanHalfY);
+    rj.by = float(cam_.tanHalfY);
+    rj.indices = indices_.front().data();
+    rj.triModel = triModel_.data();
+    rj.triMaterial = triMaterial_.data();
+    rj.px = pcx_.data(); rj.py = pcy_.data(); rj.pz = pcz_.data();
+    rj.nx = nx_.data(); rj.ny = ny_.data(); rj.nz = nz_.data();
+    rj.fnx = fnx_.data(); rj.fny = fny_.data(); rj.fnz = fnz_.data();
+    rj.cr = colR_.data(); rj.cg = colG_.data(); rj.cb = colB_.data();
+    const bool multi = pattern_.offsets.size() > 1;
+    rj.outR = s.colR.data(); rj.outG = s.colG.data(); rj.outB = s.colB.data();
+    std::vector<float>& layerDepth = multi ? s.covered2 : s.viewDepth;
+    if (multi && layerDepth.size() < s.depth.size()) layerDepth.resize(s.depth.size());
+    rj.depth = layerDepth.data();
+    rj.sPx = sb.px.data(); rj.sPy = sb.py.data(); rj.sPz = sb.pz.data();
+    rj.sNx = sb.nx.data(); rj.sNy = sb.ny.data(); rj.sNz = sb.nz.data();
+    rj.sEx = sb.ex.data(); rj.sEy = sb.ey.data(); rj.sEz = sb.ez.data();
+    rj.sMaterial = sb.material.data();
+    rj.sPixel = s.samplePixel.data();
+    resolveTile(rj);
+    counters.samplesShaded += rj.visible;
+    if (multi) {
+      const size_t np = s.depth.size();
+      for (size_t p = 0; p < np; ++p)
+        if (s.id[p] != kNoTriangle) s.viewDepth[p] = std::min(s.viewDepth[p], layerDepth[p]);
+    }
+    if (rj.count == 0) return;
+    sb.count = rj.count;
     shadeBatch(setup_, sb.batch(), effectMask_);
-    for (size_t k = 0; k < n; ++k) {
+    for (size_t k = 0; k < rj.count; ++k) {
       const uint32_t at = s.samplePixel[k];
-      s.accR[at] += sb.outR[k];
-      s.accG[at] += sb.outG[k];
-      s.accB[at] += sb.outB[k];
+      s.colR[at] = sb.outR[k];
+      s.colG[at] = sb.outG[k];
+      s.colB[at] = sb.outB[k];
     }
   }
 
@@ -648,7 +642,7 @@ class RasterBackend final : public Backend {
   std::vector<uint32_t> vertMaterial_;
   std::vector<std::array<uint32_t, 3>> indices_;
   std::vector<uint32_t> triMaterial_;
-  std::vector<uint8_t> triModel_;
+  std::vector<uint32_t> triModel_;
   std::vector<float> fnx_, fny_, fnz_;
   std::vector<std::pair<uint32_t, uint32_t>> gouraudRanges_;
   // per frame

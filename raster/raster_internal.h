@@ -98,6 +98,39 @@ void rasterTile(TileRasterJob& job);
 // against (coverage, depth and ids must match exactly).
 void rasterTileScalar(TileRasterJob& job);
 
+// Reconstruction of the visible samples of one layer of one tile (SIMD): for every sample
+// with a triangle id, the pixel's ray is intersected with that triangle (camera-relative,
+// Moeller-Trumbore), giving perspective-correct barycentrics and the view depth. Gouraud
+// samples get their interpolated vertex colour at once; flat and Phong samples are
+// appended (compacted, SoA) to the shading batch with the tile pixel they belong to.
+struct ResolveJob {
+  // tile (block layout) inputs
+  const uint32_t* id = nullptr;
+  const float* q = nullptr;  // 1/w from the rasterizer (fallback depth for edge-on hits)
+  int x0 = 0, y0 = 0, blocksX = 0, blocksY = 0;
+  float sampleX = 0, sampleY = 0;  // sample offset from the pixel centre, pixels
+  // camera: d(x, y) = forward + sx(x) right + sy(y) up, sx = ax * x + bx, sy = ay * y + by
+  float fwd[3], right[3], up[3];
+  float ax = 0, bx = 0, ay = 0, by = 0;
+  // scene
+  const uint32_t* indices = nullptr;  // 3 per triangle
+  const uint32_t* triModel = nullptr; // ShadingModel, or 3 = Phong with the face normal
+  const uint32_t* triMaterial = nullptr;
+  const float *px = nullptr, *py = nullptr, *pz = nullptr;  // camera-relative vertices
+  const float *nx = nullptr, *ny = nullptr, *nz = nullptr;  // vertex normals
+  const float *fnx = nullptr, *fny = nullptr, *fnz = nullptr;  // face normals
+  const float *cr = nullptr, *cg = nullptr, *cb = nullptr;  // Gouraud vertex colours
+  // outputs (block layout): colour of Gouraud samples, view depth of every visible sample
+  float *outR = nullptr, *outG = nullptr, *outB = nullptr, *depth = nullptr;
+  // shading batch (capacity: tile samples + 16)
+  float *sPx, *sPy, *sPz, *sNx, *sNy, *sNz, *sEx, *sEy, *sEz;
+  uint32_t* sMaterial = nullptr;
+  uint32_t* sPixel = nullptr;
+  size_t count = 0;    // out: samples appended to the batch
+  size_t visible = 0;  // out: samples with a triangle
+};
+void resolveTile(ResolveJob& job);
+
 // Vertex stage inputs/outputs (struct-of-arrays, camera-relative float positions).
 struct VertexStageJob {
   const float *px = nullptr, *py = nullptr, *pz = nullptr;  // p - eye (double, then float)

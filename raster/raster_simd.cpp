@@ -41,7 +41,7 @@ struct TriSetup {
 
 // Loads bin entry `e` and sets it up for sample offset (sx, sy). Returns false if no sample
 // position can be covered (zero area or empty sample bounding box).
-inline bool setupTriangle(const TileRasterJob& job, uint32_t e, TriSetup& s) {
+HWY_INLINE bool setupTriangle(const TileRasterJob& job, uint32_t e, TriSetup& s) {
   int32_t x[3], y[3];
   float q[3];
   if (e & kClippedBit) {
@@ -102,7 +102,7 @@ inline bool setupTriangle(const TileRasterJob& job, uint32_t e, TriSetup& s) {
   return true;
 }
 
-inline float evalDepth(const TriSetup& s, int i, int j) {
+HWY_INLINE float evalDepth(const TriSetup& s, int i, int j) {
   const float v = s.qc + (s.qa * float(i - s.pxMin) + s.qb * float(j - s.pyMin));
   return std::min(s.qMax, std::max(s.qMin, v));
 }
@@ -238,7 +238,10 @@ void RasterTileImpl(TileRasterJob& job) {
         uint32_t* cov = job.coverage ? job.coverage + size_t(blk) * kBlockPixels : nullptr;
         const auto dxBase = hn::Set(di, bx - s.pxMin), dyBase = hn::Set(di, by - s.pyMin);
         bool blockWrote = false;
-        for (size_t c = 0; c < chunks; ++c) {
+        // only the chunks (groups of W samples, row-major) that meet the triangle's rows
+        const int rowLo = std::max(py0, by) - by, rowHi = std::min(py1, by + kBlock - 1) - by;
+        const size_t cLo = size_t(rowLo * kBlock) / N, cHi = size_t(rowHi * kBlock + kBlock - 1) / N;
+        for (size_t c = cLo; c <= cHi; ++c) {
           const auto p = hn::Iota(di, int32_t(c * N));
           const auto iv = hn::And(p, seven), jv = hn::ShiftRight<3>(p);
           // coverage: sign bit clear in (E0 + b0) | (E1 + b1) | (E2 + b2)
@@ -303,6 +306,140 @@ void RasterTileImpl(TileRasterJob& job) {
   }
 }
 
+void ResolveTileImpl(ResolveJob& job) {
+  const hn::ScalableTag<float> df;
+  const hn::RebindToSigned<decltype(df)> di;
+  const hn::RebindToUnsigned<decltype(df)> du;
+  const size_t N = hn::Lanes(df);
+  const size_t chunks = kBlockPixels / N;
+  const auto f0 = hn::Set(df, job.fwd[0]), f1 = hn::Set(df, job.fwd[1]), f2 = hn::Set(df, job.fwd[2]);
+  const auto r0 = hn::Set(df, job.right[0]), r1 = hn::Set(df, job.right[1]), r2 = hn::Set(df, job.right[2]);
+  const auto u0 = hn::Set(df, job.up[0]), u1 = hn::Set(df, job.up[1]), u2 = hn::Set(df, job.up[2]);
+  const auto vax = hn::Set(df, job.ax), vbx = hn::Set(df, job.bx), vay = hn::Set(df, job.ay), vby = hn::Set(df, job.by);
+  const auto zero = hn::Zero(df), one = hn::Set(df, 1.0f), third = hn::Set(df, 1.0f / 3.0f);
+  const auto inf = hn::Set(df, std::numeric_limits<float>::infinity());
+  const auto none = hn::Set(du, kNoTriangle);
+  const auto seven = hn::Set(di, 7);
+  const auto gouraud = hn::Set(di, 1), flat = hn::Set(di, 0), phongFace = hn::Set(di, 3);
+  const int32_t* indices = reinterpret_cast<const int32_t*>(job.indices);
+  const int32_t* models = reinterpret_cast<const int32_t*>(job.triModel);
+  const int32_t* materials = reinterpret_cast<const int32_t*>(job.triMaterial);
+  size_t n = 0, visible = 0;
+  for (int kby = 0; kby < job.blocksY; ++kby) {
+    for (int kbx = 0; kbx < job.blocksX; ++kbx) {
+      const size_t blk = size_t(kby * job.blocksX + kbx) * kBlockPixels;
+      const float bx = float(job.x0 + kbx * kBlock) + 0.5f + job.sampleX;
+      const float by = float(job.y0 + kby * kBlock) + 0.5f + job.sampleY;
+      for (size_t c = 0; c < chunks; ++c) {
+        const size_t off = blk + c * N;
+        const auto idv = hn::LoadU(du, job.id + off);
+        const auto validU = hn::Ne(idv, none);
+        if (hn::AllFalse(du, validU)) continue;
+        const auto valid = hn::RebindMask(df, validU);
+        const auto validI = hn::RebindMask(di, validU);
+        visible += hn::CountTrue(du, validU);
+        const auto tri = hn::IfThenElseZero(validI, hn::BitCast(di, idv));
+        const auto base = hn::Mul(tri, hn::Set(di, 3));
+        const auto i0 = hn::GatherIndex(di, indices, base);
+        const auto i1 = hn::GatherIndex(di, indices, hn::Add(base, hn::Set(di, 1)));
+        const auto i2 = hn::GatherIndex(di, indices, hn::Add(base, hn::Set(di, 2)));
+        // the sample's ray direction
+        const auto p = hn::Iota(di, int32_t(c * N));
+        const auto sx = hn::Add(hn::Mul(vax, hn::Add(hn::Set(df, bx), hn::ConvertTo(df, hn::And(p, seven)))), vbx);
+        const auto sy = hn::Add(hn::Mul(vay, hn::Add(hn::Set(df, by), hn::ConvertTo(df, hn::ShiftRight<3>(p)))), vby);
+        const auto dx = hn::Add(f0, hn::Add(hn::Mul(sx, r0), hn::Mul(sy, u0)));
+        const auto dy = hn::Add(f1, hn::Add(hn::Mul(sx, r1), hn::Mul(sy, u1)));
+        const auto dz = hn::Add(f2, hn::Add(hn::Mul(sx, r2), hn::Mul(sy, u2)));
+        // Moeller-Trumbore, ray origin at the eye
+        const auto ax = hn::GatherIndex(df, job.px, i0), ay = hn::GatherIndex(df, job.py, i0), az = hn::GatherIndex(df, job.pz, i0);
+        const auto bxv = hn::GatherIndex(df, job.px, i1), byv = hn::GatherIndex(df, job.py, i1), bz = hn::GatherIndex(df, job.pz, i1);
+        const auto cx = hn::GatherIndex(df, job.px, i2), cy = hn::GatherIndex(df, job.py, i2), cz = hn::GatherIndex(df, job.pz, i2);
+        const auto e1x = hn::Sub(bxv, ax), e1y = hn::Sub(byv, ay), e1z = hn::Sub(bz, az);
+        const auto e2x = hn::Sub(cx, ax), e2y = hn::Sub(cy, ay), e2z = hn::Sub(cz, az);
+        const auto pvx = hn::Sub(hn::Mul(dy, e2z), hn::Mul(dz, e2y));
+        const auto pvy = hn::Sub(hn::Mul(dz, e2x), hn::Mul(dx, e2z));
+        const auto pvz = hn::Sub(hn::Mul(dx, e2y), hn::Mul(dy, e2x));
+        const auto det = hn::Add(hn::Add(hn::Mul(e1x, pvx), hn::Mul(e1y, pvy)), hn::Mul(e1z, pvz));
+        const auto inv = hn::Div(one, det);
+        const auto tvx = hn::Neg(ax), tvy = hn::Neg(ay), tvz = hn::Neg(az);
+        const auto qvx = hn::Sub(hn::Mul(tvy, e1z), hn::Mul(tvz, e1y));
+        const auto qvy = hn::Sub(hn::Mul(tvz, e1x), hn::Mul(tvx, e1z));
+        const auto qvz = hn::Sub(hn::Mul(tvx, e1y), hn::Mul(tvy, e1x));
+        auto u = hn::Mul(hn::Add(hn::Add(hn::Mul(tvx, pvx), hn::Mul(tvy, pvy)), hn::Mul(tvz, pvz)), inv);
+        auto v = hn::Mul(hn::Add(hn::Add(hn::Mul(dx, qvx), hn::Mul(dy, qvy)), hn::Mul(dz, qvz)), inv);
+        auto t = hn::Mul(hn::Add(hn::Add(hn::Mul(e2x, qvx), hn::Mul(e2y, qvy)), hn::Mul(e2z, qvz)), inv);
+        // edge-on (det ~ 0): the centroid, at the rasterizer's depth
+        const auto bad = hn::Not(hn::And(hn::Lt(hn::Abs(u), inf),
+                                         hn::And(hn::Lt(hn::Abs(v), inf), hn::Lt(hn::Abs(t), inf))));
+        u = hn::IfThenElse(bad, third, hn::Max(zero, u));
+        v = hn::IfThenElse(bad, third, hn::Max(zero, v));
+        t = hn::IfThenElse(bad, hn::Div(one, hn::LoadU(df, job.q + off)), t);
+        const auto uv = hn::Add(u, v);
+        const auto over = hn::Gt(uv, one);
+        const auto k = hn::IfThenElse(over, hn::Div(one, uv), one);
+        u = hn::Mul(u, k);
+        v = hn::Mul(v, k);
+        const auto w0 = hn::Sub(hn::Sub(one, u), v);
+        hn::BlendedStore(t, valid, df, job.depth + off);
+        const auto model = hn::GatherIndex(di, models, tri);
+        const auto isG = hn::And(validI, hn::Eq(model, gouraud));
+        if (!hn::AllFalse(di, isG)) {
+          const auto m = hn::RebindMask(df, isG);
+          auto lerp = [&](const float* a) {
+            return hn::Add(hn::Add(hn::Mul(w0, hn::GatherIndex(df, a, i0)), hn::Mul(u, hn::GatherIndex(df, a, i1))),
+                           hn::Mul(v, hn::GatherIndex(df, a, i2)));
+          };
+          hn::BlendedStore(lerp(job.cr), m, df, job.outR + off);
+          hn::BlendedStore(lerp(job.cg), m, df, job.outG + off);
+          hn::BlendedStore(lerp(job.cb), m, df, job.outB + off);
+        }
+        const auto isS = hn::AndNot(isG, validI);  // flat or Phong: through the kernel
+        if (hn::AllFalse(di, isS)) continue;
+        const auto isF = hn::RebindMask(df, hn::Eq(model, flat));
+        const auto useFace = hn::RebindMask(df, hn::Or(hn::Eq(model, flat), hn::Eq(model, phongFace)));
+        // position: the hit point (Phong) or the centroid (flat)
+        const auto cxs = hn::Mul(hn::Add(hn::Add(ax, bxv), cx), third);
+        const auto cys = hn::Mul(hn::Add(hn::Add(ay, byv), cy), third);
+        const auto czs = hn::Mul(hn::Add(hn::Add(az, bz), cz), third);
+        const auto px = hn::IfThenElse(isF, cxs, hn::Mul(t, dx));
+        const auto py = hn::IfThenElse(isF, cys, hn::Mul(t, dy));
+        const auto pz = hn::IfThenElse(isF, czs, hn::Mul(t, dz));
+        hn::Vec<decltype(df)> nx, ny, nz;
+        const auto sm = hn::RebindMask(df, isS);
+        if (hn::AllTrue(df, hn::Or(useFace, hn::Not(sm)))) {
+          nx = hn::GatherIndex(df, job.fnx, tri); ny = hn::GatherIndex(df, job.fny, tri); nz = hn::GatherIndex(df, job.fnz, tri);
+        } else {
+          auto lerp = [&](const float* a) {
+            return hn::Add(hn::Add(hn::Mul(w0, hn::GatherIndex(df, a, i0)), hn::Mul(u, hn::GatherIndex(df, a, i1))),
+                           hn::Mul(v, hn::GatherIndex(df, a, i2)));
+          };
+          nx = lerp(job.nx); ny = lerp(job.ny); nz = lerp(job.nz);
+          if (!hn::AllFalse(df, hn::And(useFace, sm))) {
+            nx = hn::IfThenElse(useFace, hn::GatherIndex(df, job.fnx, tri), nx);
+            ny = hn::IfThenElse(useFace, hn::GatherIndex(df, job.fny, tri), ny);
+            nz = hn::IfThenElse(useFace, hn::GatherIndex(df, job.fnz, tri), nz);
+          }
+        }
+        const auto mat = hn::GatherIndex(di, materials, tri);
+        hn::CompressStore(px, sm, df, job.sPx + n);
+        hn::CompressStore(py, sm, df, job.sPy + n);
+        hn::CompressStore(pz, sm, df, job.sPz + n);
+        hn::CompressStore(nx, sm, df, job.sNx + n);
+        hn::CompressStore(ny, sm, df, job.sNy + n);
+        hn::CompressStore(nz, sm, df, job.sNz + n);
+        hn::CompressStore(hn::Neg(px), sm, df, job.sEx + n);
+        hn::CompressStore(hn::Neg(py), sm, df, job.sEy + n);
+        hn::CompressStore(hn::Neg(pz), sm, df, job.sEz + n);
+        hn::CompressStore(hn::BitCast(du, mat), hn::RebindMask(du, isS), du, job.sMaterial + n);
+        n += hn::CompressStore(hn::BitCast(du, hn::Add(p, hn::Set(di, int32_t(blk)))), hn::RebindMask(du, isS), du,
+                               job.sPixel + n);
+      }
+    }
+  }
+  job.count = n;
+  job.visible = visible;
+}
+
 }  // namespace HWY_NAMESPACE
 }  // namespace tegel::raster
 HWY_AFTER_NAMESPACE();
@@ -312,9 +449,11 @@ namespace tegel::raster {
 
 HWY_EXPORT(VertexStageImpl);
 HWY_EXPORT(RasterTileImpl);
+HWY_EXPORT(ResolveTileImpl);
 
 void vertexStage(const VertexStageJob& job) { HWY_DYNAMIC_DISPATCH(VertexStageImpl)(job); }
 void rasterTile(TileRasterJob& job) { HWY_DYNAMIC_DISPATCH(RasterTileImpl)(job); }
+void resolveTile(ResolveJob& job) { HWY_DYNAMIC_DISPATCH(ResolveTileImpl)(job); }
 
 void rasterTileScalar(TileRasterJob& job) {
   for (size_t ei = 0; ei < job.count; ++ei) {

@@ -443,7 +443,15 @@ TEST(RasterAntiAlias, RotatedGridAndDepthOnly) {
   RasterConfig depthOnly;
   depthOnly.depthOnly = true;
   const Rendered d = renderJson(json, {}, createRasterBackend(depthOnly));
-  EXPECT_EQ(d.fb.depth, r.fb.depth);
+  // the same samples are covered; depth-only writes 1/q of the rasterizer, the full render
+  // the exact ray-triangle distance: equal to float rounding
+  ASSERT_EQ(d.fb.depth.size(), r.fb.depth.size());
+  for (size_t i = 0; i < d.fb.depth.size(); ++i) {
+    ASSERT_EQ(std::isinf(d.fb.depth[i]), std::isinf(r.fb.depth[i])) << i;
+    if (!std::isinf(d.fb.depth[i])) {
+      EXPECT_NEAR(d.fb.depth[i], r.fb.depth[i], 1e-3 * r.fb.depth[i]) << i;
+    }
+  }
   EXPECT_EQ(d.stats.counters.samplesShaded, 0u);
 }
 

@@ -1,0 +1,98 @@
+// Google Benchmark of the raster backend at 1920x1080 with 2 threads: terrain.json (1M
+// triangles), the bunny (69k) and a 1.3M-triangle icosphere (subdivision 8, the mesh of the
+// llvmpipe comparison in bench/peers/), for each shading model and depth-only.
+// Scene load and backend prepare happen once per benchmark (outside the timed loop); only
+// frames are timed. Counters: ms/frame and Mtriangles/s (scene triangles per second).
+// Names: scene/raster/shading/threads. TEGEL_BENCH_DUMP=dir writes one PNG per benchmark.
+#include "core/image_io.h"
+#include "core/render.h"
+#include "core/shading.h"
+#include "raster/raster_backend.h"
+
+#include <benchmark/benchmark.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <memory>
+
+namespace tegel {
+namespace {
+
+// The comparison mesh: a unit icosphere of 1,310,720 triangles seen from 3 units away,
+// one point light, Blinn-Phong (the same numbers as bench/peers/llvmpipe_compare.cpp).
+const char* kIcosphereScene = R"({ "version": 1,
+  "camera": { "eye": [0, 0, 3], "target": [0, 0, 0], "up": [0, 1, 0], "fov_y": 45 },
+  "image": { "width": 1920, "height": 1080, "background": [0.05, 0.05, 0.08] },
+  "render": { "shading": "phong", "specular": "blinn", "max_depth": 0, "cull_backfaces": true },
+  "ambient": 0.1,
+  "lights": [ { "type": "point", "position": [2, 3, 4], "intensity": 1.0, "shadows": false } ],
+  "materials": { "m": { "diffuse": [0.8, 0.5, 0.3], "specular": 0.5, "shininess": 32 } },
+  "objects": [ { "type": "icosphere", "center": [0, 0, 0], "radius": 1, "subdivisions": 8, "material": "m" } ] })";
+
+const Scene& sceneNamed(const std::string& name) {
+  static std::map<std::string, std::unique_ptr<Scene>> cache;
+  auto& s = cache[name];
+  if (!s) {
+    if (name == "icosphere8")
+      s = std::make_unique<Scene>(loadSceneFromString(kIcosphereScene, "icosphere8.json"));
+    else
+      s = std::make_unique<Scene>(loadScene(std::string(TEGEL_SOURCE_DIR "/scenes/") + name + ".json"));
+  }
+  return *s;
+}
+
+// mode: 0 flat, 1 gouraud, 2 phong, 3 depth-only
+void benchRaster(benchmark::State& state, const std::string& scene, int mode) {
+  const Scene& sc = sceneNamed(scene);
+  RenderOptions opt = optionsFromScene(sc);
+  opt.backend = BackendKind::Raster;
+  opt.width = 1920;
+  opt.height = 1080;
+  opt.threads = int(state.range(0));
+  opt.spp = 1;
+  opt.shading = mode == 0 ? ShadingModel::Flat : mode == 1 ? ShadingModel::Gouraud : ShadingModel::Phong;
+  opt.shadingForced = true;
+  RasterConfig cfg;
+  cfg.depthOnly = mode == 3;
+  Renderer renderer(sc, opt, createRasterBackend(cfg));
+  Framebuffer fb;
+  RenderStats stats;
+  renderer.renderFrame(sc.camera, fb, stats);  // warm-up (allocations, first-touch)
+  for (auto _ : state) {
+    renderer.renderFrame(sc.camera, fb, stats);
+    benchmark::DoNotOptimize(fb.rgb.data());
+  }
+  const double tris = double(sc.triangleCount());
+  state.counters["ms_per_frame"] = benchmark::Counter(double(state.iterations()) * 1e-3,
+                                                      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["Mtriangles_per_s"] =
+      benchmark::Counter(tris * 1e-6, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["pixels_shaded"] = double(stats.counters.pixelsShaded);
+  state.counters["tris_binned"] = stats.extra["raster"].value("bin_entries", 0.0);
+  state.SetLabel(currentSimdTarget());
+  if (const char* dir = std::getenv("TEGEL_BENCH_DUMP")) {
+    const char* names[] = {"flat", "gouraud", "phong", "depth"};
+    std::filesystem::create_directories(dir);
+    writeImage(std::filesystem::path(dir) / (scene + "_raster_" + names[mode] + ".png"), fb);
+  }
+}
+
+void registerAll() {
+  const char* modes[] = {"flat", "gouraud", "phong", "depth"};
+  for (const char* scene : {"icosphere8", "terrain", "bunny"})
+    for (int m = 0; m < 4; ++m)
+      benchmark::RegisterBenchmark((std::string(scene) + "/raster/" + modes[m]).c_str(),
+                                   [scene = std::string(scene), m](benchmark::State& st) { benchRaster(st, scene, m); })
+          ->Arg(2)
+          ->ArgName("threads")
+          ->UseRealTime()
+          ->Unit(benchmark::kMillisecond);
+}
+
+const int registered = (registerAll(), 0);
+
+}  // namespace
+}  // namespace tegel
+
+BENCHMARK_MAIN();
