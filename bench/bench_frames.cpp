@@ -112,7 +112,9 @@ void benchFrame(benchmark::State& state, const Config& c) {
   const RenderOptions& o = r.options();
   state.counters["Mpixels"] = Counter(double(o.width) * o.height * 1e-6, Counter::kIsIterationInvariantRate);
   state.counters["Mrays"] = Counter(double(stats.counters.rays()) * 1e-6, Counter::kIsIterationInvariantRate);
-  state.counters["Mtriangles"] = Counter(double(stats.triangles) * 1e-6, Counter::kIsIterationInvariantRate);
+  // the rasterizer's input triangles (tessellated spheres included) where counted, else the scene's
+  const double tris = stats.counters.trianglesIn > 0 ? double(stats.counters.trianglesIn) : double(stats.triangles);
+  state.counters["Mtriangles"] = Counter(tris * 1e-6, Counter::kIsIterationInvariantRate);
   state.counters["triangles"] = double(stats.triangles);
   state.counters["prepare_ms"] = prepared->prepareSeconds * 1e3;
   state.SetLabel(std::to_string(o.width) + "x" + std::to_string(o.height));
