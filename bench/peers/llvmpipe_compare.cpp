@@ -1,0 +1,299 @@
+// Side-by-side timing of tegel's raster backend and Mesa's llvmpipe (through OSMesa) on the
+// same meshes, cameras and lighting at 1920x1080 with 2 threads (LP_NUM_THREADS=2 and
+// --threads 2), printing both figures and the ratio from one run.
+//
+// Scenes: a 1,310,720-triangle icosphere (subdivision 8; the same scene as bench_raster's
+// icosphere8) and scenes/bunny.json (the bunny and its floor quad). llvmpipe draws every
+// mesh from one static VBO with back-face culling and a per-pixel Blinn-Phong fragment
+// shader implementing DESIGN.md's lighting model (ambient + Lambert + Blinn-Phong over the
+// scene's lights, two-sided normal, no shadows); tegel renders the same scene with
+// --shading phong (shadows, which the z-buffer cannot do, are dropped in both). Depth-only:
+// llvmpipe with colour writes masked and an empty fragment shader; tegel with
+// RasterConfig::depthOnly. Each figure is the median of `frames` frames after one warm-up;
+// llvmpipe frames end with glFinish. The two images are compared (PSNR) as a check that
+// both draw the same thing.
+//
+// Usage: bench_llvmpipe_compare [frames=20]
+#define GL_GLEXT_PROTOTYPES 1
+#include <GL/osmesa.h>
+#include <GL/gl.h>
+#include <GL/glext.h>
+
+#include "core/camera.h"
+#include "core/image_io.h"
+#include "core/image_metrics.h"
+#include "core/render.h"
+#include "core/shading.h"
+#include "raster/raster_backend.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+namespace {
+
+using namespace tegel;
+using Clock = std::chrono::steady_clock;
+
+const char* kIcosphereScene = R"({ "version": 1,
+  "camera": { "eye": [0, 0, 3], "target": [0, 0, 0], "up": [0, 1, 0], "fov_y": 45 },
+  "image": { "width": 1920, "height": 1080, "background": [0.05, 0.05, 0.08] },
+  "render": { "shading": "phong", "specular": "blinn", "max_depth": 0, "cull_backfaces": true },
+  "ambient": 0.1,
+  "lights": [ { "type": "point", "position": [2, 3, 4], "intensity": 1.0, "shadows": false } ],
+  "materials": { "m": { "diffuse": [0.8, 0.5, 0.3], "specular": 0.5, "shininess": 32 } },
+  "objects": [ { "type": "icosphere", "center": [0, 0, 0], "radius": 1, "subdivisions": 8, "material": "m" } ] })";
+
+constexpr int kW = 1920, kH = 1080;
+
+const char* kVertexShader = R"(#version 130
+in vec3 pos;
+in vec3 nrm;
+uniform mat4 mvp;
+out vec3 wp;
+out vec3 wn;
+void main() { wp = pos; wn = nrm; gl_Position = mvp * vec4(pos, 1.0); })";
+
+// DESIGN.md lighting: c = kd (ca + sum cl max(0, n.l)) + sum ks cl max(0, n.h)^p, n.l > 0
+const char* kFragmentShader = R"(#version 130
+in vec3 wp;
+in vec3 wn;
+uniform vec3 eye, kd, ks;
+uniform float shin, amb;
+uniform int nl;
+uniform vec4 lpos[4];  // w = 1: point light position; w = 0: unit direction toward the light
+uniform vec3 lcol[4];
+out vec4 frag;
+void main() {
+  vec3 n = normalize(wn);
+  vec3 e = normalize(eye - wp);
+  if (dot(n, e) < 0.0) n = -n;
+  vec3 c = kd * amb;
+  for (int i = 0; i < nl; ++i) {
+    vec3 l = lpos[i].w > 0.5 ? normalize(lpos[i].xyz - wp) : lpos[i].xyz;
+    float ndl = dot(n, l);
+    if (ndl > 0.0) {
+      vec3 h = normalize(e + l);
+      c += lcol[i] * (kd * ndl + ks * pow(max(0.0, dot(n, h)), shin));
+    }
+  }
+  frag = vec4(c, 1.0);
+})";
+
+const char* kDepthFragmentShader = R"(#version 130
+void main() {})";
+
+GLuint compile(GLenum type, const char* src) {
+  const GLuint s = glCreateShader(type);
+  glShaderSource(s, 1, &src, nullptr);
+  glCompileShader(s);
+  GLint ok = 0;
+  glGetShaderiv(s, GL_COMPILE_STATUS, &ok);
+  if (!ok) {
+    char log[2048];
+    glGetShaderInfoLog(s, sizeof log, nullptr, log);
+    std::fprintf(stderr, "shader: %s\n", log);
+    std::exit(1);
+  }
+  return s;
+}
+
+GLuint program(const char* fs) {
+  const GLuint p = glCreateProgram();
+  glAttachShader(p, compile(GL_VERTEX_SHADER, kVertexShader));
+  glAttachShader(p, compile(GL_FRAGMENT_SHADER, fs));
+  glBindAttribLocation(p, 0, "pos");
+  glBindAttribLocation(p, 1, "nrm");
+  glLinkProgram(p);
+  GLint ok = 0;
+  glGetProgramiv(p, GL_LINK_STATUS, &ok);
+  if (!ok) {
+    std::fprintf(stderr, "link failed\n");
+    std::exit(1);
+  }
+  return p;
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+struct GlMesh {
+  GLuint vbo = 0, ibo = 0;
+  GLsizei count = 0;
+  uint32_t material = 0;
+};
+
+struct Result {
+  double glMs = 0, tegelMs = 0, psnr = 0;
+};
+
+Result compare(const Scene& scene, bool depthOnly, int frames) {
+  const CameraFrame cam = CameraFrame::make(scene.camera, kW, kH);
+  // --- llvmpipe ---
+  std::vector<GlMesh> meshes;
+  for (const Mesh& m : scene.meshes) {
+    std::vector<float> v;
+    for (size_t i = 0; i < m.positions.size(); ++i) {
+      for (int k = 0; k < 3; ++k) v.push_back(float(m.positions[i][k]));
+      for (int k = 0; k < 3; ++k) v.push_back(float(m.normals[i][k]));
+    }
+    std::vector<uint32_t> idx;
+    for (const auto& t : m.indices) idx.insert(idx.end(), t.begin(), t.end());
+    GlMesh g;
+    glGenBuffers(1, &g.vbo);
+    glBindBuffer(GL_ARRAY_BUFFER, g.vbo);
+    glBufferData(GL_ARRAY_BUFFER, GLsizeiptr(v.size() * 4), v.data(), GL_STATIC_DRAW);
+    glGenBuffers(1, &g.ibo);
+    glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g.ibo);
+    glBufferData(GL_ELEMENT_ARRAY_BUFFER, GLsizeiptr(idx.size() * 4), idx.data(), GL_STATIC_DRAW);
+    g.count = GLsizei(idx.size());
+    g.material = m.material;
+    meshes.push_back(g);
+  }
+  const GLuint prog = program(depthOnly ? kDepthFragmentShader : kFragmentShader);
+  glUseProgram(prog);
+  // projection: OpenGL perspective, near/far bracketing the scene
+  const double n = 0.01, f = 100.0, t = cam.tanHalfY;
+  glm::dmat4 proj(0.0);
+  proj[0][0] = 1.0 / (t * cam.aspect);
+  proj[1][1] = 1.0 / t;
+  proj[2][2] = -(f + n) / (f - n);
+  proj[2][3] = -1.0;
+  proj[3][2] = -2.0 * f * n / (f - n);
+  const glm::mat4 mvp = glm::mat4(proj * cam.viewMatrix());
+  glUniformMatrix4fv(glGetUniformLocation(prog, "mvp"), 1, GL_FALSE, &mvp[0][0]);
+  if (!depthOnly) {
+    const ShadingSetup setup = ShadingSetup::make(scene, SpecularModel::Blinn, MathMode::Exact, Vec3(0));
+    std::vector<float> lpos, lcol;
+    for (const ShadingLight& l : setup.lights) {
+      const Vec3 p = l.point ? l.position : l.toLight;
+      lpos.insert(lpos.end(), {float(p.x), float(p.y), float(p.z), l.point ? 1.f : 0.f});
+      lcol.insert(lcol.end(), {float(l.color.x), float(l.color.y), float(l.color.z)});
+    }
+    glUniform3f(glGetUniformLocation(prog, "eye"), float(cam.eye.x), float(cam.eye.y), float(cam.eye.z));
+    glUniform1i(glGetUniformLocation(prog, "nl"), GLint(setup.lights.size()));
+    glUniform4fv(glGetUniformLocation(prog, "lpos"), GLsizei(setup.lights.size()), lpos.data());
+    glUniform3fv(glGetUniformLocation(prog, "lcol"), GLsizei(setup.lights.size()), lcol.data());
+  }
+  glEnable(GL_DEPTH_TEST);
+  glDepthFunc(GL_LESS);
+  glEnable(GL_CULL_FACE);
+  glCullFace(GL_BACK);
+  glFrontFace(GL_CCW);
+  glColorMask(!depthOnly, !depthOnly, !depthOnly, !depthOnly);
+  const Vec3 bg = scene.image.background;
+  glClearColor(float(bg.x), float(bg.y), float(bg.z), 1.f);
+  glViewport(0, 0, kW, kH);
+  auto drawFrame = [&] {
+    glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+    for (const GlMesh& g : meshes) {
+      if (!depthOnly) {
+        const Material& m = scene.materials[g.material];
+        const double ca = m.ambient.value_or(scene.ambient);
+        glUniform3f(glGetUniformLocation(prog, "kd"), float(m.diffuse.x), float(m.diffuse.y), float(m.diffuse.z));
+        glUniform3f(glGetUniformLocation(prog, "ks"), float(m.specular.x), float(m.specular.y), float(m.specular.z));
+        glUniform1f(glGetUniformLocation(prog, "shin"), float(m.shininess));
+        glUniform1f(glGetUniformLocation(prog, "amb"), float(ca));
+      }
+      glBindBuffer(GL_ARRAY_BUFFER, g.vbo);
+      glBindBuffer(GL_ELEMENT_ARRAY_BUFFER, g.ibo);
+      glEnableVertexAttribArray(0);
+      glEnableVertexAttribArray(1);
+      glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 24, nullptr);
+      glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 24, reinterpret_cast<void*>(12));
+      glDrawElements(GL_TRIANGLES, g.count, GL_UNSIGNED_INT, nullptr);
+    }
+    glFinish();
+  };
+  drawFrame();
+  std::vector<double> glTimes;
+  for (int i = 0; i < frames; ++i) {
+    const auto a = Clock::now();
+    drawFrame();
+    glTimes.push_back(std::chrono::duration<double, std::milli>(Clock::now() - a).count());
+  }
+  Image glImg;
+  if (!depthOnly) {
+    std::vector<float> px(size_t(kW) * kH * 4);
+    glReadPixels(0, 0, kW, kH, GL_RGBA, GL_FLOAT, px.data());
+    glImg.width = kW;
+    glImg.height = kH;
+    glImg.rgb.resize(size_t(kW) * kH * 3);
+    for (int y = 0; y < kH; ++y)
+      for (int x = 0; x < kW; ++x)
+        for (int k = 0; k < 3; ++k) glImg.at(x, y)[k] = px[(size_t(kH - 1 - y) * kW + x) * 4 + k];
+  }
+  for (const GlMesh& g : meshes) {
+    glDeleteBuffers(1, &g.vbo);
+    glDeleteBuffers(1, &g.ibo);
+  }
+  glDeleteProgram(prog);
+
+  // --- tegel ---
+  RenderOptions opt = optionsFromScene(scene);
+  opt.backend = BackendKind::Raster;
+  opt.width = kW;
+  opt.height = kH;
+  opt.threads = 2;
+  opt.spp = 1;
+  opt.shading = ShadingModel::Phong;
+  opt.shadingForced = true;
+  opt.specular = SpecularModel::Blinn;
+  opt.cullBackfaces = true;
+  RasterConfig cfg;
+  cfg.depthOnly = depthOnly;
+  Renderer renderer(scene, opt, createRasterBackend(cfg));
+  Framebuffer fb;
+  RenderStats stats;
+  renderer.renderFrame(scene.camera, fb, stats);
+  std::vector<double> tegelTimes;
+  for (int i = 0; i < frames; ++i) {
+    const auto a = Clock::now();
+    renderer.renderFrame(scene.camera, fb, stats);
+    tegelTimes.push_back(std::chrono::duration<double, std::milli>(Clock::now() - a).count());
+  }
+  Result r;
+  r.glMs = median(glTimes);
+  r.tegelMs = median(tegelTimes);
+  r.psnr = depthOnly ? 0 : computeSimpleMetrics(glImg, toImage(fb)).psnr;
+  return r;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const int frames = argc > 1 ? std::max(1, std::atoi(argv[1])) : 20;
+  setenv("LP_NUM_THREADS", "2", 1);  // before the driver starts its rasterizer threads
+  OSMesaContext ctx = OSMesaCreateContextExt(OSMESA_RGBA, 24, 0, 0, nullptr);
+  if (!ctx) {
+    std::fprintf(stderr, "OSMesaCreateContextExt failed\n");
+    return 1;
+  }
+  std::vector<float> buffer(size_t(kW) * kH * 4);
+  if (!OSMesaMakeCurrent(ctx, buffer.data(), GL_FLOAT, kW, kH)) {
+    std::fprintf(stderr, "OSMesaMakeCurrent failed\n");
+    return 1;
+  }
+  std::printf("renderer: %s (%s), LP_NUM_THREADS=2; tegel raster --threads 2 (%s); %d frames, median\n",
+              reinterpret_cast<const char*>(glGetString(GL_RENDERER)),
+              reinterpret_cast<const char*>(glGetString(GL_VERSION)), currentSimdTarget().c_str(), frames);
+  const Scene ico = loadSceneFromString(kIcosphereScene, "icosphere8.json");
+  const Scene bunny = loadScene(TEGEL_SOURCE_DIR "/scenes/bunny.json");
+  std::printf("%-28s %10s %10s %8s %9s\n", "case (1920x1080)", "llvmpipe", "tegel", "ratio", "PSNR");
+  for (const auto& [name, scene] : {std::pair<const char*, const Scene*>{"icosphere8 (1.31M tris)", &ico},
+                                    std::pair<const char*, const Scene*>{"bunny (69k tris + floor)", &bunny}}) {
+    for (const bool depthOnly : {false, true}) {
+      const Result r = compare(*scene, depthOnly, frames);
+      std::printf("%-20s %-7s %8.2f ms %7.2f ms %7.2fx %7.1f dB\n", name, depthOnly ? "depth" : "phong",
+                  r.glMs, r.tegelMs, r.glMs / r.tegelMs, r.psnr);
+      std::fflush(stdout);
+    }
+  }
+  OSMesaDestroyContext(ctx);
+  return 0;
+}
