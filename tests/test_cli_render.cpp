@@ -2,6 +2,10 @@
 // would, on scenes/quick.json. Exit codes (0 ok, 2 bad input or usage), the PNG it writes
 // (read back at the right size), the --stats JSON of DESIGN.md, --help, and that a failed
 // run leaves nothing behind.
+// GCC 12's -Wrestrict misfires inside libstdc++ on short `"literal" + std::string` chains
+// (GCC bugzilla 105329); the JSON scenes and command lines here are built that way.
+#pragma GCC diagnostic ignored "-Wrestrict"
+
 #include "core/image_io.h"
 
 #include <gtest/gtest.h>
