@@ -88,9 +88,8 @@ struct TileScratch {
 thread_local TileScratch tlsScratch;
 
 struct ChunkBins {
-  std::vector<uint32_t> entries;  // kept triangles (kClippedBit: index into clipped)
-  std::vector<uint64_t> rects;    // tile rectangle per entry: tx0 | ty0 << 16 | tx1 << 32 | ty1 << 48
-  std::vector<ClippedTri> clipped;
+  std::vector<BinnedTri> tris;    // kept triangles, in triangle order
+  std::vector<uint64_t> rects;    // tile rectangle per kept triangle: tx0 | ty0 << 16 | tx1 << 32 | ty1 << 48
   std::vector<uint32_t> tileCount;
   Counters counters;
   uint64_t missed = 0;  // on screen but covering no sample position
@@ -285,9 +284,7 @@ class RasterBackend final : public Backend {
       TileRasterJob job;
       job.entries = entries;
       job.count = count;
-      job.indices = indices_.data();
-      job.verts = verts_.data();
-      job.clipped = clipped_.data();
+      job.tris = tris_.data();
       job.x0 = tile.x0; job.y0 = tile.y0; job.x1 = tile.x1; job.y1 = tile.y1;
       job.blocksX = bxN;
       job.blocksY = byN;
@@ -400,14 +397,15 @@ class RasterBackend final : public Backend {
     sched.parallelFor(nChunks, 1, [&](size_t cb, size_t ce) {
       for (size_t c = cb; c < ce; ++c) {
         ChunkBins& cbin = chunks_[c];
-        cbin.entries.clear();
+        cbin.tris.clear();
         cbin.rects.clear();
-        cbin.clipped.clear();
         cbin.tileCount.assign(nTiles, 0);
         cbin.counters = Counters();
         cbin.missed = 0;
         const size_t t0 = c * kChunkTriangles, t1 = std::min(nTris, t0 + kChunkTriangles);
-        auto emit = [&](uint32_t entry, int32_t xmin, int32_t xmax, int32_t ymin, int32_t ymax) {
+        auto emit = [&](const BinnedTri& bt) {
+          const int32_t xmin = std::min({bt.x[0], bt.x[1], bt.x[2]}), xmax = std::max({bt.x[0], bt.x[1], bt.x[2]});
+          const int32_t ymin = std::min({bt.y[0], bt.y[1], bt.y[2]}), ymax = std::max({bt.y[0], bt.y[1], bt.y[2]});
           // pixels whose sample positions may lie in the bounding box, clamped to the screen
           if (xmax < 0 || ymax < 0 || xmin > W * kSubPixel || ymin > H * kSubPixel) {
             ++cbin.counters.trianglesCulledFrustum;
@@ -424,7 +422,7 @@ class RasterBackend final : public Backend {
             return;
           }
           const uint64_t tx0 = px0 / ts, tx1 = px1 / ts, ty0 = py0 / ts, ty1 = py1 / ts;
-          cbin.entries.push_back(entry);
+          cbin.tris.push_back(bt);
           cbin.rects.push_back(tx0 | ty0 << 16 | tx1 << 32 | ty1 << 48);
           for (uint64_t ty = ty0; ty <= ty1; ++ty)
             for (uint64_t tx = tx0; tx <= tx1; ++tx) ++cbin.tileCount[ty * grid_.cols + tx];
@@ -454,22 +452,26 @@ class RasterBackend final : public Backend {
             ++cbin.counters.trianglesCulledBackface;
             continue;
           }
-          emit(uint32_t(t), std::min({a.x, b.x, d.x}), std::max({a.x, b.x, d.x}),
-               std::min({a.y, b.y, d.y}), std::max({a.y, b.y, d.y}));
+          // stored with the inside positive (front faces swap their second and third vertex)
+          if (area2 < 0)
+            emit({{a.x, d.x, b.x}, {a.y, d.y, b.y}, {a.q, d.q, b.q}, uint32_t(t)});
+          else
+            emit({{a.x, b.x, d.x}, {a.y, b.y, d.y}, {a.q, b.q, d.q}, uint32_t(t)});
         }
       }
     });
-    // merge: clipped triangles and bin offsets in chunk order
-    clipped_.clear();
-    std::vector<uint32_t> clipBase(nChunks);
+    // merge: triangle and bin offsets in chunk order
+    std::vector<uint32_t> triBase(nChunks);
     Counters fc;
     uint64_t missed = 0;
+    size_t kept = 0;
     for (size_t c = 0; c < nChunks; ++c) {
-      clipBase[c] = uint32_t(clipped_.size());
-      clipped_.insert(clipped_.end(), chunks_[c].clipped.begin(), chunks_[c].clipped.end());
+      triBase[c] = uint32_t(kept);
+      kept += chunks_[c].tris.size();
       fc += chunks_[c].counters;
       missed += chunks_[c].missed;
     }
+    tris_.resize(kept);
     binStart_.assign(nTiles + 1, 0);
     cursor_.resize(nChunks * nTiles);
     size_t total = 0;
@@ -482,14 +484,14 @@ class RasterBackend final : public Backend {
     }
     binStart_[nTiles] = total;
     bins_.resize(total);
-    // pass 2: scatter entries into the bins
+    // pass 2: copy the triangles, scatter their indices into the bins
     sched.parallelFor(nChunks, 1, [&](size_t cb, size_t ce) {
       for (size_t c = cb; c < ce; ++c) {
         const ChunkBins& cbin = chunks_[c];
+        std::copy(cbin.tris.begin(), cbin.tris.end(), tris_.begin() + triBase[c]);
         uint32_t* cur = cursor_.data() + c * nTiles;
-        for (size_t k = 0; k < cbin.entries.size(); ++k) {
-          uint32_t e = cbin.entries[k];
-          if (e & kClippedBit) e = kClippedBit | ((e & ~kClippedBit) + clipBase[c]);
+        for (size_t k = 0; k < cbin.tris.size(); ++k) {
+          const uint32_t e = triBase[c] + uint32_t(k);
           const uint64_t r = cbin.rects[k];
           const uint32_t tx0 = r & 0xffff, ty0 = (r >> 16) & 0xffff, tx1 = (r >> 32) & 0xffff,
                          ty1 = (r >> 48) & 0xffff;
@@ -506,7 +508,7 @@ class RasterBackend final : public Backend {
     nlohmann::json& r = stats.extra["raster"];
     r["bin_entries"] = total;
     r["bin_chunks"] = nChunks;
-    r["clipped_triangles_out"] = clipped_.size();
+    r["triangles_binned"] = kept;
     r["triangles_missed_samples"] = missed;
     r["tiles"] = nTiles;
   }
@@ -559,11 +561,7 @@ class RasterBackend final : public Backend {
       const int64_t area2 =
           int64_t(X[k] - X[0]) * (Y[k + 1] - Y[0]) - int64_t(X[k + 1] - X[0]) * (Y[k] - Y[0]);
       if (area2 == 0 || (cull && area2 > 0)) continue;
-      ClippedTri ct{{X[0], X[k], X[k + 1]}, {Y[0], Y[k], Y[k + 1]}, {Q[0], Q[k], Q[k + 1]}, t};
-      const uint32_t local = uint32_t(cbin.clipped.size());
-      cbin.clipped.push_back(ct);
-      emit(kClippedBit | local, std::min({X[0], X[k], X[k + 1]}), std::max({X[0], X[k], X[k + 1]}),
-           std::min({Y[0], Y[k], Y[k + 1]}), std::max({Y[0], Y[k], Y[k + 1]}));
+      emit({{X[0], X[k], X[k + 1]}, {Y[0], Y[k], Y[k + 1]}, {Q[0], Q[k], Q[k + 1]}, t});
       any = true;
     }
     (void)any;
@@ -654,7 +652,7 @@ class RasterBackend final : public Backend {
   std::vector<float> colR_, colG_, colB_, ex_, ey_, ez_;
   TileGrid grid_;
   std::vector<ChunkBins> chunks_;
-  std::vector<ClippedTri> clipped_;
+  std::vector<BinnedTri> tris_;
   std::vector<size_t> binStart_;
   std::vector<uint32_t> cursor_, bins_;
 };

@@ -38,8 +38,6 @@ constexpr double kGuardBand = 32768.0;              // |x|, |y| limit in pixels 
 constexpr int kBlock = 8;                           // hierarchical-z block edge in pixels
 constexpr int kBlockPixels = kBlock * kBlock;
 constexpr uint32_t kNoTriangle = 0xffffffffu;
-// Bin entries: a triangle index, or (with kClippedBit) an index into the clipped array.
-constexpr uint32_t kClippedBit = 0x80000000u;
 // Triangles whose edge coefficients satisfy |A| + |B| <= kSmallEdge (in fixed units, i.e.
 // edges shorter than 1024 pixels per axis sum) evaluate partial blocks in 32-bit lanes:
 // values inside an 8x8 block stay within 14 * 256 * 2^18 < 2^30. Larger ones use int64.
@@ -63,21 +61,22 @@ struct VertexOut {
   uint32_t flags;
 };
 
-// A triangle produced by the clipper (near plane / guard band), already snapped.
-struct ClippedTri {
+// A binned triangle, snapped (and for triangles crossing the near plane or the guard band,
+// one triangle of the clipped polygon): written once per frame by the binner in triangle
+// order, so tiles read their triangles from memory in increasing addresses instead of
+// gathering three vertices each.
+struct BinnedTri {
   int32_t x[3], y[3];
   float q[3];
-  uint32_t tri;  // the original triangle (attributes come from it)
+  uint32_t tri;  // the scene triangle (attributes come from it)
 };
 
 // Everything the tile rasterizer needs for one sample layer of one tile.
 struct TileRasterJob {
   // inputs
-  const uint32_t* entries = nullptr;  // bin entries in bin order
+  const uint32_t* entries = nullptr;  // bin entries (indices into tris) in bin order
   size_t count = 0;
-  const std::array<uint32_t, 3>* indices = nullptr;  // all triangles
-  const VertexOut* verts = nullptr;
-  const ClippedTri* clipped = nullptr;
+  const BinnedTri* tris = nullptr;
   int x0 = 0, y0 = 0, x1 = 0, y1 = 0;  // tile pixel rectangle [x0, x1) x [y0, y1)
   int blocksX = 0, blocksY = 0;         // blocks covering the tile (rounded up)
   int32_t sampleX = 0, sampleY = 0;     // sample offset from the pixel centre, fixed units

@@ -44,18 +44,9 @@ struct TriSetup {
 HWY_INLINE bool setupTriangle(const TileRasterJob& job, uint32_t e, TriSetup& s) {
   int32_t x[3], y[3];
   float q[3];
-  if (e & kClippedBit) {
-    const ClippedTri& c = job.clipped[e & ~kClippedBit];
-    for (int k = 0; k < 3; ++k) { x[k] = c.x[k]; y[k] = c.y[k]; q[k] = c.q[k]; }
-    s.tri = c.tri;
-  } else {
-    const auto& idx = job.indices[e];
-    for (int k = 0; k < 3; ++k) {
-      const VertexOut& v = job.verts[idx[k]];
-      x[k] = v.x; y[k] = v.y; q[k] = v.q;
-    }
-    s.tri = e;
-  }
+  const BinnedTri& c = job.tris[e];
+  for (int k = 0; k < 3; ++k) { x[k] = c.x[k]; y[k] = c.y[k]; q[k] = c.q[k]; }
+  s.tri = c.tri;
   int64_t area2 = int64_t(x[1] - x[0]) * (y[2] - y[0]) - int64_t(x[2] - x[0]) * (y[1] - y[0]);
   if (area2 == 0) return false;
   if (area2 < 0) {  // orient so that the inside is positive (both faces render)

@@ -187,24 +187,26 @@ TEST(RasterFillRule, FanCountsEveryPixelOnce) {
 TEST(RasterKernel, SimdMatchesScalarAtEveryWidth) {
   using namespace raster;
   std::mt19937 rng(7);
-  std::vector<VertexOut> verts;
-  std::vector<std::array<uint32_t, 3>> tris;
+  std::vector<BinnedTri> tris;
   auto coord = [&](double range) {
     std::uniform_real_distribution<double> u(-range, 64 + range);
     return int32_t(std::lround(u(rng) * kSubPixel));
   };
   for (int t = 0; t < 400; ++t) {
     const double range = t < 200 ? 4 : (t < 350 ? 200 : 5000);  // small, large, huge (int64 path)
-    const uint32_t base = uint32_t(verts.size());
+    BinnedTri bt;
     for (int k = 0; k < 3; ++k) {
       int32_t x = coord(range), y = coord(range);
       if (t % 5 == 0) {  // snap to pixel centres / corners: fill-rule ties
         x = (x / kSubPixel) * kSubPixel + (t % 10 == 0 ? kHalfPixel : 0);
         y = (y / kSubPixel) * kSubPixel + kHalfPixel;
       }
-      verts.push_back({x, y, std::uniform_real_distribution<float>(0.1f, 2.0f)(rng), 0});
+      bt.x[k] = x;
+      bt.y[k] = y;
+      bt.q[k] = std::uniform_real_distribution<float>(0.1f, 2.0f)(rng);
     }
-    tris.push_back({base, base + 1, base + 2});
+    bt.tri = uint32_t(t);
+    tris.push_back(bt);  // either orientation: the kernel orients
   }
   std::vector<uint32_t> entries(tris.size());
   for (size_t i = 0; i < entries.size(); ++i) entries[i] = uint32_t(i);
@@ -214,8 +216,7 @@ TEST(RasterKernel, SimdMatchesScalarAtEveryWidth) {
     TileRasterJob job;
     job.entries = entries.data();
     job.count = entries.size();
-    job.indices = tris.data();
-    job.verts = verts.data();
+    job.tris = tris.data();
     job.x0 = 12; job.y0 = 8; job.x1 = 52; job.y1 = 44;
     job.blocksX = 5; job.blocksY = 5;
     job.sampleX = sx; job.sampleY = sy;
