@@ -11,6 +11,7 @@
 #include <charconv>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -21,6 +22,10 @@
 namespace tegel {
 namespace fs = std::filesystem;
 namespace {
+
+// Above this many triangles a prepared backend per point is not kept alive (memory), and
+// the points are timed one after another instead of round-robin.
+constexpr size_t kInterleaveMaxTriangles = 300000;
 
 std::string canonicalAxis(std::string name) {
   std::replace(name.begin(), name.end(), '-', '_');
@@ -507,23 +512,27 @@ SweepResult runSweep(const SweepConfig& cfg) {
     (void)renderReps(scene, res.baseOptions, 1);
   } catch (const InputError&) {  // base backend unavailable: its points are skipped below
   }
+  // Pass 1: dedupe, skip unavailable backends, prepare each remaining point `reps` times
+  // (median prepare time) and keep its last Renderer with one untimed warm-up frame.
+  // Pass 2: the timed frames, round-robin over the points, so that a burst of load from
+  // other processes spreads over all points instead of hitting one point's every rep.
+  // Scenes too big to keep a prepared backend per point alive are timed point by point.
+  const bool interleave = scene.triangleCount() <= kInterleaveMaxTriangles;
+  struct Live {
+    size_t point;
+    std::unique_ptr<Renderer> renderer;
+    Rendered r;
+    std::vector<double> prep, rend;
+  };
+  std::vector<Live> live;
   std::map<std::string, size_t> measured;  // options key -> index of the measured point
+  std::vector<size_t> dupOf(points.size(), SIZE_MAX);
   std::map<BackendKind, std::string> unavailable;
   for (size_t i = 0; i < points.size(); ++i) {
     SweepPoint& p = points[i];
     const std::string key = optionsKey(p.opt);
     if (auto it = measured.find(key); it != measured.end()) {
-      const SweepPoint& src = points[it->second];
-      p.skipped = src.skipped;
-      p.skipReason = src.skipReason;
-      p.reps = src.reps;
-      p.prepareSeconds = src.prepareSeconds;
-      p.renderSeconds = src.renderSeconds;
-      p.renderMinSeconds = src.renderMinSeconds;
-      p.totalSeconds = src.totalSeconds;
-      p.metrics = src.metrics;
-      p.mapFile = src.mapFile;
-      p.dropped = src.dropped;
+      dupOf[i] = it->second;
       continue;
     }
     measured[key] = i;
@@ -541,15 +550,48 @@ SweepResult runSweep(const SweepConfig& cfg) {
       log(std::string("warning: skipping the ") + toString(p.opt.backend) + " points: " + e.what());
       continue;
     }
-    Rendered r;
+    Live l;
+    l.point = i;
     try {
-      r = renderReps(scene, p.opt, cfg.reps);
+      if (interleave) {
+        for (int k = 0; k < cfg.reps; ++k) {
+          l.renderer = std::make_unique<Renderer>(scene, p.opt, createBackend(p.opt.backend));
+          l.prep.push_back(l.renderer->baseStats().seconds.prepare);
+        }
+        for (const auto& d : l.renderer->baseStats().effects.dropped)
+          l.r.dropped.push_back(std::string(effectName(d.first)) + ": " + d.second);
+        RenderStats stats;
+        l.renderer->renderFrame(scene.camera, l.r.fb, stats);  // warm-up
+        l.r.threads = stats.threads;
+      } else {
+        l.r = renderReps(scene, p.opt, cfg.reps);
+      }
     } catch (const InputError& e) {  // a backend refusing a setting: skip the point, keep sweeping
       p.skipped = true;
       p.skipReason = e.what();
       log("warning: skipping " + p.label + ": " + e.what());
       continue;
     }
+    live.push_back(std::move(l));
+  }
+  if (interleave) {
+    for (int k = 0; k < cfg.reps; ++k)
+      for (Live& l : live) {
+        RenderStats stats;
+        l.renderer->renderFrame(scene.camera, l.r.fb, stats);
+        l.rend.push_back(stats.seconds.render);
+      }
+    for (Live& l : live) {
+      l.r.prepare = median(l.prep);
+      l.r.render = median(l.rend);
+      l.r.renderMin = *std::min_element(l.rend.begin(), l.rend.end());
+      l.renderer.reset();
+    }
+  }
+  // Pass 3: errors, maps, progress
+  for (Live& l : live) {
+    SweepPoint& p = points[l.point];
+    const Rendered& r = l.r;
     res.threads = r.threads;
     p.reps = cfg.reps;
     p.prepareSeconds = r.prepare;
@@ -571,6 +613,21 @@ SweepResult runSweep(const SweepConfig& cfg) {
     log(p.label + (p.note.empty() ? "" : " (" + p.note + ")") + ": render " + fmt("%.2f", 1e3 * p.renderSeconds) +
         " ms, prepare " + fmt("%.2f", 1e3 * p.prepareSeconds) + " ms, FLIP " + fmt("%.4f", p.metrics.flipMean) +
         ", PSNR " + fmt("%.2f", p.metrics.simple.psnr) + " dB");
+  }
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (dupOf[i] == SIZE_MAX) continue;
+    const SweepPoint& src = points[dupOf[i]];
+    SweepPoint& p = points[i];
+    p.skipped = src.skipped;
+    p.skipReason = src.skipReason;
+    p.reps = src.reps;
+    p.prepareSeconds = src.prepareSeconds;
+    p.renderSeconds = src.renderSeconds;
+    p.renderMinSeconds = src.renderMinSeconds;
+    p.totalSeconds = src.totalSeconds;
+    p.metrics = src.metrics;
+    p.mapFile = src.mapFile;
+    p.dropped = src.dropped;
   }
   if (res.threads == 0) res.threads = truthOpt.threads > 0 ? truthOpt.threads : hardwareThreads();
 

@@ -1,6 +1,8 @@
 // The engine behind `tegel sweep`: what accuracy costs in time. Each point of the sweep is
 // a set of real `tegel render` options (CliRenderFlags overrides of the scene's settings);
-// it is rendered N times (median prepare and render time) and compared with a ground
+// it is prepared N times (median prepare time) and, after an untimed warm-up frame,
+// rendered N times (median render time; the reps go round-robin over the points so that
+// load from other processes spreads evenly), and compared with a ground
 // truth from the reference backend (core/image_metrics.h: mean LDR-FLIP, PSNR, MRE, max
 // error, diff>2). Outputs in the sweep folder: results.csv, results.json, results.md,
 // maps/<point>.png (FLIP maps) and plot.png (scripts/plot_sweep.py, matplotlib).
