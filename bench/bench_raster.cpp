@@ -84,6 +84,7 @@ void registerAll() {
     for (int m = 0; m < 4; ++m)
       benchmark::RegisterBenchmark((std::string(scene) + "/raster/" + modes[m]).c_str(),
                                    [scene = std::string(scene), m](benchmark::State& st) { benchRaster(st, scene, m); })
+          ->Arg(1)
           ->Arg(2)
           ->ArgName("threads")
           ->UseRealTime()

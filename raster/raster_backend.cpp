@@ -262,7 +262,7 @@ class RasterBackend final : public Backend {
     }
     if (debug) std::fill_n(s.coverage.begin(), np, 0u);
 
-    const uint32_t* entries = bins_.data() + binStart_[tile.index];
+    const BinnedTri* binned = bins_.data() + binStart_[tile.index];
     const size_t count = binStart_[tile.index + 1] - binStart_[tile.index];
     const float inf = std::numeric_limits<float>::infinity();
     for (const auto& [ox, oy] : pattern_.offsets) {
@@ -282,9 +282,8 @@ class RasterBackend final : public Backend {
           }
       if (!cfg_.depthOnly) std::fill_n(s.id.begin(), np, kNoTriangle);
       TileRasterJob job;
-      job.entries = entries;
+      job.tris = binned;
       job.count = count;
-      job.tris = tris_.data();
       job.x0 = tile.x0; job.y0 = tile.y0; job.x1 = tile.x1; job.y1 = tile.y1;
       job.blocksX = bxN;
       job.blocksY = byN;
@@ -329,14 +328,11 @@ class RasterBackend final : public Backend {
         if (cfg_.depthOnly) {
           const float q = multi ? s.nearest[at] : s.depth[at];
           if (q > 0) dep[li] = 1.0f / q;
-        } else if (!multi) {
-          if (s.id[at] != kNoTriangle) {
-            rgb[3 * li + 0] = s.colR[at];
-            rgb[3 * li + 1] = s.colG[at];
-            rgb[3 * li + 2] = s.colB[at];
-            dep[li] = s.viewDepth[at];
-            ++counters.pixelsShaded;
-          }
+        } else if (!multi) {  // background and +inf where nothing was seen (resolveLayer)
+          rgb[3 * li + 0] = s.colR[at];
+          rgb[3 * li + 1] = s.colG[at];
+          rgb[3 * li + 2] = s.colB[at];
+          dep[li] = s.viewDepth[at];
         } else if (s.covered[at]) {
           rgb[3 * li + 0] = s.accR[at] * invS;
           rgb[3 * li + 1] = s.accG[at] * invS;
@@ -461,17 +457,14 @@ class RasterBackend final : public Backend {
       }
     });
     // merge: triangle and bin offsets in chunk order
-    std::vector<uint32_t> triBase(nChunks);
     Counters fc;
     uint64_t missed = 0;
     size_t kept = 0;
     for (size_t c = 0; c < nChunks; ++c) {
-      triBase[c] = uint32_t(kept);
       kept += chunks_[c].tris.size();
       fc += chunks_[c].counters;
       missed += chunks_[c].missed;
     }
-    tris_.resize(kept);
     binStart_.assign(nTiles + 1, 0);
     cursor_.resize(nChunks * nTiles);
     size_t total = 0;
@@ -488,10 +481,9 @@ class RasterBackend final : public Backend {
     sched.parallelFor(nChunks, 1, [&](size_t cb, size_t ce) {
       for (size_t c = cb; c < ce; ++c) {
         const ChunkBins& cbin = chunks_[c];
-        std::copy(cbin.tris.begin(), cbin.tris.end(), tris_.begin() + triBase[c]);
         uint32_t* cur = cursor_.data() + c * nTiles;
         for (size_t k = 0; k < cbin.tris.size(); ++k) {
-          const uint32_t e = triBase[c] + uint32_t(k);
+          const BinnedTri& e = cbin.tris[k];
           const uint64_t r = cbin.rects[k];
           const uint32_t tx0 = r & 0xffff, ty0 = (r >> 16) & 0xffff, tx1 = (r >> 32) & 0xffff,
                          ty1 = (r >> 48) & 0xffff;
@@ -608,10 +600,18 @@ class RasterBackend final : public Backend {
     rj.sEx = sb.ex.data(); rj.sEy = sb.ey.data(); rj.sEz = sb.ez.data();
     rj.sMaterial = sb.material.data();
     rj.sPixel = s.samplePixel.data();
+    if (!multi) {  // what a pixel without a surface shows
+      const size_t np = size_t(bxN) * byN * kBlockPixels;
+      std::fill_n(s.colR.begin(), np, background_.x);
+      std::fill_n(s.colG.begin(), np, background_.y);
+      std::fill_n(s.colB.begin(), np, background_.z);
+      std::fill_n(s.viewDepth.begin(), np, std::numeric_limits<float>::infinity());
+    }
     resolveTile(rj);
     counters.samplesShaded += rj.visible;
+    if (!multi) counters.pixelsShaded += rj.visible;
     if (multi) {
-      const size_t np = s.depth.size();
+      const size_t np = size_t(bxN) * byN * kBlockPixels;
       for (size_t p = 0; p < np; ++p)
         if (s.id[p] != kNoTriangle) s.viewDepth[p] = std::min(s.viewDepth[p], layerDepth[p]);
     }
@@ -652,9 +652,9 @@ class RasterBackend final : public Backend {
   std::vector<float> colR_, colG_, colB_, ex_, ey_, ez_;
   TileGrid grid_;
   std::vector<ChunkBins> chunks_;
-  std::vector<BinnedTri> tris_;
   std::vector<size_t> binStart_;
-  std::vector<uint32_t> cursor_, bins_;
+  std::vector<uint32_t> cursor_;
+  std::vector<BinnedTri> bins_;
 };
 
 }  // namespace

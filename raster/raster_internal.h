@@ -61,10 +61,10 @@ struct VertexOut {
   uint32_t flags;
 };
 
-// A binned triangle, snapped (and for triangles crossing the near plane or the guard band,
-// one triangle of the clipped polygon): written once per frame by the binner in triangle
-// order, so tiles read their triangles from memory in increasing addresses instead of
-// gathering three vertices each.
+// A binned triangle, snapped and oriented (and for triangles crossing the near plane or the
+// guard band, one triangle of the clipped polygon). Bins hold these records themselves (as
+// llvmpipe's bins hold setup data), so a tile streams its triangles sequentially instead
+// of gathering three vertices each.
 struct BinnedTri {
   int32_t x[3], y[3];
   float q[3];
@@ -74,9 +74,8 @@ struct BinnedTri {
 // Everything the tile rasterizer needs for one sample layer of one tile.
 struct TileRasterJob {
   // inputs
-  const uint32_t* entries = nullptr;  // bin entries (indices into tris) in bin order
+  const BinnedTri* tris = nullptr;  // the tile's bin, in triangle order
   size_t count = 0;
-  const BinnedTri* tris = nullptr;
   int x0 = 0, y0 = 0, x1 = 0, y1 = 0;  // tile pixel rectangle [x0, x1) x [y0, y1)
   int blocksX = 0, blocksY = 0;         // blocks covering the tile (rounded up)
   int32_t sampleX = 0, sampleY = 0;     // sample offset from the pixel centre, fixed units

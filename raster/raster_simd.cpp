@@ -39,12 +39,11 @@ struct TriSetup {
   uint32_t tri;
 };
 
-// Loads bin entry `e` and sets it up for sample offset (sx, sy). Returns false if no sample
+// Sets up binned triangle `c` for sample offset (sx, sy). Returns false if no sample
 // position can be covered (zero area or empty sample bounding box).
-HWY_INLINE bool setupTriangle(const TileRasterJob& job, uint32_t e, TriSetup& s) {
+HWY_INLINE bool setupTriangle(const TileRasterJob& job, const BinnedTri& c, TriSetup& s) {
   int32_t x[3], y[3];
   float q[3];
-  const BinnedTri& c = job.tris[e];
   for (int k = 0; k < 3; ++k) { x[k] = c.x[k]; y[k] = c.y[k]; q[k] = c.q[k]; }
   s.tri = c.tri;
   int64_t area2 = int64_t(x[1] - x[0]) * (y[2] - y[0]) - int64_t(x[2] - x[0]) * (y[1] - y[0]);
@@ -174,7 +173,7 @@ void RasterTileImpl(TileRasterJob& job) {
   const auto seven = hn::Set(di, 7);
   for (size_t ei = 0; ei < job.count; ++ei) {
     TriSetup s;
-    if (!setupTriangle(job, job.entries[ei], s)) continue;
+    if (!setupTriangle(job, job.tris[ei], s)) continue;
     const int px0 = std::max(s.pxMin, job.x0), px1 = std::min(s.pxMax, job.x1 - 1);
     const int py0 = std::max(s.pyMin, job.y0), py1 = std::min(s.pyMax, job.y1 - 1);
     if (px0 > px1 || py0 > py1) continue;
@@ -449,7 +448,7 @@ void resolveTile(ResolveJob& job) { HWY_DYNAMIC_DISPATCH(ResolveTileImpl)(job); 
 void rasterTileScalar(TileRasterJob& job) {
   for (size_t ei = 0; ei < job.count; ++ei) {
     TriSetup s;
-    if (!setupTriangle(job, job.entries[ei], s)) continue;
+    if (!setupTriangle(job, job.tris[ei], s)) continue;
     const int px0 = std::max(s.pxMin, job.x0), px1 = std::min(s.pxMax, job.x1 - 1);
     const int py0 = std::max(s.pyMin, job.y0), py1 = std::min(s.pyMax, job.y1 - 1);
     for (int j = py0; j <= py1; ++j) {

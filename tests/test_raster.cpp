@@ -208,15 +208,12 @@ TEST(RasterKernel, SimdMatchesScalarAtEveryWidth) {
     bt.tri = uint32_t(t);
     tris.push_back(bt);  // either orientation: the kernel orients
   }
-  std::vector<uint32_t> entries(tris.size());
-  for (size_t i = 0; i < entries.size(); ++i) entries[i] = uint32_t(i);
   // a tile of 40 x 36 at (12, 8): partial blocks on the right and bottom
   auto run = [&](bool simd, bool hiz, int32_t sx, int32_t sy, std::vector<float>& depth,
                  std::vector<uint32_t>& id, std::vector<uint32_t>& cov) {
     TileRasterJob job;
-    job.entries = entries.data();
-    job.count = entries.size();
     job.tris = tris.data();
+    job.count = tris.size();
     job.x0 = 12; job.y0 = 8; job.x1 = 52; job.y1 = 44;
     job.blocksX = 5; job.blocksY = 5;
     job.sampleX = sx; job.sampleY = sy;
