@@ -175,9 +175,18 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
     // heatmap first: a cost map the backend cannot give is an input error, before writing
     std::optional<HeatmapImage> heat;
     if (!j.heatmapPattern.empty()) {
-      heat = heatmapMode == HeatmapMode::Tile
-                 ? makeTileHeatmap(fb.width, fb.height, stats.tiles, &fb, heatmapOpt)
-                 : makeCostHeatmap(fb, costUnit(stats), "--heatmap-mode cost", heatmapOpt);
+      if (heatmapMode == HeatmapMode::Tile) {
+        heat = makeTileHeatmap(fb.width, fb.height, stats.tiles, &fb, heatmapOpt);
+      } else if (heatmapMode == HeatmapMode::TileCpu) {
+        std::vector<TileRecord> cpu = stats.tiles;
+        for (TileRecord& r : cpu)
+          if (size_t(r.index) < prof->tileCpuSeconds().size()) r.seconds = prof->tileCpuSeconds()[r.index];
+        HeatmapOptions o = heatmapOpt;
+        o.tileUnit = "cpu ms/tile";
+        heat = makeTileHeatmap(fb.width, fb.height, cpu, &fb, o);
+      } else {
+        heat = makeCostHeatmap(fb, costUnit(stats), "--heatmap-mode cost", heatmapOpt);
+      }
     }
     const std::string img = substituteFrame(j.imagePattern, f);
     const auto ws = Clock::now();
@@ -192,7 +201,8 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
     trace.complete("setup", "phase", trace.micros(prof->setupStart()),
                    secondsBetween(prof->setupStart(), prof->setupEnd()) * 1e6,
                    {{"frame", f}, {"what", "beginFrame: vertex stage, binning (camera-dependent work)"}});
-    trace.tiles(stats.tiles, trace.micros(prof->schedulerStart(stats.tiles)), f, prof->tileCounters());
+    trace.tiles(stats.tiles, trace.micros(prof->schedulerStart(stats.tiles)), f, prof->tileCounters(),
+                prof->tileCpuSeconds());
     trace.complete("write", "phase", trace.micros(ws), secondsBetween(ws, we) * 1e6,
                    {{"frame", f}, {"file", img}});
     trace.counter("rays", trace.micros(fe), {{"rays", stats.counters.rays()}});
@@ -278,7 +288,8 @@ void registerRenderCommand(CLI::App& app, int& exitCode) {
   cmd->add_option("--heatmap", args->heatmapPath,
                   "write a cost heatmap image of the frame's size with a legend (per frame, like -o)");
   cmd->add_option("--heatmap-mode", args->heatmapMode,
-                  "tile (ms per tile, default) | cost (per-pixel work: rays per pixel in the ray "
+                  "tile (wall ms per tile, default) | tile-cpu (the worker's CPU ms per tile: not "
+                  "inflated by other processes) | cost (per-pixel work: rays per pixel in the ray "
                   "tracers; an error where the backend records none)");
   cmd->add_option("--heatmap-scale", args->heatmapScale,
                   "linear (0..max, default) | p95 (linear to the 95th percentile, slower saturate) | log");

@@ -11,11 +11,14 @@ namespace tegel {
 
 HeatmapMode parseHeatmapMode(const std::string& s, const std::string& where) {
   if (s == "tile") return HeatmapMode::Tile;
+  if (s == "tile-cpu") return HeatmapMode::TileCpu;
   if (s == "cost") return HeatmapMode::Cost;
-  throw InputError(where + ": unknown heatmap mode '" + s + "' (tile, cost)");
+  throw InputError(where + ": unknown heatmap mode '" + s + "' (tile, tile-cpu, cost)");
 }
 
-const char* toString(HeatmapMode m) { return m == HeatmapMode::Tile ? "tile" : "cost"; }
+const char* toString(HeatmapMode m) {
+  return m == HeatmapMode::Tile ? "tile" : m == HeatmapMode::TileCpu ? "tile-cpu" : "cost";
+}
 
 HeatmapScale parseHeatmapScale(const std::string& s, const std::string& where) {
   if (s == "linear") return HeatmapScale::Linear;
@@ -140,8 +143,10 @@ std::array<uint8_t, 3> textColorOn(std::array<uint8_t, 3> bg) {
 }
 
 // Legend strip along the bottom: "<min> [gradient] <max> <unit>".
+int legendScale(int width, int height) { return std::clamp(std::min(height / 120, width / 240), 1, 6); }
+
 void drawLegend(HeatmapImage& img) {
-  const int s = std::clamp(std::min(img.height / 120, img.width / 240), 1, 6);
+  const int s = legendScale(img.width, img.height);
   const int stripH = 7 * s + 1;
   if (stripH * 3 > img.height || img.width < 16) return;  // too small to carry a legend
   const int y0 = img.height - stripH;
@@ -207,11 +212,12 @@ HeatmapImage makeTileHeatmap(int width, int height, const std::vector<TileRecord
   img.width = width;
   img.height = height;
   img.rgb.assign(size_t(3) * width * height, 0);
-  img.unit = "ms/tile";
+  img.unit = opt.tileUnit;
   std::vector<double> times;
   for (const TileRecord& r : tiles) times.push_back(r.seconds * 1e3);
   const ScaleMap map = makeScale(std::move(times), opt.scale, img);
   const bool underlay = opt.underlay && frame && frame->width == width && frame->height == height;
+  const int labelScale = legendScale(width, height);
   for (const TileRecord& r : tiles) {
     const double ms = r.seconds * 1e3;
     const auto c = turboColor(map(ms));
@@ -232,7 +238,11 @@ HeatmapImage makeTileHeatmap(int width, int height, const std::vector<TileRecord
     if (opt.tileLabels) {
       const std::string label = formatValue(ms);
       const int w = r.x1 - r.x0, h = r.y1 - r.y0;
-      if (textWidth(label, 1) + 3 <= w && 5 + 3 <= h) drawText(img, r.x0 + 2, r.y0 + 2, label, 1, textColorOn(c));
+      for (int ts = labelScale; ts >= 1; --ts)  // the largest font that fits the tile
+        if (textWidth(label, ts) + 3 * ts <= w && 7 * ts <= h) {
+          drawText(img, r.x0 + 2 * ts, r.y0 + 2 * ts, label, ts, textColorOn(c));
+          break;
+        }
     }
   }
   if (opt.legend) drawLegend(img);

@@ -27,7 +27,9 @@
 
 namespace tegel {
 
-enum class HeatmapMode : uint8_t { Tile, Cost };
+// Tile: wall time per tile (the scheduler's records); TileCpu: the worker thread's CPU time
+// per tile (immune to preemption by other processes on a shared machine); Cost: per pixel.
+enum class HeatmapMode : uint8_t { Tile, TileCpu, Cost };
 HeatmapMode parseHeatmapMode(const std::string& s, const std::string& where);
 const char* toString(HeatmapMode m);
 enum class HeatmapScale : uint8_t { Linear, P95, Log };
@@ -51,6 +53,7 @@ struct HeatmapOptions {
   bool tileLabels = true;   // tile mode: the ms value inside each tile where it fits
   bool underlay = true;     // tile mode: tint by the rendered image's luminance
   HeatmapScale scale = HeatmapScale::Linear;
+  std::string tileUnit = "ms/tile";  // legend unit in tile modes
 };
 
 // Turbo colour for t in [0, 1] (clamped), 8-bit display values.

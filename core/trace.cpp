@@ -1,6 +1,7 @@
 #include "trace.h"
 
 #include <algorithm>
+#include <ctime>
 
 namespace tegel {
 
@@ -57,7 +58,7 @@ void TraceRecorder::counter(const std::string& name, double tsUs, json values) {
 }
 
 void TraceRecorder::tiles(const std::vector<TileRecord>& tiles, double schedulerStartUs, int frame,
-                          const std::vector<Counters>& tileCounters) {
+                          const std::vector<Counters>& tileCounters, const std::vector<double>& tileCpuSeconds) {
   for (const TileRecord& r : tiles) {
     json args = {{"frame", frame},
                  {"tile", r.index},
@@ -67,6 +68,7 @@ void TraceRecorder::tiles(const std::vector<TileRecord>& tiles, double scheduler
                  {"y1", r.y1},
                  {"worker", r.thread},
                  {"ms", r.seconds * 1e3}};
+    if (size_t(r.index) < tileCpuSeconds.size()) args["cpu_ms"] = tileCpuSeconds[r.index] * 1e3;
     if (size_t(r.index) < tileCounters.size()) args["counters"] = countersToJson(tileCounters[r.index]);
     complete("tile " + std::to_string(r.index), "tile", schedulerStartUs + r.start * 1e6, r.seconds * 1e6,
              std::move(args), 1 + r.thread);
@@ -109,17 +111,29 @@ void ProfilingBackend::beginFrame(const CameraFrame& cam, Scheduler& sched, Rend
   const size_t rows = size_t((cam.height + tileSize_ - 1) / tileSize_);
   tileCounters_.assign(cols * rows, Counters{});
   tileStart_.assign(cols * rows, Clock::time_point::max());
+  tileCpu_.assign(cols * rows, 0.0);
   setupStart_ = Clock::now();
   inner_->beginFrame(cam, sched, stats);
   setupEnd_ = Clock::now();
 }
 
+namespace {
+double threadCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+}  // namespace
+
 void ProfilingBackend::renderTile(const Tile& tile, Framebuffer& fb, Counters& counters) {
   const auto t = Clock::now();
+  const double c0 = threadCpuSeconds();
   inner_->renderTile(tile, fb, counters);
+  const double c1 = threadCpuSeconds();
   if (size_t(tile.index) < tileCounters_.size()) {
     tileStart_[tile.index] = t;
     tileCounters_[tile.index] = counters;
+    tileCpu_[tile.index] = c1 - c0;
   }
 }
 

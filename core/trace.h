@@ -44,10 +44,10 @@ class TraceRecorder {
   // A counter event ("ph": "C"): a track of named values over time.
   void counter(const std::string& name, double tsUs, nlohmann::json values);
   // One "X" event per tile on tid 1 + worker slot. `schedulerStartUs` is the time the
-  // scheduler started the frame (TileRecord::start is relative to it); `tileCounters`
-  // (grid index order, may be empty) become each tile's args.
+  // scheduler started the frame (TileRecord::start is relative to it); `tileCounters` and
+  // `tileCpuSeconds` (grid index order, may be empty) become each tile's args.
   void tiles(const std::vector<TileRecord>& tiles, double schedulerStartUs, int frame,
-             const std::vector<Counters>& tileCounters);
+             const std::vector<Counters>& tileCounters, const std::vector<double>& tileCpuSeconds = {});
   // Names the tracks (main + one per worker slot) and the process; call once before dump.
   void nameThreads(int workers, const std::string& process);
   void setMetadata(const std::string& key, nlohmann::json value) { other_[key] = std::move(value); }
@@ -62,8 +62,10 @@ class TraceRecorder {
 };
 
 // Forwards every call to the wrapped backend and records, per frame: when beginFrame
-// (vertex stage, binning) ran, each tile's counters and absolute start time. Tiles write
-// only their own slot, so no locking is needed (slots are sized in beginFrame).
+// (vertex stage, binning) ran, each tile's counters, absolute start time and the CPU time
+// its thread spent in it (CLOCK_THREAD_CPUTIME_ID: unlike wall time, not inflated when
+// another process preempts the worker). Tiles write only their own slot, so no locking is
+// needed (slots are sized in beginFrame).
 class ProfilingBackend : public Backend {
  public:
   using Clock = std::chrono::steady_clock;
@@ -85,6 +87,7 @@ class ProfilingBackend : public Backend {
   Clock::time_point endFrameStart() const { return endStart_; }
   Clock::time_point endFrameEnd() const { return endEnd_; }
   const std::vector<Counters>& tileCounters() const { return tileCounters_; }
+  const std::vector<double>& tileCpuSeconds() const { return tileCpu_; }  // grid index order
   // Estimated scheduler start of the last frame: the earliest absolute tile start minus the
   // scheduler's own relative start for that tile (both clocks are the steady clock).
   Clock::time_point schedulerStart(const std::vector<TileRecord>& records) const;
@@ -95,6 +98,7 @@ class ProfilingBackend : public Backend {
   Clock::time_point prepareStart_, prepareEnd_, setupStart_, setupEnd_, endStart_, endEnd_;
   std::vector<Counters> tileCounters_;
   std::vector<Clock::time_point> tileStart_;
+  std::vector<double> tileCpu_;
 };
 
 }  // namespace tegel

@@ -157,6 +157,14 @@ TEST(Heatmap, RenderCommandWritesFrameSizedHeatmap) {
   EXPECT_EQ(heat.height, 45);
   // not a flat image: tiles, outlines and legend
   EXPECT_NE(std::adjacent_find(heat.rgb.begin(), heat.rgb.end(), std::not_equal_to<>()), heat.rgb.end());
+  // the CPU-time variant: same size
+  const auto c = testing::runTegel({"render", (dir / "s.json").string(), "-o", (dir / "img.png").string(),
+                                    "--heatmap", (dir / "cpu.png").string(), "--heatmap-mode", "tile-cpu",
+                                    "--width", "80", "--height", "45", "--backend", *backend, "-q"});
+  ASSERT_EQ(c.exitCode, 0) << c.err;
+  const Image cpu = readImage(dir / "cpu.png");
+  EXPECT_EQ(cpu.width, 80);
+  EXPECT_EQ(cpu.height, 45);
   fs::remove_all(dir);
 }
 

@@ -128,6 +128,10 @@ TEST(Trace, RenderCommandWritesPhasesAndTiles) {
     EXPECT_GE(e["ts"].get<double>(), a - 1.0);
     EXPECT_LE(e["ts"].get<double>() + e["dur"].get<double>(), b + 1.0);
   }
+  for (const json& e : tiles) {
+    ASSERT_TRUE(e["args"].contains("cpu_ms"));
+    EXPECT_GE(e["args"]["cpu_ms"].get<double>(), 0.0);
+  }
   EXPECT_EQ(j["otherData"]["backend"], *backend);
   fs::remove_all(dir);
 }
