@@ -29,6 +29,8 @@ namespace tegel {
 
 constexpr int kPacketSize = 16;  // K: rays per packet (4x4 pixels)
 
+// Work counters per ray: a packet's node visit counts once for every live ray in it, as do
+// its triangle and sphere tests, so the figures compare with single-ray traversal.
 struct TraversalCounters {
   uint64_t nodes = 0, triangles = 0, spheres = 0;
 };

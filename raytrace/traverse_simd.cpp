@@ -200,7 +200,7 @@ struct PacketTraverser {
         continue;
       }
       const Bvh8Node& nd = nodes[e.ref];
-      ++visits;
+      visits += std::popcount(live);  // ray-node visits, as single rays count them
       // box test of every child against every live ray
       StackEntry hit[8];
       int nh = 0;
