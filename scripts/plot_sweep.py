@@ -6,7 +6,7 @@ Usage: plot_sweep.py DIR/results.json OUT.png
 One series per axis (one colour and marker each, points joined in the order the values
 were swept), every point labelled with its value, the Pareto front (no other point both
 faster and more accurate) drawn as a dashed black staircase with ringed points. Time is
-prepare + render (medians). A point with zero error (equal to the ground truth) cannot
+prepare + render (medians); a thin bar reaches left to the fastest run. A point with zero error (equal to the ground truth) cannot
 sit on a log axis; it is drawn at the bottom edge and labelled "= truth".
 Needs matplotlib (Debian python3-matplotlib; scripts/setup.sh installs it).
 """
@@ -87,6 +87,9 @@ def main(argv):
             ax.scatter(xs, ys, s=90, label="base settings (scene + sweep flags)", zorder=4, edgecolors="black", **style)
         else:
             ax.plot(xs, ys, linewidth=1.2, markersize=6, label=s, alpha=0.9, zorder=3, **style)
+        # thin bar from the fastest run to the median: how much the machine's load moved it
+        lo = [1e3 * (p["prepare_s"] + p.get("render_min_s", p["render_s"])) for p in sp]
+        ax.hlines(ys, lo, xs, colors=[cmap(i % 10)], linewidth=0.8, alpha=0.5, zorder=2)
         for p, x, y in zip(sp, xs, ys):
             text = p["label"].split("=", 1)[-1] if s != "base" else "base"
             if p["flip_mean"] <= 0:
@@ -107,7 +110,7 @@ def main(argv):
     ax.set_xscale("log")
     ax.set_yscale("log")
     place_labels(fig, ax, labels)
-    ax.set_xlabel("time per frame, prepare + render (ms, median of %d)" % res.get("reps", 1))
+    ax.set_xlabel("time per frame, prepare + render (ms, median of %d; thin bars reach to the fastest run)" % res.get("reps", 1))
     ax.set_ylabel("mean LDR-FLIP against the ground truth (lower is better)")
     scene = res["scene"].split("/")[-1]
     ax.set_title("%s, %dx%d, %d threads: what accuracy costs in time" %
