@@ -17,6 +17,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+from matplotlib import ticker  # noqa: E402
 
 
 def place_labels(fig, ax, labels):
@@ -109,6 +110,11 @@ def main(argv):
 
     ax.set_xscale("log")
     ax.set_yscale("log")
+    # ticks at 1, 2, 5 x 10^k with plain numbers, readable even over a narrow range
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_major_locator(ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        axis.set_major_formatter(ticker.FuncFormatter(lambda v, _: "%g" % v))
+        axis.set_minor_formatter(ticker.NullFormatter())
     place_labels(fig, ax, labels)
     ax.set_xlabel("time per frame, prepare + render (ms, median of %d; thin bars reach to the fastest run)" % res.get("reps", 1))
     ax.set_ylabel("mean LDR-FLIP against the ground truth (lower is better)")
