@@ -111,9 +111,27 @@ struct Aabb {
   }
 };
 
-// Binary node; no default initialisers, so the node array is not touched before use.
+// Box of a binary node, without default initialisers (see BNode).
+struct NodeBox {
+  float lo[3], hi[3];
+  NodeBox& operator=(const Aabb& b) {
+    for (int a = 0; a < 3; ++a) {
+      lo[a] = b.lo[a];
+      hi[a] = b.hi[a];
+    }
+    return *this;
+  }
+  float area() const {
+    if (!(lo[0] <= hi[0])) return 0;
+    const float dx = hi[0] - lo[0], dy = hi[1] - lo[1], dz = hi[2] - lo[2];
+    return 2.0f * (dx * dy + dy * dz + dz * dx);
+  }
+};
+
+// Binary node; no default initialisers, so the node array (allocated for the worst case of
+// 2n - 1 nodes, about n used) is not touched, or faulted in, before use.
 struct BNode {
-  Aabb box;
+  NodeBox box;
   uint32_t left;   // index of the left child; right = left + 1 (inner nodes)
   uint32_t start;  // leaf range in the index array
   uint32_t count;  // > 0: leaf
@@ -137,7 +155,7 @@ struct Builder {
   std::vector<Box4> primBox;
   std::vector<F4> centroid2;  // lo + hi (twice the centroid: one add less per primitive)
   std::vector<uint32_t> idx;
-  std::vector<BNode> nodes;
+  std::unique_ptr<BNode[]> nodes;
   std::atomic<uint32_t> nextNode{1};
 
   explicit Builder(int nb) : bins(nb) {}
@@ -314,14 +332,14 @@ struct Builder {
   }
 };
 
-void setChild(Bvh8Node& w, int slot, const Aabb& b) {
+void setChild(Bvh8Node& w, int slot, const NodeBox& b) {
   w.loX[slot] = b.lo[0]; w.hiX[slot] = b.hi[0];
   w.loY[slot] = b.lo[1]; w.hiY[slot] = b.hi[1];
   w.loZ[slot] = b.lo[2]; w.hiZ[slot] = b.hi[2];
 }
 
 struct Collapser {
-  const std::vector<BNode>& bn;
+  const BNode* bn;
   std::vector<Bvh8Node>& out;
   BvhBuildStats& st;
   float rootArea;
@@ -403,7 +421,7 @@ void Bvh8::build(const BvhInput& in, int bins, int threads) {
   b.primBox.resize(n);
   b.centroid2.resize(n);
   b.idx.resize(n);
-  b.nodes.resize(size_t(2) * n);
+  b.nodes.reset(new BNode[size_t(2) * n]);
 
   tbb::task_arena arena(threads <= 0 ? tbb::task_arena::automatic : threads);
   arena.execute([&] {
@@ -477,7 +495,7 @@ void Bvh8::build(const BvhInput& in, int bins, int threads) {
   stats_.binaryNodes = b.nextNode.load();
 
   nodes_.reserve(b.nextNode.load() / 4 + 1);
-  Collapser c{b.nodes, nodes_, stats_, b.nodes[0].box.area()};
+  Collapser c{b.nodes.get(), nodes_, stats_, b.nodes[0].box.area()};
   c.collapse(0, 1);
   stats_.nodes = nodes_.size();
   stats_.avgLeafSize = stats_.leaves ? double(n) / double(stats_.leaves) : 0;
