@@ -17,6 +17,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <iostream>
 #include <sstream>
@@ -53,13 +54,20 @@ Summary summarize(std::vector<double> v) {
 
 json toJson(const Summary& s) { return {{"median", s.median}, {"min", s.min}, {"max", s.max}}; }
 
+double processCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+
 struct Measurement {
   Summary prepare, render, total;
+  Summary renderCpu;  // CPU seconds of all threads during the frame
   RenderStats last;  // stats of the last timed run (counters, tiles)
 };
 
 Measurement measure(const Scene& scene, const RenderOptions& opt, int warmup, int reps) {
-  std::vector<double> prep, rend, tot;
+  std::vector<double> prep, rend, tot, cpu;
   Measurement m;
   const Camera cam = scene.animation.frames > 0 ? scene.cameraAtFrame(0) : scene.camera;
   Framebuffer fb;
@@ -68,17 +76,21 @@ Measurement measure(const Scene& scene, const RenderOptions& opt, int warmup, in
     Renderer renderer(scene, opt, createBackend(opt.backend));
     const auto t1 = Clock::now();
     RenderStats stats;
+    const double c0 = processCpuSeconds();
     renderer.renderFrame(cam, fb, stats);
+    const double c1 = processCpuSeconds();
     const auto t2 = Clock::now();
     if (i < warmup) continue;
     prep.push_back(std::chrono::duration<double>(t1 - t0).count());
     rend.push_back(stats.seconds.render);
     tot.push_back(std::chrono::duration<double>(t2 - t0).count());
+    cpu.push_back(c1 - c0);
     m.last = std::move(stats);
   }
   m.prepare = summarize(prep);
   m.render = summarize(rend);
   m.total = summarize(tot);
+  m.renderCpu = summarize(cpu);
   return m;
 }
 
@@ -183,6 +195,9 @@ int runBench(const BenchArgs& a) {
     r["rays"] = s.counters.rays();
     r["samples_shaded"] = s.counters.samplesShaded;
     r["seconds"] = {{"prepare", toJson(m.prepare)}, {"render", toJson(m.render)}, {"total", toJson(m.total)}};
+    // CPU time of all threads during the frame: threads x render when nothing else runs;
+    // less than that where workers waited (imbalance) or were preempted (a loaded machine)
+    r["cpu_seconds"] = {{"render", toJson(m.renderCpu)}};
     r["throughput"] = {{"mrays_per_s", rt > 0 ? s.counters.rays() / rt * 1e-6 : 0.0},
                        {"mtriangles_per_s", rt > 0 ? tris / rt * 1e-6 : 0.0},
                        {"mpixels_per_s", rt > 0 ? pixels / rt * 1e-6 : 0.0}};
@@ -224,12 +239,19 @@ int runBench(const BenchArgs& a) {
               << r["shading"].get<std::string>() << ", " << r["width"] << "x" << r["height"] << ", "
               << r["threads"] << " threads, " << r["triangles"] << " triangles, " << a.reps << " reps after "
               << a.warmup << " warm-up\n";
-    std::cout << "  phase      median [s]   min [s]     max [s]\n";
+    std::cout << "  phase        median [s]     min [s]     max [s]\n";
     for (const char* ph : {"prepare", "render", "total"}) {
       const json& p = r["seconds"][ph];
       char line[128];
-      std::snprintf(line, sizeof line, "  %-9s  %10.6f  %10.6f  %10.6f\n", ph, p["median"].get<double>(),
+      std::snprintf(line, sizeof line, "  %-10s  %10.6f  %10.6f  %10.6f\n", ph, p["median"].get<double>(),
                     p["min"].get<double>(), p["max"].get<double>());
+      std::cout << line;
+    }
+    {
+      const json& p = r["cpu_seconds"]["render"];
+      char line[128];
+      std::snprintf(line, sizeof line, "  %-10s  %10.6f  %10.6f  %10.6f  (CPU time, all threads)\n", "render cpu",
+                    p["median"].get<double>(), p["min"].get<double>(), p["max"].get<double>());
       std::cout << line;
     }
     const json& t = r["throughput"];

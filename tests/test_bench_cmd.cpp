@@ -54,6 +54,8 @@ TEST_F(BenchCmd, JsonOutputParsesAndHoldsItsFields) {
   EXPECT_EQ(res["height"], 18);
   EXPECT_GT(res["triangles"].get<uint64_t>(), 0u);  // box and quad are meshes in every backend
   for (const char* ph : {"prepare", "render", "total"}) expectSummary(res["seconds"][ph], ph);
+  ASSERT_TRUE(res.contains("cpu_seconds"));
+  expectSummary(res["cpu_seconds"]["render"], "cpu_seconds.render");
   EXPECT_LE(res["seconds"]["render"]["median"].get<double>(), res["seconds"]["total"]["max"].get<double>());
   const json& t = res["throughput"];
   for (const char* k : {"mrays_per_s", "mtriangles_per_s", "mpixels_per_s"})
