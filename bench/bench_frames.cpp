@@ -5,7 +5,9 @@
 // Scene load and backend prepare (BVH build, static geometry) happen before the timed loop
 // and are cached across the runs Google Benchmark makes of one benchmark; only
 // Renderer::renderFrame (camera setup, binning, tiles) is timed. Unavailable backends are
-// skipped with a note on stderr.
+// skipped with a note on stderr. The Time column is real time; the CPU column is the CPU
+// time of the whole process (every worker), so Time * threads > CPU shows waiting or, on a
+// loaded machine, preemption.
 //
 // Own flags (before or after the --benchmark_* ones):
 //   --tegel_scenes=quick,cornell   scene stems in scenes/ or paths (default: every bundled scene)
@@ -218,6 +220,7 @@ int main(int argc, char** argv) {
             c.name = c.stem + "/" + b + "/" + sh + "/threads:" + std::to_string(t);
             benchmark::RegisterBenchmark(c.name.c_str(), [c](benchmark::State& s) { benchFrame(s, c); })
                 ->Unit(benchmark::kMillisecond)
+                ->MeasureProcessCPUTime()  // the CPU column: all worker threads, not just main
                 ->UseRealTime();
           }
     }
