@@ -243,8 +243,12 @@ TEST_F(MirrorSweep, JsonAndMarkdownListThePoints) {
   EXPECT_NE(ss.str().find("| spp | spp=64 |"), std::string::npos);
 }
 
-TEST_F(MirrorSweep, BadAxesExitTwoWithAMessage) {
-  const std::string base = "sweep " + (*dir_ / "mirror.json").string() + " --out " + (*dir_ / "bad").string() +
+// (no fixture: nothing is rendered, so it does not need the shared sweep)
+TEST(SweepCli, BadAxesExitTwoWithAMessage) {
+  const fs::path dir = fs::temp_directory_path() / ("tegel_test_sweep_bad_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::ofstream(dir / "mirror.json") << kMirrorScene;
+  const std::string base = "sweep " + (dir / "mirror.json").string() + " --out " + (dir / "bad").string() +
                            " --reps 1 --no-plot ";
   struct Case {
     const char* axis;
@@ -259,12 +263,14 @@ TEST_F(MirrorSweep, BadAxesExitTwoWithAMessage) {
                         Case{"--axis min_weight=x", "not a number"},
                         Case{"--axis spp=", "no values"},
                         Case{"--grid", "--grid"}}) {
-    const RunResult r = runTegel(base + c.axis, *dir_);
+    const RunResult r = runTegel(base + c.axis, dir);
     EXPECT_EQ(r.exitCode, 2) << c.axis << ": " << r.err;
     EXPECT_NE(r.err.find(c.message), std::string::npos) << c.axis << ": " << r.err;
   }
   // nothing was rendered for a bad sweep
-  EXPECT_FALSE(fs::exists(*dir_ / "bad/results.csv"));
+  EXPECT_FALSE(fs::exists(dir / "bad/results.csv"));
+  std::error_code ec;
+  fs::remove_all(dir, ec);
 }
 
 TEST(Compare, MissingFileAndSizeMismatchExitTwo) {
