@@ -70,6 +70,12 @@ void benchRaster(benchmark::State& state, const std::string& scene, int mode) {
       benchmark::Counter(tris * 1e-6, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["pixels_shaded"] = double(stats.counters.pixelsShaded);
   state.counters["tris_binned"] = stats.extra["raster"].value("bin_entries", 0.0);
+  // phase split of the last frame: vertex stage, binning (both in beginFrame), tiles
+  state.counters["vertex_ms"] = 1e3 * stats.extra["raster"].value("vertex_seconds", 0.0);
+  state.counters["bin_ms"] = 1e3 * stats.extra["raster"].value("binning_seconds", 0.0);
+  double busy = 0;
+  for (const TileRecord& t : stats.tiles) busy += t.seconds;
+  state.counters["tiles_ms_per_thread"] = 1e3 * busy / opt.threads;
   state.SetLabel(currentSimdTarget());
   if (const char* dir = std::getenv("TEGEL_BENCH_DUMP")) {
     const char* names[] = {"flat", "gouraud", "phong", "depth"};
@@ -78,17 +84,21 @@ void benchRaster(benchmark::State& state, const std::string& scene, int mode) {
   }
 }
 
+// TEGEL_BENCH_ITERS=n fixes the iteration count (for instruction counts with perf stat).
 void registerAll() {
   const char* modes[] = {"flat", "gouraud", "phong", "depth"};
+  const char* iters = std::getenv("TEGEL_BENCH_ITERS");
   for (const char* scene : {"icosphere8", "terrain", "bunny"})
-    for (int m = 0; m < 4; ++m)
-      benchmark::RegisterBenchmark((std::string(scene) + "/raster/" + modes[m]).c_str(),
-                                   [scene = std::string(scene), m](benchmark::State& st) { benchRaster(st, scene, m); })
-          ->Arg(1)
-          ->Arg(2)
-          ->ArgName("threads")
-          ->UseRealTime()
-          ->Unit(benchmark::kMillisecond);
+    for (int m = 0; m < 4; ++m) {
+      auto* b = benchmark::RegisterBenchmark((std::string(scene) + "/raster/" + modes[m]).c_str(),
+                                             [scene = std::string(scene), m](benchmark::State& st) { benchRaster(st, scene, m); })
+                    ->Arg(1)
+                    ->Arg(2)
+                    ->ArgName("threads")
+                    ->UseRealTime()
+                    ->Unit(benchmark::kMillisecond);
+      if (iters) b->Iterations(std::max(1, std::atoi(iters)));
+    }
 }
 
 const int registered = (registerAll(), 0);

@@ -329,10 +329,19 @@ void ResolveTileImpl(ResolveJob& job) {
         const auto validI = hn::RebindMask(di, validU);
         visible += hn::CountTrue(du, validU);
         const auto tri = hn::IfThenElseZero(validI, hn::BitCast(di, idv));
+        // coherent case: every visible sample of the group sees the same triangle (large
+        // triangles, floors): scalar loads and broadcasts instead of gathers
+        const int32_t tri0 = int32_t(job.id[off + size_t(hn::FindFirstTrue(du, validU))]);
+        const bool uniform = hn::AllTrue(di, hn::Or(hn::Not(validI), hn::Eq(tri, hn::Set(di, tri0))));
+        const int32_t s0 = indices[3 * tri0], s1 = indices[3 * tri0 + 1], s2 = indices[3 * tri0 + 2];
         const auto base = hn::Mul(tri, hn::Set(di, 3));
-        const auto i0 = hn::GatherIndex(di, indices, base);
-        const auto i1 = hn::GatherIndex(di, indices, hn::Add(base, hn::Set(di, 1)));
-        const auto i2 = hn::GatherIndex(di, indices, hn::Add(base, hn::Set(di, 2)));
+        const auto i0 = uniform ? hn::Set(di, s0) : hn::GatherIndex(di, indices, base);
+        const auto i1 = uniform ? hn::Set(di, s1) : hn::GatherIndex(di, indices, hn::Add(base, hn::Set(di, 1)));
+        const auto i2 = uniform ? hn::Set(di, s2) : hn::GatherIndex(di, indices, hn::Add(base, hn::Set(di, 2)));
+        auto fetch = [&](const float* a, const hn::Vec<decltype(di)>& iv, int32_t is) {
+          return uniform ? hn::Set(df, a[is]) : hn::GatherIndex(df, a, iv);
+        };
+        auto fetchI = [&](const int32_t* a) { return uniform ? hn::Set(di, a[tri0]) : hn::GatherIndex(di, a, tri); };
         // the sample's ray direction
         const auto p = hn::Iota(di, int32_t(c * N));
         const auto sx = hn::Add(hn::Mul(vax, hn::Add(hn::Set(df, bx), hn::ConvertTo(df, hn::And(p, seven)))), vbx);
@@ -341,9 +350,9 @@ void ResolveTileImpl(ResolveJob& job) {
         const auto dy = hn::Add(f1, hn::Add(hn::Mul(sx, r1), hn::Mul(sy, u1)));
         const auto dz = hn::Add(f2, hn::Add(hn::Mul(sx, r2), hn::Mul(sy, u2)));
         // Moeller-Trumbore, ray origin at the eye
-        const auto ax = hn::GatherIndex(df, job.px, i0), ay = hn::GatherIndex(df, job.py, i0), az = hn::GatherIndex(df, job.pz, i0);
-        const auto bxv = hn::GatherIndex(df, job.px, i1), byv = hn::GatherIndex(df, job.py, i1), bz = hn::GatherIndex(df, job.pz, i1);
-        const auto cx = hn::GatherIndex(df, job.px, i2), cy = hn::GatherIndex(df, job.py, i2), cz = hn::GatherIndex(df, job.pz, i2);
+        const auto ax = fetch(job.px, i0, s0), ay = fetch(job.py, i0, s0), az = fetch(job.pz, i0, s0);
+        const auto bxv = fetch(job.px, i1, s1), byv = fetch(job.py, i1, s1), bz = fetch(job.pz, i1, s1);
+        const auto cx = fetch(job.px, i2, s2), cy = fetch(job.py, i2, s2), cz = fetch(job.pz, i2, s2);
         const auto e1x = hn::Sub(bxv, ax), e1y = hn::Sub(byv, ay), e1z = hn::Sub(bz, az);
         const auto e2x = hn::Sub(cx, ax), e2y = hn::Sub(cy, ay), e2z = hn::Sub(cz, az);
         const auto pvx = hn::Sub(hn::Mul(dy, e2z), hn::Mul(dz, e2y));
@@ -371,13 +380,13 @@ void ResolveTileImpl(ResolveJob& job) {
         v = hn::Mul(v, k);
         const auto w0 = hn::Sub(hn::Sub(one, u), v);
         hn::BlendedStore(t, valid, df, job.depth + off);
-        const auto model = hn::GatherIndex(di, models, tri);
+        const auto model = fetchI(models);
         const auto isG = hn::And(validI, hn::Eq(model, gouraud));
         if (!hn::AllFalse(di, isG)) {
           const auto m = hn::RebindMask(df, isG);
           auto lerp = [&](const float* a) {
-            return hn::Add(hn::Add(hn::Mul(w0, hn::GatherIndex(df, a, i0)), hn::Mul(u, hn::GatherIndex(df, a, i1))),
-                           hn::Mul(v, hn::GatherIndex(df, a, i2)));
+            return hn::Add(hn::Add(hn::Mul(w0, fetch(a, i0, s0)), hn::Mul(u, fetch(a, i1, s1))),
+                           hn::Mul(v, fetch(a, i2, s2)));
           };
           hn::BlendedStore(lerp(job.cr), m, df, job.outR + off);
           hn::BlendedStore(lerp(job.cg), m, df, job.outG + off);
@@ -397,20 +406,20 @@ void ResolveTileImpl(ResolveJob& job) {
         hn::Vec<decltype(df)> nx, ny, nz;
         const auto sm = hn::RebindMask(df, isS);
         if (hn::AllTrue(df, hn::Or(useFace, hn::Not(sm)))) {
-          nx = hn::GatherIndex(df, job.fnx, tri); ny = hn::GatherIndex(df, job.fny, tri); nz = hn::GatherIndex(df, job.fnz, tri);
+          nx = fetch(job.fnx, tri, tri0); ny = fetch(job.fny, tri, tri0); nz = fetch(job.fnz, tri, tri0);
         } else {
           auto lerp = [&](const float* a) {
-            return hn::Add(hn::Add(hn::Mul(w0, hn::GatherIndex(df, a, i0)), hn::Mul(u, hn::GatherIndex(df, a, i1))),
-                           hn::Mul(v, hn::GatherIndex(df, a, i2)));
+            return hn::Add(hn::Add(hn::Mul(w0, fetch(a, i0, s0)), hn::Mul(u, fetch(a, i1, s1))),
+                           hn::Mul(v, fetch(a, i2, s2)));
           };
           nx = lerp(job.nx); ny = lerp(job.ny); nz = lerp(job.nz);
           if (!hn::AllFalse(df, hn::And(useFace, sm))) {
-            nx = hn::IfThenElse(useFace, hn::GatherIndex(df, job.fnx, tri), nx);
-            ny = hn::IfThenElse(useFace, hn::GatherIndex(df, job.fny, tri), ny);
-            nz = hn::IfThenElse(useFace, hn::GatherIndex(df, job.fnz, tri), nz);
+            nx = hn::IfThenElse(useFace, fetch(job.fnx, tri, tri0), nx);
+            ny = hn::IfThenElse(useFace, fetch(job.fny, tri, tri0), ny);
+            nz = hn::IfThenElse(useFace, fetch(job.fnz, tri, tri0), nz);
           }
         }
-        const auto mat = hn::GatherIndex(di, materials, tri);
+        const auto mat = fetchI(materials);
         hn::CompressStore(px, sm, df, job.sPx + n);
         hn::CompressStore(py, sm, df, job.sPy + n);
         hn::CompressStore(pz, sm, df, job.sPz + n);
