@@ -99,6 +99,12 @@ TEST_F(TreePair, MagmaMapMatchesToolOutput) {
   EXPECT_LT(differing, ours.size() / 3 / 1000);
 }
 
+TEST_F(TreePair, WeightedPercentileHelperAgreesWithThePooledValues) {
+  EXPECT_EQ(flipWeightedPercentile(flip_->map, 0.5), flip_->weightedMedian);
+  EXPECT_EQ(flipWeightedPercentile(flip_->map, 0.25), flip_->weightedQ1);
+  EXPECT_EQ(flipWeightedPercentile(flip_->map, 1.0), flip_->maximum);
+}
+
 TEST_F(TreePair, Symmetric) {
   const FlipResult swapped = computeFlip(*test_, *ref_, 67.0);
   EXPECT_NEAR(swapped.mean, flip_->mean, 1e-6);
