@@ -171,6 +171,8 @@ void RasterTileImpl(TileRasterJob& job) {
   unsigned writers = 0;
   alignas(64) int32_t laneTmp[16];
   const auto seven = hn::Set(di, 7);
+  // Iota once: Highway 1.0.3 builds it through the stack (a store-forwarding stall per use)
+  const auto iota = hn::Iota(di, 0);
   for (size_t ei = 0; ei < job.count; ++ei) {
     TriSetup s;
     if (!setupTriangle(job, job.tris[ei], s)) continue;
@@ -232,7 +234,7 @@ void RasterTileImpl(TileRasterJob& job) {
         const int rowLo = std::max(py0, by) - by, rowHi = std::min(py1, by + kBlock - 1) - by;
         const size_t cLo = size_t(rowLo * kBlock) / N, cHi = size_t(rowHi * kBlock + kBlock - 1) / N;
         for (size_t c = cLo; c <= cHi; ++c) {
-          const auto p = hn::Iota(di, int32_t(c * N));
+          const auto p = hn::Add(iota, hn::Set(di, int32_t(c * N)));
           const auto iv = hn::And(p, seven), jv = hn::ShiftRight<3>(p);
           // coverage: sign bit clear in (E0 + b0) | (E1 + b1) | (E2 + b2)
           auto acc = hn::Zero(di);
@@ -311,6 +313,7 @@ void ResolveTileImpl(ResolveJob& job) {
   const auto none = hn::Set(du, kNoTriangle);
   const auto seven = hn::Set(di, 7);
   const auto gouraud = hn::Set(di, 1), flat = hn::Set(di, 0), phongFace = hn::Set(di, 3);
+  const auto iota = hn::Iota(di, 0);  // once (see RasterTileImpl)
   const int32_t* indices = reinterpret_cast<const int32_t*>(job.indices);
   const int32_t* models = reinterpret_cast<const int32_t*>(job.triModel);
   const int32_t* materials = reinterpret_cast<const int32_t*>(job.triMaterial);
@@ -343,7 +346,7 @@ void ResolveTileImpl(ResolveJob& job) {
         };
         auto fetchI = [&](const int32_t* a) { return uniform ? hn::Set(di, a[tri0]) : hn::GatherIndex(di, a, tri); };
         // the sample's ray direction
-        const auto p = hn::Iota(di, int32_t(c * N));
+        const auto p = hn::Add(iota, hn::Set(di, int32_t(c * N)));
         const auto sx = hn::Add(hn::Mul(vax, hn::Add(hn::Set(df, bx), hn::ConvertTo(df, hn::And(p, seven)))), vbx);
         const auto sy = hn::Add(hn::Mul(vay, hn::Add(hn::Set(df, by), hn::ConvertTo(df, hn::ShiftRight<3>(p)))), vby);
         const auto dx = hn::Add(f0, hn::Add(hn::Mul(sx, r0), hn::Mul(sy, u0)));
