@@ -156,6 +156,15 @@ TEST_F(BatchRender, SeveralScenesInOneCall) {
               (dir_ / "out2" / "{scene}-render.png").string()});
   ASSERT_EQ(r.exitCode, 0) << r.err;
   EXPECT_EQ(listDir(dir_ / "out2"), (std::vector<std::string>{"a-render.png", "b-render.png"}));
+  // per-scene outputs follow the same rule
+  fs::create_directories(dir_ / "out3");
+  r = render({"render", (dir_ / "a.json").string(), (dir_ / "b.json").string(), "-o",
+              (dir_ / "out3" / "{scene}.png").string(), "--stats", (dir_ / "out3" / "stats.json").string(), "--trace",
+              (dir_ / "out3" / "{scene}-trace.json").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_EQ(listDir(dir_ / "out3"), (std::vector<std::string>{"a-trace.json", "a.png", "b-trace.json", "b.png",
+                                                               "stats_a.json", "stats_b.json"}));
+  EXPECT_EQ(nlohmann::json::parse(testing::readAll(dir_ / "out3" / "stats_b.json"))["width"], 24);
 }
 
 TEST_F(BatchRender, CollidingOutputsAreAnErrorBeforeRendering) {
