@@ -231,8 +231,15 @@ struct PacketTraverser {
             nearest = hn::Min(nearest, hn::IfThenElse(m, tn, inf));
           }
         }
-        if (any) hit[nh++] = {nd.child[ch], nd.count[ch], kAnyHit ? 0.0f : hn::GetLane(hn::MinOfLanes(df, nearest))};
+        if (!any) continue;
+        if (kAnyHit && nd.count[ch] > 0) {  // leaves at once (no stack round trip)
+          leaf(nd.child[ch], nd.count[ch]);
+          if (live == 0) break;
+          continue;
+        }
+        hit[nh++] = {nd.child[ch], nd.count[ch], kAnyHit ? 0.0f : hn::GetLane(hn::MinOfLanes(df, nearest))};
       }
+      if (kAnyHit && live == 0) break;
       // closest hit: push far to near (insertion sort by entry distance, descending); any
       // hit: in node order (Embree's traverseAnyHit does not sort either)
       for (int i = 1; i < nh && !kAnyHit; ++i) {
@@ -334,32 +341,33 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
   int sp = 0;
   stack[sp++] = {0, 0, 0.0f};
   bool found = false;
-  while (sp > 0) {
+  // intersects a leaf; any hit: true on the first hit in (0, tmax)
+  auto leaf = [&](uint32_t first, uint32_t count) {
+    for (uint32_t k = 0; k < count; ++k) {
+      const PrimRef& p = prims[first + k];
+      float t;
+      if (p.id >= nTri) {
+        ++spheres;
+        t = intersectSphere(ray.o, ray.d, p.v0, p.v1[0]);
+      } else {
+        ++tris;
+        t = intersectTriangleKz<KZ>(ray.o, sh, p.v0, p.v1, p.v2);
+      }
+      if (!(t < kRayInf)) continue;
+      if (kAnyHit) {
+        if (t < tbest) return true;
+      } else if (t < tbest || (t == tbest && best != kNoHit && p.id < best)) {
+        tbest = t;
+        best = p.id;
+      }
+    }
+    return false;
+  };
+  while (sp > 0 && !found) {
     const StackEntry e = stack[--sp];
     if (e.tnear > tbest) continue;
     if (e.count > 0) {
-      for (uint32_t k = 0; k < e.count; ++k) {
-        const PrimRef& p = prims[e.ref + k];
-        float t;
-        if (p.id >= nTri) {
-          ++spheres;
-          t = intersectSphere(ray.o, ray.d, p.v0, p.v1[0]);
-        } else {
-          ++tris;
-          t = intersectTriangleKz<KZ>(ray.o, sh, p.v0, p.v1, p.v2);
-        }
-        if (!(t < kRayInf)) continue;
-        if (kAnyHit) {
-          if (t < tbest) {
-            found = true;
-            break;
-          }
-        } else if (t < tbest || (t == tbest && best != kNoHit && p.id < best)) {
-          tbest = t;
-          best = p.id;
-        }
-      }
-      if (kAnyHit && found) break;
+      found = leaf(e.ref, e.count);
       continue;
     }
     const Bvh8Node& nd = nodes[e.ref];
@@ -387,10 +395,11 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
       hn::StoreMaskBits(d8, m, bits);
       mask |= uint32_t(bits[0]) << c;
     }
-    if (kAnyHit) {  // any hit: no order needed
-      for (; mask; mask &= mask - 1) {
+    if (kAnyHit) {  // any hit: no order needed; leaves at once (no stack round trip)
+      for (; mask && !found; mask &= mask - 1) {
         const int ch = std::countr_zero(mask);
-        stack[sp++] = {nd.child[ch], nd.count[ch], 0.0f};
+        if (nd.count[ch] > 0) found = leaf(nd.child[ch], nd.count[ch]);
+        else stack[sp++] = {nd.child[ch], 0, 0.0f};
       }
       continue;
     }
