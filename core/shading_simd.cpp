@@ -21,10 +21,10 @@
 // the unit e and l; large where the eye looks almost against the light). Measured over 10^6
 // random samples per model (tests/test_shading.cpp, max |simd - ref| / max(|ref|, 1e-3)):
 //   exponent        [1,10)   [10,100)  [100,1e3)  [1e3,1e4]
-//   Phong exact     1e-5     4e-6      8e-6       2.2e-5
-//   Blinn exact     2e-6     1.7e-5    1.1e-4     3.9e-4   (the 1/|e + l| cases)
-// 99.92% (Blinn) and 99.99% (Phong) of channels are within 1e-5; every sample is within
-// the conditioned bound the test states.
+//   Phong exact     1e-5     3e-6      7e-6       2.1e-5
+//   Blinn exact     2e-6     1.4e-5    5.6e-5     4.9e-4   (the 1/|e + l| cases)
+// 99.93% (Blinn) and 99.996% (Phong) of channels are within 1e-5; every sample is within
+// the conditioned bound the test states (worst error/bound 0.66).
 //
 // Exact mode (MathMode::Exact): normalisation by Div(1, Sqrt(x)); hwy::contrib Log1p and Exp
 // (a few ULP each).
@@ -35,7 +35,7 @@
 //    without the Newton step: max error 0.4 (AVX3) and 0.64 (AVX2) at exponents >= 1e3,
 //    7% at [100, 1e3), only 25-55% of channels within 1e-5, for an 8% saving (Blinn,
 //    4 lights, AVX3): the step stays. With it, fast mode is as accurate as exact mode up to
-//    the pow approximation below (measured max 1.4e-5 .. 6e-4 by exponent range, the same
+//    the pow approximation below (measured max 1.4e-5 .. 5e-4 by exponent range, the same
 //    conditioning-limited cases).
 //  - pow: log2/exp2 by bit tricks. cos = 2^k * m, m in (0.5, 1], d' = 1 - m (for k = 0 the
 //    accurate d itself; else exact by Sterbenz), log2(cos) = k - d' * Q(d') with Q a

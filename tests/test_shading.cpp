@@ -280,8 +280,17 @@ TEST(ShadingBatch, TailsAndPaddingAreNotWritten) {
 // ---------------------------------------------------------------------------------------
 // random SIMD-vs-double check
 
-float rf(std::mt19937_64& rng, double lo, double hi) {
-  return float(std::uniform_real_distribution<double>(lo, hi)(rng));
+// Rounds to float and back. Through a volatile: GCC 12's SLP vectoriser at -O2 was seen to
+// drop the double -> float -> double rounding when it merged neighbouring conversions into
+// one vector operation (Vec3(rf(), rf(), rf()) kept two of three values unrounded), which
+// silently broke "every input is float-representable".
+double roundToFloat(double x) {
+  volatile float f = static_cast<float>(x);
+  return f;
+}
+
+double rf(std::mt19937_64& rng, double lo, double hi) {
+  return roundToFloat(std::uniform_real_distribution<double>(lo, hi)(rng));
 }
 
 Vec3 randomUnit(std::mt19937_64& rng) {
@@ -293,7 +302,7 @@ Vec3 randomUnit(std::mt19937_64& rng) {
   }
 }
 
-Vec3 toFloat(Vec3 v) { return Vec3(float(v.x), float(v.y), float(v.z)); }
+Vec3 toFloat(Vec3 v) { return Vec3(roundToFloat(v.x), roundToFloat(v.y), roundToFloat(v.z)); }
 
 struct RandomSet {
   Scene scene;
@@ -318,11 +327,13 @@ struct RandomSet {
 
 constexpr double kGrazingCut = 1e-6;
 
-// Fills ref, alt and cond of every sample from `scene` (the reference sees the light
-// directions the kernel sees, rounded to float). allVisible: ignore the light masks.
+// Fills ref, alt and cond of every sample from `scene`. allVisible: ignore the light masks.
+// Directional lights: the reference uses the setup's unit toLight (double); the kernel gets
+// its float rounding, whose norm is off by up to ~6e-8. Handing that non-unit vector to the
+// reference would be wrong: with |l| = 1 + c, the reference's e.r moves by c, i.e. x^p by
+// p*c = 5e-4 at p = 10^4, while the kernel's d = |e - r|^2 / 2 only scales by (1 + O(c)).
 void computeReference(RandomSet& r, const Scene& scene, SpecularModel model, bool allVisible) {
-  ShadingSetup s = ShadingSetup::make(scene, model, MathMode::Exact, Vec3(0));
-  for (ShadingLight& l : s.lights) l.toLight = toFloat(l.toLight);
+  const ShadingSetup s = ShadingSetup::make(scene, model, MathMode::Exact, Vec3(0));
   const size_t count = r.px.size();
   r.refR.resize(count), r.refG.resize(count), r.refB.resize(count);
   r.altR.resize(count), r.altG.resize(count), r.altB.resize(count);
@@ -374,7 +385,7 @@ void computeReference(RandomSet& r, const Scene& scene, SpecularModel model, boo
 }
 
 // Scene and samples for the random check. Every input is float-representable, so the
-// reference sees exactly what the kernel sees. Samples mix: uniform random directions
+// reference sees exactly what the kernel sees (directional lights: see computeReference). Samples mix: uniform random directions
 // (n.l < 0, n.h < 0 occur), grazing light (|n.l| < 1e-3), and samples inside the specular
 // lobe of a light (where huge exponents matter); normals of length 0.5..2; eye vectors of
 // length 0.1..10; exponents log-uniform in [1, 1e4]; random light masks.
@@ -387,12 +398,12 @@ RandomSet makeRandomSet(uint64_t seed, size_t count, SpecularModel model) {
     m.name = "m" + std::to_string(i);
     m.diffuse = Vec3(rf(rng, 0.05, 1), rf(rng, 0.05, 1), rf(rng, 0.05, 1));
     m.specular = Vec3(rf(rng, 0, 1), rf(rng, 0, 1), rf(rng, 0, 1));
-    m.shininess = float(std::exp(rf(rng, 0, std::log(1e4))));
+    m.shininess = roundToFloat(std::exp(rf(rng, 0, std::log(1e4))));
     if (i % 4 == 1) m.ambient = rf(rng, 0.02, 0.5);
     if (i % 3 == 2)
       m.checker = Checker{Vec3(rf(rng, 0.05, 1), rf(rng, 0.05, 1), rf(rng, 0.05, 1)),
                           Vec3(rf(rng, 0.05, 1), rf(rng, 0.05, 1), rf(rng, 0.05, 1)),
-                          double(float(std::exp2(std::floor(rf(rng, -2, 3)))))};
+                          std::exp2(std::floor(rf(rng, -2, 3)))};
     r.scene.materials.push_back(m);
   }
   r.scene.ambient = 0.1;
@@ -404,14 +415,11 @@ RandomSet makeRandomSet(uint64_t seed, size_t count, SpecularModel model) {
       l.position = toFloat(randomUnit(rng) * double(rf(rng, 2, 20)));
     } else {
       l.type = Light::Type::Directional;
-      // toLight = -direction/|direction| must be float-exact: use a float unit vector
       l.direction = toFloat(-randomUnit(rng));
     }
     r.scene.lights.push_back(l);
   }
-  // the reference sees the light directions the kernel sees (rounded to float)
-  ShadingSetup s = ShadingSetup::make(r.scene, model, MathMode::Exact, Vec3(0));
-  for (ShadingLight& l : s.lights) l.toLight = toFloat(l.toLight);
+  const ShadingSetup s = ShadingSetup::make(r.scene, model, MathMode::Exact, Vec3(0));
 
   auto resize = [count](auto&... v) { (v.resize(count), ...); };
   resize(r.px, r.py, r.pz, r.nx, r.ny, r.nz, r.ex, r.ey, r.ez, r.material, r.mask, r.refR,
@@ -659,9 +667,15 @@ TEST_P(ShadingRandom, EveryEffectInstantiationMatchesReference) {
       const double base = math == MathMode::Exact ? 1e-5 : 1e-4;
       const double condFactor = math == MathMode::Exact ? 16 : 64;
       const ErrorStats st = measure(r, R, G, B, base, condFactor);
-      EXPECT_EQ(st.violations, 0u) << "effects " << fx << " " << toString(math)
-                                   << ": worst error/bound " << st.worstRatio << " at sample "
-                                   << st.worst;
+      const size_t w = st.worst;
+      EXPECT_EQ(st.violations, 0u)
+          << "effects " << fx << " " << toString(math) << ": worst error/bound "
+          << st.worstRatio << " at sample " << w << ": got " << R[w] << " " << G[w] << " "
+          << B[w] << ", ref " << r.refR[w] << " " << r.refG[w] << " " << r.refB[w] << ", cond "
+          << r.condR[w] << " " << r.condG[w] << " " << r.condB[w];
+      if (fx == 7 && math == MathMode::Exact)
+        std::printf("  %s: all effects, exact: worst error/bound %.2f\n", toString(model),
+                    st.worstRatio);
     }
   }
 }
