@@ -16,6 +16,7 @@
 #include <benchmark/benchmark.h>
 
 #include <cmath>
+#include <ctime>
 #include <cstdio>
 #include <fstream>
 #include <random>
@@ -71,6 +72,13 @@ double cpuMHz() {
   return 0;
 }
 
+// CPU time of this thread (the benchmark's own CPU-time clock is not readable from here).
+double threadCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+
 struct BenchData {
   Scene scene;
   SampleBuffer buf;
@@ -119,11 +127,13 @@ void bmShade(benchmark::State& state, std::string target, MathMode math, Specula
   BenchData d = makeData(lights, coherent);
   const ShadingSetup setup = ShadingSetup::make(d.scene, model, math, Vec3(0));
   const SampleBatch batch = d.buf.batch();
+  const double t0 = threadCpuSeconds();
   for (auto _ : state) {
     shadeBatch(setup, batch, effects);
     benchmark::DoNotOptimize(batch.outR[0]);
     benchmark::ClobberMemory();
   }
+  const double seconds = threadCpuSeconds() - t0;
   const double samples = double(state.iterations()) * kBatch;
   const int pointLights = (lights + 1) / 2, dirLights = lights / 2;
   const double flops =
@@ -132,8 +142,7 @@ void bmShade(benchmark::State& state, std::string target, MathMode math, Specula
   state.counters["Gsamples/s"] = benchmark::Counter(samples * 1e-9, benchmark::Counter::kIsRate);
   state.counters["flops/sample"] = flops;
   state.counters["GFLOP/s"] = benchmark::Counter(samples * flops * 1e-9, benchmark::Counter::kIsRate);
-  state.counters["peak%"] =
-      benchmark::Counter(peak > 0 ? samples * flops * 100.0 / peak : 0, benchmark::Counter::kIsRate);
+  state.counters["peak%"] = peak > 0 && seconds > 0 ? samples * flops / seconds / peak * 100 : 0;
   state.counters["lanes"] = simdLanes();
   forceSimdTarget("");
 }
