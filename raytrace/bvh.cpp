@@ -413,6 +413,8 @@ void Bvh8::build(const BvhInput& in, int bins, int threads) {
   const auto t0 = Clock::now();
   nodes_.clear();
   prims_.clear();
+  for (auto& col : soa_) col.clear();
+  soaId_.clear();
   stats_ = BvhBuildStats();
   triangleCount_ = uint32_t(in.triangles());
   const uint32_t nTri = triangleCount_;
@@ -488,6 +490,22 @@ void Bvh8::build(const BvhInput& in, int bins, int threads) {
           }
           pr.v1[0] = s[3];
         }
+      }
+    });
+  });
+  // SoA columns of the leaf-ordered primitives (padding: ids past the end are kNoHit-like)
+  for (auto& col : soa_) col.assign(size_t(n) + kMaxLeafPrims, 0.0f);
+  soaId_.assign(size_t(n) + kMaxLeafPrims, 0xffffffffu);
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n, 16384), [&](const tbb::blocked_range<uint32_t>& r) {
+      for (uint32_t i = r.begin(); i != r.end(); ++i) {
+        const PrimRef& pr = prims_[i];
+        for (int a = 0; a < 3; ++a) {
+          soa_[a][i] = pr.v0[a];
+          soa_[3 + a][i] = pr.v1[a];
+          soa_[6 + a][i] = pr.v2[a];
+        }
+        soaId_[i] = pr.id;
       }
     });
   });

@@ -78,6 +78,11 @@ class Bvh8 {
 
   const std::vector<Bvh8Node>& nodes() const { return nodes_; }
   const std::vector<PrimRef>& prims() const { return prims_; }
+  // The same primitives as SoA columns, in leaf order, padded by kMaxLeafPrims entries:
+  // soa(k * 3 + axis)[i] = vertex k of prims()[i] (spheres: centre and radius as in
+  // PrimRef), so a single ray tests a whole leaf with one 8-lane watertight test.
+  const float* soa(int column) const { return soa_[column].data(); }
+  const uint32_t* soaId() const { return soaId_.data(); }
   uint32_t triangleCount() const { return triangleCount_; }
   const BvhBuildStats& stats() const { return stats_; }
   bool empty() const { return prims_.empty(); }
@@ -88,6 +93,8 @@ class Bvh8 {
  private:
   std::vector<Bvh8Node> nodes_;  // nodes_[0] is the root (when non-empty)
   std::vector<PrimRef> prims_;
+  std::vector<float> soa_[9];
+  std::vector<uint32_t> soaId_;
   uint32_t triangleCount_ = 0;
   BvhBuildStats stats_;
   float lo_[3] = {0, 0, 0}, hi_[3] = {0, 0, 0};

@@ -14,6 +14,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <climits>
 
 HWY_BEFORE_NAMESPACE();
 namespace tegel {
@@ -341,24 +342,96 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
   int sp = 0;
   stack[sp++] = {0, 0, 0.0f};
   bool found = false;
-  // intersects a leaf; any hit: true on the first hit in (0, tmax)
+  // intersects a leaf, all its triangles at once (8 lanes of the SoA columns, the same
+  // operations per ray/triangle pair as the packet kernel); any hit: true on the first hit
+  // in (0, tmax)
+  using DI8 = hn::RebindToSigned<D8>;
+  const DI8 di8;
+  const float* col[9];
+  for (int k = 0; k < 9; ++k) col[k] = bvh.soa(k);
+  const int32_t* ids = reinterpret_cast<const int32_t*>(bvh.soaId());
+  constexpr int KX = KZ == 2 ? 0 : KZ + 1;
+  constexpr int KY = KX == 2 ? 0 : KX + 1;
+  const auto rox = hn::Set(d8, ray.o[KX]), roy = hn::Set(d8, ray.o[KY]), roz = hn::Set(d8, ray.o[KZ]);
+  const auto rsx = hn::Set(d8, sh.sx), rsy = hn::Set(d8, sh.sy), rsz = hn::Set(d8, sh.sz);
+  const auto vnTri = hn::Set(di8, int32_t(nTri));
+  const auto inf8 = hn::Set(d8, kRayInf);
   auto leaf = [&](uint32_t first, uint32_t count) {
-    for (uint32_t k = 0; k < count; ++k) {
-      const PrimRef& p = prims[first + k];
-      float t;
-      if (p.id >= nTri) {
-        ++spheres;
-        t = intersectSphere(ray.o, ray.d, p.v0, p.v1[0]);
-      } else {
-        ++tris;
-        t = intersectTriangleKz<KZ>(ray.o, sh, p.v0, p.v1, p.v2);
+    for (uint32_t c = 0; c < count; c += uint32_t(N)) {
+      const uint32_t base = first + c;
+      const auto idv = hn::LoadU(di8, ids + base);
+      const auto liveI = hn::FirstN(di8, count - c);
+      const auto triI = hn::And(liveI, idv < vnTri);
+      // spheres (rare): scalar, double precision
+      if (HWY_UNLIKELY(!hn::AllTrue(di8, hn::Or(triI, hn::Not(liveI))))) {
+        for (uint32_t k = c; k < std::min(count, c + uint32_t(N)); ++k) {
+          const PrimRef& p = prims[first + k];
+          if (p.id < nTri) continue;
+          ++spheres;
+          const float t = intersectSphere(ray.o, ray.d, p.v0, p.v1[0]);
+          if (!(t < kRayInf)) continue;
+          if (kAnyHit) {
+            if (t < tbest) return true;
+          } else if (t < tbest || (t == tbest && best != kNoHit && p.id < best)) {
+            tbest = t;
+            best = p.id;
+          }
+        }
       }
-      if (!(t < kRayInf)) continue;
+      if (hn::AllFalse(di8, triI)) continue;
+      tris += hn::CountTrue(di8, triI);
+      const auto v0x = hn::LoadU(d8, col[KX] + base), v0y = hn::LoadU(d8, col[KY] + base),
+                 v0z = hn::LoadU(d8, col[KZ] + base);
+      const auto v1x = hn::LoadU(d8, col[3 + KX] + base), v1y = hn::LoadU(d8, col[3 + KY] + base),
+                 v1z = hn::LoadU(d8, col[3 + KZ] + base);
+      const auto v2x = hn::LoadU(d8, col[6 + KX] + base), v2y = hn::LoadU(d8, col[6 + KY] + base),
+                 v2z = hn::LoadU(d8, col[6 + KZ] + base);
+      const auto az0 = hn::Sub(v0z, roz), bz0 = hn::Sub(v1z, roz), cz0 = hn::Sub(v2z, roz);
+      const auto ax = hn::Sub(hn::Sub(v0x, rox), hn::Mul(rsx, az0));
+      const auto ay = hn::Sub(hn::Sub(v0y, roy), hn::Mul(rsy, az0));
+      const auto bx = hn::Sub(hn::Sub(v1x, rox), hn::Mul(rsx, bz0));
+      const auto by = hn::Sub(hn::Sub(v1y, roy), hn::Mul(rsy, bz0));
+      const auto cx = hn::Sub(hn::Sub(v2x, rox), hn::Mul(rsx, cz0));
+      const auto cy = hn::Sub(hn::Sub(v2y, roy), hn::Mul(rsy, cz0));
+      auto u = hn::Sub(hn::Mul(cx, by), hn::Mul(cy, bx));
+      auto v = hn::Sub(hn::Mul(ax, cy), hn::Mul(ay, cx));
+      auto w = hn::Sub(hn::Mul(bx, ay), hn::Mul(by, ax));
+      const auto tri = hn::RebindMask(d8, triI);
+      const auto anyZero = hn::And(tri, hn::Or(hn::Or(u == zero, v == zero), w == zero));
+      if (HWY_UNLIKELY(!hn::AllFalse(d8, anyZero))) {
+        alignas(32) float a6[6][N], uvw[3][N];
+        hn::Store(ax, d8, a6[0]); hn::Store(ay, d8, a6[1]); hn::Store(bx, d8, a6[2]);
+        hn::Store(by, d8, a6[3]); hn::Store(cx, d8, a6[4]); hn::Store(cy, d8, a6[5]);
+        hn::Store(u, d8, uvw[0]); hn::Store(v, d8, uvw[1]); hn::Store(w, d8, uvw[2]);
+        for (size_t l = 0; l < N; ++l)
+          if (uvw[0][l] == 0.0f || uvw[1][l] == 0.0f || uvw[2][l] == 0.0f)
+            edgeFunctionsDouble(a6[0][l], a6[1][l], a6[2][l], a6[3][l], a6[4][l], a6[5][l], uvw[0][l],
+                                uvw[1][l], uvw[2][l]);
+        u = hn::Load(d8, uvw[0]);
+        v = hn::Load(d8, uvw[1]);
+        w = hn::Load(d8, uvw[2]);
+      }
+      const auto neg = hn::Or(hn::Or(u < zero, v < zero), w < zero);
+      const auto pos = hn::Or(hn::Or(u > zero, v > zero), w > zero);
+      const auto det = hn::Add(hn::Add(u, v), w);
+      const auto tt = hn::Add(hn::Add(hn::Mul(u, hn::Mul(rsz, az0)), hn::Mul(v, hn::Mul(rsz, bz0))),
+                              hn::Mul(w, hn::Mul(rsz, cz0)));
+      const auto t = hn::Div(tt, det);
+      const auto ok = hn::And(tri, hn::AndNot(hn::And(neg, pos), hn::And(det != zero, t > zero)));
       if (kAnyHit) {
-        if (t < tbest) return true;
-      } else if (t < tbest || (t == tbest && best != kNoHit && p.id < best)) {
-        tbest = t;
-        best = p.id;
+        if (!hn::AllFalse(d8, hn::And(ok, t < hn::Set(d8, tbest)))) return true;
+        continue;
+      }
+      if (hn::AllFalse(d8, ok)) continue;
+      // lexicographic minimum (t, id) of the hits, then against the best so far
+      const auto tm = hn::IfThenElse(ok, t, inf8);
+      const auto tmin = hn::MinOfLanes(d8, tm);
+      const auto cand = hn::RebindMask(di8, hn::And(ok, tm == tmin));
+      const int32_t idmin = hn::GetLane(hn::MinOfLanes(di8, hn::IfThenElse(cand, idv, hn::Set(di8, INT32_MAX))));
+      const float tminS = hn::GetLane(tmin);
+      if (tminS < tbest || (tminS == tbest && best != kNoHit && uint32_t(idmin) < best)) {
+        tbest = tminS;
+        best = uint32_t(idmin);
       }
     }
     return false;
