@@ -163,6 +163,17 @@ class RasterBackend final : public Backend {
     nVerts_ = wx_.size();
     for (auto* v : {&nx_, &ny_, &nz_}) v->resize(nVerts_ + kMaxLanes, 0.f);
     vertMaterial_.resize(nVerts_ + kMaxLanes, 0);
+    triInfo_.resize(4 * indices_.size());
+    for (size_t t = 0; t < indices_.size(); ++t) {
+      for (int k = 0; k < 3; ++k) triInfo_[4 * t + k] = indices_[t][k];
+      triInfo_[4 * t + 3] = triMaterial_[t] << 2 | triModel_[t];
+    }
+    attr_.assign((nVerts_ + 1) * kAttrStride, 0.f);
+    for (size_t i = 0; i < nVerts_; ++i) {  // normals (Gouraud meshes: colours, per frame)
+      attr_[i * kAttrStride + 3] = nx_[i];
+      attr_[i * kAttrStride + 4] = ny_[i];
+      attr_[i * kAttrStride + 5] = nz_[i];
+    }
     // near plane: far below any visible feature, far above float trouble
     Vec3 lo(std::numeric_limits<double>::max()), hi(-std::numeric_limits<double>::max());
     for (size_t i = 0; i < nVerts_; ++i) {
@@ -217,6 +228,10 @@ class RasterBackend final : public Backend {
         pcx_[i] = float(wx_[i] - eye.x);
         pcy_[i] = float(wy_[i] - eye.y);
         pcz_[i] = float(wz_[i] - eye.z);
+        float* a = &attr_[i * kAttrStride];
+        a[0] = pcx_[i];
+        a[1] = pcy_[i];
+        a[2] = pcz_[i];
       }
       VertexStageJob j = vj;
       j.begin = b;
@@ -370,6 +385,12 @@ class RasterBackend final : public Backend {
           batch.material = vertMaterial_.data() + b;
           batch.outR = colR_.data() + b; batch.outG = colG_.data() + b; batch.outB = colB_.data() + b;
           shadeBatch(setup_, batch, effectMask_);
+          for (size_t i = b; i < e; ++i) {  // into the resolve records
+            float* a = &attr_[i * kAttrStride];
+            a[3] = colR_[i];
+            a[4] = colG_[i];
+            a[5] = colB_[i];
+          }
         }
       });
     }
@@ -399,7 +420,7 @@ class RasterBackend final : public Backend {
         cbin.counters = Counters();
         cbin.missed = 0;
         const size_t t0 = c * kChunkTriangles, t1 = std::min(nTris, t0 + kChunkTriangles);
-        auto emit = [&](const BinnedTri& bt) {
+        auto emit = [&](const BinnedTri& bt) __attribute__((always_inline)) {
           const int32_t xmin = std::min({bt.x[0], bt.x[1], bt.x[2]}), xmax = std::max({bt.x[0], bt.x[1], bt.x[2]});
           const int32_t ymin = std::min({bt.y[0], bt.y[1], bt.y[2]}), ymax = std::max({bt.y[0], bt.y[1], bt.y[2]});
           // pixels whose sample positions may lie in the bounding box, clamped to the screen
@@ -583,13 +604,9 @@ class RasterBackend final : public Backend {
     rj.bx = float(-cam_.tanHalfY * cam_.aspect);
     rj.ay = float(-2.0 / cam_.height * cam_.tanHalfY);
     rj.by = float(cam_.tanHalfY);
-    rj.indices = indices_.front().data();
-    rj.triModel = triModel_.data();
-    rj.triMaterial = triMaterial_.data();
-    rj.px = pcx_.data(); rj.py = pcy_.data(); rj.pz = pcz_.data();
-    rj.nx = nx_.data(); rj.ny = ny_.data(); rj.nz = nz_.data();
+    rj.triInfo = triInfo_.data();
+    rj.attr = attr_.data();
     rj.fnx = fnx_.data(); rj.fny = fny_.data(); rj.fnz = fnz_.data();
-    rj.cr = colR_.data(); rj.cg = colG_.data(); rj.cb = colB_.data();
     const bool multi = pattern_.offsets.size() > 1;
     rj.outR = s.colR.data(); rj.outG = s.colG.data(); rj.outB = s.colB.data();
     std::vector<float>& layerDepth = multi ? s.covered2 : s.viewDepth;
@@ -641,6 +658,8 @@ class RasterBackend final : public Backend {
   std::vector<std::array<uint32_t, 3>> indices_;
   std::vector<uint32_t> triMaterial_;
   std::vector<uint32_t> triModel_;
+  std::vector<uint32_t> triInfo_;  // resolve records (raster_internal.h ResolveJob)
+  std::vector<float> attr_;        // resolve vertex records, kAttrStride floats each
   std::vector<float> fnx_, fny_, fnz_;
   std::vector<std::pair<uint32_t, uint32_t>> gouraudRanges_;
   // per frame

@@ -38,6 +38,7 @@ constexpr double kGuardBand = 32768.0;              // |x|, |y| limit in pixels 
 constexpr int kBlock = 8;                           // hierarchical-z block edge in pixels
 constexpr int kBlockPixels = kBlock * kBlock;
 constexpr uint32_t kNoTriangle = 0xffffffffu;
+constexpr int32_t kAttrStride = 8;  // floats per vertex record of the resolve stage (32 bytes)
 // Triangles whose edge coefficients satisfy |A| + |B| <= kSmallEdge (in fixed units, i.e.
 // edges shorter than 1024 pixels per axis sum) evaluate partial blocks in 32-bit lanes:
 // values inside an 8x8 block stay within 14 * 256 * 2^18 < 2^30. Larger ones use int64.
@@ -110,14 +111,14 @@ struct ResolveJob {
   // camera: d(x, y) = forward + sx(x) right + sy(y) up, sx = ax * x + bx, sy = ay * y + by
   float fwd[3], right[3], up[3];
   float ax = 0, bx = 0, ay = 0, by = 0;
-  // scene
-  const uint32_t* indices = nullptr;  // 3 per triangle
-  const uint32_t* triModel = nullptr; // ShadingModel, or 3 = Phong with the face normal
-  const uint32_t* triMaterial = nullptr;
-  const float *px = nullptr, *py = nullptr, *pz = nullptr;  // camera-relative vertices
-  const float *nx = nullptr, *ny = nullptr, *nz = nullptr;  // vertex normals
+  // scene (records laid out for one cache line per fetch: resolve gathers at random)
+  // per triangle 4 words: vertex indices i0, i1, i2 and material << 2 | model, where model
+  // is the ShadingModel value or 3 = Phong with the face normal
+  const uint32_t* triInfo = nullptr;
+  // per vertex kAttrStride floats: camera-relative position, then the normal (Phong
+  // meshes) or the vertex colour (Gouraud meshes)
+  const float* attr = nullptr;
   const float *fnx = nullptr, *fny = nullptr, *fnz = nullptr;  // face normals
-  const float *cr = nullptr, *cg = nullptr, *cb = nullptr;  // Gouraud vertex colours
   // outputs (block layout): colour of Gouraud samples, view depth of every visible sample
   float *outR = nullptr, *outG = nullptr, *outB = nullptr, *depth = nullptr;
   // shading batch (capacity: tile samples + 16)

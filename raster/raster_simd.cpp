@@ -314,9 +314,8 @@ void ResolveTileImpl(ResolveJob& job) {
   const auto seven = hn::Set(di, 7);
   const auto gouraud = hn::Set(di, 1), flat = hn::Set(di, 0), phongFace = hn::Set(di, 3);
   const auto iota = hn::Iota(di, 0);  // once (see RasterTileImpl)
-  const int32_t* indices = reinterpret_cast<const int32_t*>(job.indices);
-  const int32_t* models = reinterpret_cast<const int32_t*>(job.triModel);
-  const int32_t* materials = reinterpret_cast<const int32_t*>(job.triMaterial);
+  const int32_t* info = reinterpret_cast<const int32_t*>(job.triInfo);
+  const float* attr = job.attr;
   size_t n = 0, visible = 0;
   for (int kby = 0; kby < job.blocksY; ++kby) {
     for (int kbx = 0; kbx < job.blocksX; ++kbx) {
@@ -336,15 +335,18 @@ void ResolveTileImpl(ResolveJob& job) {
         // triangles, floors): scalar loads and broadcasts instead of gathers
         const int32_t tri0 = int32_t(job.id[off + size_t(hn::FindFirstTrue(du, validU))]);
         const bool uniform = hn::AllTrue(di, hn::Or(hn::Not(validI), hn::Eq(tri, hn::Set(di, tri0))));
-        const int32_t s0 = indices[3 * tri0], s1 = indices[3 * tri0 + 1], s2 = indices[3 * tri0 + 2];
-        const auto base = hn::Mul(tri, hn::Set(di, 3));
-        const auto i0 = uniform ? hn::Set(di, s0) : hn::GatherIndex(di, indices, base);
-        const auto i1 = uniform ? hn::Set(di, s1) : hn::GatherIndex(di, indices, hn::Add(base, hn::Set(di, 1)));
-        const auto i2 = uniform ? hn::Set(di, s2) : hn::GatherIndex(di, indices, hn::Add(base, hn::Set(di, 2)));
+        // triangle record (3 vertex indices, material << 2 | model): one line per triangle;
+        // vertex records of 8 floats (position; normal, or Gouraud colour): half a line each
+        const int32_t* t0 = info + 4 * size_t(tri0);
+        const int32_t s0 = t0[0] * kAttrStride, s1 = t0[1] * kAttrStride, s2 = t0[2] * kAttrStride;
+        const auto base = hn::ShiftLeft<2>(tri);
+        const auto i0 = uniform ? hn::Set(di, s0) : hn::ShiftLeft<3>(hn::GatherIndex(di, info, base));
+        const auto i1 = uniform ? hn::Set(di, s1) : hn::ShiftLeft<3>(hn::GatherIndex(di, info, hn::Add(base, hn::Set(di, 1))));
+        const auto i2 = uniform ? hn::Set(di, s2) : hn::ShiftLeft<3>(hn::GatherIndex(di, info, hn::Add(base, hn::Set(di, 2))));
+        const auto matModel = uniform ? hn::Set(di, t0[3]) : hn::GatherIndex(di, info, hn::Add(base, hn::Set(di, 3)));
         auto fetch = [&](const float* a, const hn::Vec<decltype(di)>& iv, int32_t is) {
           return uniform ? hn::Set(df, a[is]) : hn::GatherIndex(df, a, iv);
         };
-        auto fetchI = [&](const int32_t* a) { return uniform ? hn::Set(di, a[tri0]) : hn::GatherIndex(di, a, tri); };
         // the sample's ray direction
         const auto p = hn::Add(iota, hn::Set(di, int32_t(c * N)));
         const auto sx = hn::Add(hn::Mul(vax, hn::Add(hn::Set(df, bx), hn::ConvertTo(df, hn::And(p, seven)))), vbx);
@@ -353,9 +355,9 @@ void ResolveTileImpl(ResolveJob& job) {
         const auto dy = hn::Add(f1, hn::Add(hn::Mul(sx, r1), hn::Mul(sy, u1)));
         const auto dz = hn::Add(f2, hn::Add(hn::Mul(sx, r2), hn::Mul(sy, u2)));
         // Moeller-Trumbore, ray origin at the eye
-        const auto ax = fetch(job.px, i0, s0), ay = fetch(job.py, i0, s0), az = fetch(job.pz, i0, s0);
-        const auto bxv = fetch(job.px, i1, s1), byv = fetch(job.py, i1, s1), bz = fetch(job.pz, i1, s1);
-        const auto cx = fetch(job.px, i2, s2), cy = fetch(job.py, i2, s2), cz = fetch(job.pz, i2, s2);
+        const auto ax = fetch(attr, i0, s0), ay = fetch(attr + 1, i0, s0), az = fetch(attr + 2, i0, s0);
+        const auto bxv = fetch(attr, i1, s1), byv = fetch(attr + 1, i1, s1), bz = fetch(attr + 2, i1, s1);
+        const auto cx = fetch(attr, i2, s2), cy = fetch(attr + 1, i2, s2), cz = fetch(attr + 2, i2, s2);
         const auto e1x = hn::Sub(bxv, ax), e1y = hn::Sub(byv, ay), e1z = hn::Sub(bz, az);
         const auto e2x = hn::Sub(cx, ax), e2y = hn::Sub(cy, ay), e2z = hn::Sub(cz, az);
         const auto pvx = hn::Sub(hn::Mul(dy, e2z), hn::Mul(dz, e2y));
@@ -383,7 +385,7 @@ void ResolveTileImpl(ResolveJob& job) {
         v = hn::Mul(v, k);
         const auto w0 = hn::Sub(hn::Sub(one, u), v);
         hn::BlendedStore(t, valid, df, job.depth + off);
-        const auto model = fetchI(models);
+        const auto model = hn::And(matModel, hn::Set(di, 3));
         const auto isG = hn::And(validI, hn::Eq(model, gouraud));
         if (!hn::AllFalse(di, isG)) {
           const auto m = hn::RebindMask(df, isG);
@@ -391,9 +393,9 @@ void ResolveTileImpl(ResolveJob& job) {
             return hn::Add(hn::Add(hn::Mul(w0, fetch(a, i0, s0)), hn::Mul(u, fetch(a, i1, s1))),
                            hn::Mul(v, fetch(a, i2, s2)));
           };
-          hn::BlendedStore(lerp(job.cr), m, df, job.outR + off);
-          hn::BlendedStore(lerp(job.cg), m, df, job.outG + off);
-          hn::BlendedStore(lerp(job.cb), m, df, job.outB + off);
+          hn::BlendedStore(lerp(attr + 3), m, df, job.outR + off);  // Gouraud vertices
+          hn::BlendedStore(lerp(attr + 4), m, df, job.outG + off);  // keep their colour
+          hn::BlendedStore(lerp(attr + 5), m, df, job.outB + off);  // where normals go
         }
         const auto isS = hn::AndNot(isG, validI);  // flat or Phong: through the kernel
         if (hn::AllFalse(di, isS)) continue;
@@ -415,14 +417,14 @@ void ResolveTileImpl(ResolveJob& job) {
             return hn::Add(hn::Add(hn::Mul(w0, fetch(a, i0, s0)), hn::Mul(u, fetch(a, i1, s1))),
                            hn::Mul(v, fetch(a, i2, s2)));
           };
-          nx = lerp(job.nx); ny = lerp(job.ny); nz = lerp(job.nz);
+          nx = lerp(attr + 3); ny = lerp(attr + 4); nz = lerp(attr + 5);
           if (!hn::AllFalse(df, hn::And(useFace, sm))) {
             nx = hn::IfThenElse(useFace, fetch(job.fnx, tri, tri0), nx);
             ny = hn::IfThenElse(useFace, fetch(job.fny, tri, tri0), ny);
             nz = hn::IfThenElse(useFace, fetch(job.fnz, tri, tri0), nz);
           }
         }
-        const auto mat = fetchI(materials);
+        const auto mat = hn::ShiftRight<2>(matModel);
         hn::CompressStore(px, sm, df, job.sPx + n);
         hn::CompressStore(py, sm, df, job.sPy + n);
         hn::CompressStore(pz, sm, df, job.sPz + n);

@@ -11,7 +11,8 @@
 // llvmpipe with colour writes masked and an empty fragment shader; tegel with
 // RasterConfig::depthOnly. Each figure is the median of `frames` frames after one warm-up;
 // llvmpipe frames end with glFinish. The two images are compared (PSNR) as a check that
-// both draw the same thing.
+// both draw the same thing (llvmpipe's colour buffer is 8-bit linear RGBA, its fastest
+// format, so dark tones are quantised: the PSNR is bounded by that, not by disagreement).
 //
 // Usage: bench_llvmpipe_compare [frames=20]
 #define GL_GLEXT_PROTOTYPES 1
@@ -274,8 +275,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "OSMesaCreateContextExt failed\n");
     return 1;
   }
-  std::vector<float> buffer(size_t(kW) * kH * 4);
-  if (!OSMesaMakeCurrent(ctx, buffer.data(), GL_FLOAT, kW, kH)) {
+  // 8-bit RGBA colour buffer: llvmpipe's fastest path (tegel writes float RGB)
+  std::vector<uint8_t> buffer(size_t(kW) * kH * 4);
+  if (!OSMesaMakeCurrent(ctx, buffer.data(), GL_UNSIGNED_BYTE, kW, kH)) {
     std::fprintf(stderr, "OSMesaMakeCurrent failed\n");
     return 1;
   }
