@@ -218,7 +218,9 @@ TEST(H6Fresnel, HallOfMirrorsStopsAtMaxDepth) {
       HC_EXPECT_FINITE(r.fb);
       const uint64_t pixels = uint64_t(r.fb.width) * r.fb.height;
       EXPECT_LE(r.stats.counters.raysReflect, pixels * uint64_t(depth)) << toString(b) << " depth " << depth;
-      if (depth <= 8) EXPECT_EQ(r.stats.counters.raysReflect, pixels * uint64_t(depth)) << "every ray bounces to the cap";
+      if (depth <= 8) {
+        EXPECT_EQ(r.stats.counters.raysReflect, pixels * uint64_t(depth)) << "every ray bounces to the cap";
+      }
       if (!prev.empty()) {
         size_t decreasing = 0;
         for (size_t i = 0; i < prev.size(); ++i) decreasing += r.fb.rgb[i] < prev[i] ? 1 : 0;
