@@ -338,6 +338,33 @@ class RasterBackend final : public Backend {
       const size_t rowAt = size_t(lj / kBlock) * bxN * kBlockPixels + (lj % kBlock) * kBlock;
       float* rgb = fb.pixel(tile.x0, y);
       float* dep = &fb.depth[size_t(y) * fb.width + tile.x0];
+      // the common cases as straight loops over block rows (8 contiguous samples)
+      if (cfg_.depthOnly && !multi && !debug) {
+        for (int kb = 0; kb * kBlock < tw; ++kb) {
+          const float* q = s.depth.data() + rowAt + size_t(kb) * kBlockPixels;
+          float* d = dep + kb * kBlock;
+          const int n = std::min(kBlock, tw - kb * kBlock);
+          for (int i = 0; i < n; ++i) d[i] = 1.0f / q[i];  // q = 0 (nothing): +inf
+        }
+        continue;
+      }
+      if (!cfg_.depthOnly && !multi && !debug) {  // background / +inf set by resolveLayer
+        for (int kb = 0; kb * kBlock < tw; ++kb) {
+          const size_t at = rowAt + size_t(kb) * kBlockPixels;
+          const float *r = s.colR.data() + at, *g = s.colG.data() + at, *b = s.colB.data() + at;
+          const float* vd = s.viewDepth.data() + at;
+          float* o = rgb + 3 * kb * kBlock;
+          float* d = dep + kb * kBlock;
+          const int n = std::min(kBlock, tw - kb * kBlock);
+          for (int i = 0; i < n; ++i) {
+            o[3 * i + 0] = r[i];
+            o[3 * i + 1] = g[i];
+            o[3 * i + 2] = b[i];
+            d[i] = vd[i];
+          }
+        }
+        continue;
+      }
       for (int li = 0; li < tw; ++li) {
         const size_t at = rowAt + size_t(li / kBlock) * kBlockPixels + li % kBlock;
         if (cfg_.depthOnly) {
