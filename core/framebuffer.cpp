@@ -6,6 +6,7 @@
 namespace tegel {
 
 void Framebuffer::resize(int w, int h) {
+  if (w == width && h == height && rgb.size() == size_t(3) * w * h) return;  // clear() resets
   width = w;
   height = h;
   rgb.assign(size_t(3) * w * h, 0.f);

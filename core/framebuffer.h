@@ -16,7 +16,7 @@ struct Framebuffer {
 
   Framebuffer() = default;
   Framebuffer(int w, int h) { resize(w, h); }
-  void resize(int w, int h);
+  void resize(int w, int h);  // keeps the contents when the size is unchanged (call clear)
   void clear(const Vec3& background);
   float* pixel(int x, int y) { return &rgb[3 * (size_t(y) * width + x)]; }
   const float* pixel(int x, int y) const { return &rgb[3 * (size_t(y) * width + x)]; }
