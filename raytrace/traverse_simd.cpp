@@ -29,6 +29,23 @@ struct StackEntry {
   float tnear;
 };
 
+// Slab interval of one axis. A direction component of exactly +-0 leaves the ray in the
+// slab for all t or for none, by whether the origin lies in [lo, hi]; the reciprocal trick
+// alone gets that wrong when the origin lies exactly on lo or hi ((lo - o) * inv = 0 makes
+// t = 0 the exit), so those lanes are replaced (hard case H2: rays inside node face planes).
+template <class D, class V, class M>
+HWY_INLINE void slabAxis(D d, V lo, V hi, V o, V inv, bool anyZero, M zeroDir, V& tmin, V& tmax) {
+  const V t0 = hn::Mul(hn::Sub(lo, o), inv), t1 = hn::Mul(hn::Sub(hi, o), inv);
+  tmin = hn::Min(t0, t1);
+  tmax = hn::Max(t0, t1);
+  if (HWY_UNLIKELY(anyZero)) {
+    const V inf = hn::Set(d, kRayInf), ninf = hn::Set(d, -kRayInf);
+    const auto in = hn::And(lo <= o, o <= hi);
+    tmin = hn::IfThenElse(zeroDir, hn::IfThenElse(in, ninf, inf), tmin);
+    tmax = hn::IfThenElse(zeroDir, hn::IfThenElse(in, inf, ninf), tmax);
+  }
+}
+
 // ---------------------------------------------------------------------------------------
 // Packets: kPacketSize rays across lanes.
 
@@ -49,6 +66,7 @@ struct PacketTraverser {
   alignas(64) int32_t best[kPacketSize];
   uint32_t occluded = 0;
   uint32_t live = 0;
+  bool zeroDir = false;  // some active ray has a direction component of exactly +-0
   TraversalCounters& tc;
 
   PacketTraverser(const Bvh8& b, const RayPacket& r, uint32_t active, TraversalCounters& c)
@@ -63,6 +81,7 @@ struct PacketTraverser {
       sz[i] = 1.0f / dz;
       tbest[i] = on ? rp.tmax[i] : -1.0f;
       best[i] = -1;
+      if (on) zeroDir |= rp.d[0][i] == 0.0f || rp.d[1][i] == 0.0f || rp.d[2][i] == 0.0f;
     }
   }
 
@@ -194,7 +213,7 @@ struct PacketTraverser {
     uint64_t visits = 0;
     while (sp > 0) {
       const StackEntry e = stack[--sp];
-      if (e.tnear > maxBest()) continue;  // every ray already has a closer hit
+      if (e.tnear > maxBest() * kSlabWiden) continue;  // every ray already has a closer hit
       if (e.count > 0) {
         leaf(e.ref, e.count);
         if (kAnyHit && live == 0) break;
@@ -216,15 +235,13 @@ struct PacketTraverser {
                      iz = hn::Load(df, &inv[2][c]);
           const auto ox = hn::Load(df, &rp.o[0][c]), oy = hn::Load(df, &rp.o[1][c]),
                      oz = hn::Load(df, &rp.o[2][c]);
-          const auto t0x = hn::Mul(hn::Sub(lox, ox), ix), t1x = hn::Mul(hn::Sub(hix, ox), ix);
-          const auto t0y = hn::Mul(hn::Sub(loy, oy), iy), t1y = hn::Mul(hn::Sub(hiy, oy), iy);
-          const auto t0z = hn::Mul(hn::Sub(loz, oz), iz), t1z = hn::Mul(hn::Sub(hiz, oz), iz);
-          const auto tn = hn::Max(hn::Max(hn::Min(t0x, t1x), hn::Min(t0y, t1y)),
-                                  hn::Max(hn::Min(t0z, t1z), zero));
-          const auto tfBox = hn::Mul(hn::Min(hn::Min(hn::Max(t0x, t1x), hn::Max(t0y, t1y)),
-                                             hn::Max(t0z, t1z)),
-                                     widen);
-          const auto tf = hn::Min(tfBox, hn::Load(df, &tbest[c]));
+          auto a0 = zero, a1 = zero, b0 = zero, b1 = zero, c0 = zero, c1 = zero;
+          slabAxis(df, lox, hix, ox, ix, zeroDir, hn::Load(df, &rp.d[0][c]) == zero, a0, a1);
+          slabAxis(df, loy, hiy, oy, iy, zeroDir, hn::Load(df, &rp.d[1][c]) == zero, b0, b1);
+          slabAxis(df, loz, hiz, oz, iz, zeroDir, hn::Load(df, &rp.d[2][c]) == zero, c0, c1);
+          const auto tn = hn::Max(hn::Max(a0, b0), hn::Max(c0, zero));
+          const auto tfBox = hn::Mul(hn::Min(hn::Min(a1, b1), c1), widen);
+          const auto tf = hn::Min(tfBox, hn::Mul(hn::Load(df, &tbest[c]), widen));
           const auto m = tn <= tf;
           if (!hn::AllFalse(df, m)) {
             any = true;
@@ -335,6 +352,9 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
   const auto ox = hn::Set(d8, ray.o[0]), oy = hn::Set(d8, ray.o[1]), oz = hn::Set(d8, ray.o[2]);
   const auto zero = hn::Zero(d8);
   const auto widen = hn::Set(d8, kSlabWiden);
+  const bool zeroDir = ray.d[0] == 0.0f || ray.d[1] == 0.0f || ray.d[2] == 0.0f;
+  const auto zx = hn::Set(d8, ray.d[0]) == zero, zy = hn::Set(d8, ray.d[1]) == zero,
+             zz = hn::Set(d8, ray.d[2]) == zero;
   float tbest = ray.tmax;
   uint32_t best = kNoHit;
   uint64_t visits = 0, tris = 0, spheres = 0;
@@ -438,7 +458,7 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
   };
   while (sp > 0 && !found) {
     const StackEntry e = stack[--sp];
-    if (e.tnear > tbest) continue;
+    if (e.tnear > tbest * kSlabWiden) continue;
     if (e.count > 0) {
       found = leaf(e.ref, e.count);
       continue;
@@ -447,21 +467,17 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
     ++visits;
     alignas(32) float tnear[8];
     uint32_t mask = 0;
-    const auto tb = hn::Set(d8, tbest);
+    // culling against the best hit is widened like the far distance: a box entered at the
+    // best hit's distance may hold a tie with a lower id (the entry is not rounded down)
+    const auto tb = hn::Set(d8, tbest * kSlabWiden);
     for (size_t c = 0; c < 8; c += N) {
       if (c >= nd.numChildren) break;
-      const auto t0x = hn::Mul(hn::Sub(hn::Load(d8, nd.loX + c), ox), ix);
-      const auto t1x = hn::Mul(hn::Sub(hn::Load(d8, nd.hiX + c), ox), ix);
-      const auto t0y = hn::Mul(hn::Sub(hn::Load(d8, nd.loY + c), oy), iy);
-      const auto t1y = hn::Mul(hn::Sub(hn::Load(d8, nd.hiY + c), oy), iy);
-      const auto t0z = hn::Mul(hn::Sub(hn::Load(d8, nd.loZ + c), oz), iz);
-      const auto t1z = hn::Mul(hn::Sub(hn::Load(d8, nd.hiZ + c), oz), iz);
-      const auto tn = hn::Max(hn::Max(hn::Min(t0x, t1x), hn::Min(t0y, t1y)),
-                              hn::Max(hn::Min(t0z, t1z), zero));
-      const auto tf = hn::Min(hn::Mul(hn::Min(hn::Min(hn::Max(t0x, t1x), hn::Max(t0y, t1y)),
-                                              hn::Max(t0z, t1z)),
-                                      widen),
-                              tb);
+      auto a0 = zero, a1 = zero, b0 = zero, b1 = zero, c0 = zero, c1 = zero;
+      slabAxis(d8, hn::Load(d8, nd.loX + c), hn::Load(d8, nd.hiX + c), ox, ix, zeroDir, zx, a0, a1);
+      slabAxis(d8, hn::Load(d8, nd.loY + c), hn::Load(d8, nd.hiY + c), oy, iy, zeroDir, zy, b0, b1);
+      slabAxis(d8, hn::Load(d8, nd.loZ + c), hn::Load(d8, nd.hiZ + c), oz, iz, zeroDir, zz, c0, c1);
+      const auto tn = hn::Max(hn::Max(a0, b0), hn::Max(c0, zero));
+      const auto tf = hn::Min(hn::Mul(hn::Min(hn::Min(a1, b1), c1), widen), tb);
       const auto m = hn::And(tn <= tf, hn::FirstN(d8, nd.numChildren - c));
       hn::Store(tn, d8, tnear + c);
       alignas(8) uint8_t bits[8] = {0};

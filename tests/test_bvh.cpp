@@ -223,3 +223,40 @@ TEST(Bvh, EmptyScene) {
 
 }  // namespace
 }  // namespace tegel
+
+namespace tegel {
+namespace {
+
+// Bug fix (hard case H2, rays inside node face planes): a direction component of exactly
+// +-0 with the origin exactly on a node box's face plane lost the box ((lo - o) * inv = 0
+// became the exit distance), and ties at the best distance could skip a lower id.
+TEST(Bvh, ZeroDirectionRayInNodeFacePlaneHits) {
+  BvhInput in;
+  // a column of unit quads in z = 1..8, all with a face at x = 0 and y = 0
+  for (int k = 0; k < 8; ++k) {
+    const float z = 1.0f + float(k);
+    in.triVerts.insert(in.triVerts.end(), {0, 0, z, 1, 0, z, 1, 1, z});
+    in.triVerts.insert(in.triVerts.end(), {0, 0, z, 1, 1, z, 0, 1, z});
+  }
+  Bvh8 bvh;
+  bvh.build(in, 16, 1);
+  TraversalCounters tc;
+  for (float sx : {0.0f, -0.0f})
+    for (float x : {0.0f, 1.0f}) {
+      Ray1 r;
+      r.o[0] = x; r.o[1] = 0.5f; r.o[2] = 0.0f;
+      r.d[0] = sx; r.d[1] = -0.0f; r.d[2] = 1.0f;
+      const Hit1 ref = bruteForce(in, r);
+      Hit1 h;
+      intersectRays(bvh, &r, &h, 1, tc);
+      ASSERT_NE(ref.prim, kNoHit);
+      EXPECT_EQ(h.prim, ref.prim) << "x " << x << " dx " << sx;
+      EXPECT_EQ(h.t, ref.t);
+      uint8_t occ = 0;
+      occludedRays(bvh, &r, &occ, 1, tc);
+      EXPECT_EQ(occ, 1);
+    }
+}
+
+}  // namespace
+}  // namespace tegel
