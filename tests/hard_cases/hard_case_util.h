@@ -107,7 +107,11 @@ inline std::string num(double v) {
   std::snprintf(buf, sizeof buf, "%.17g", v);
   return buf;
 }
-inline std::string vec(const Vec3& v) { return "[" + num(v.x) + ", " + num(v.y) + ", " + num(v.z) + "]"; }
+inline std::string vec(const Vec3& v) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "[%.17g, %.17g, %.17g]", v.x, v.y, v.z);
+  return buf;
+}
 
 // A "triangles" object for a mesh (with its vertex normals when `normals`).
 inline std::string trianglesJson(const Mesh& m, const std::string& material, bool normals = true) {
