@@ -33,12 +33,12 @@ struct StackEntry {
 // slab for all t or for none, by whether the origin lies in [lo, hi]; the reciprocal trick
 // alone gets that wrong when the origin lies exactly on lo or hi ((lo - o) * inv = 0 makes
 // t = 0 the exit), so those lanes are replaced (hard case H2: rays inside node face planes).
-template <class D, class V, class M>
-HWY_INLINE void slabAxis(D d, V lo, V hi, V o, V inv, bool anyZero, M zeroDir, V& tmin, V& tmax) {
+template <bool kZero, class D, class V, class M>
+HWY_INLINE void slabAxis(D d, V lo, V hi, V o, V inv, M zeroDir, V& tmin, V& tmax) {
   const V t0 = hn::Mul(hn::Sub(lo, o), inv), t1 = hn::Mul(hn::Sub(hi, o), inv);
   tmin = hn::Min(t0, t1);
   tmax = hn::Max(t0, t1);
-  if (HWY_UNLIKELY(anyZero)) {
+  if constexpr (kZero) {
     const V inf = hn::Set(d, kRayInf), ninf = hn::Set(d, -kRayInf);
     const auto in = hn::And(lo <= o, o <= hi);
     tmin = hn::IfThenElse(zeroDir, hn::IfThenElse(in, ninf, inf), tmin);
@@ -63,10 +63,10 @@ struct PacketTraverser {
   alignas(64) float inv[3][kPacketSize];
   alignas(64) float sx[kPacketSize], sy[kPacketSize], sz[kPacketSize];
   alignas(64) float tbest[kPacketSize];  // closest: best t so far; any hit: tmax; dead: -1
+  alignas(64) float tcull[kPacketSize];  // tbest * kSlabWiden: boxes beyond are skipped
   alignas(64) int32_t best[kPacketSize];
   uint32_t occluded = 0;
   uint32_t live = 0;
-  bool zeroDir = false;  // some active ray has a direction component of exactly +-0
   TraversalCounters& tc;
 
   PacketTraverser(const Bvh8& b, const RayPacket& r, uint32_t active, TraversalCounters& c)
@@ -80,8 +80,8 @@ struct PacketTraverser {
       sy[i] = on ? rp.d[KY][i] / dz : 0.0f;
       sz[i] = 1.0f / dz;
       tbest[i] = on ? rp.tmax[i] : -1.0f;
+      tcull[i] = tbest[i] * kSlabWiden;
       best[i] = -1;
-      if (on) zeroDir |= rp.d[0][i] == 0.0f || rp.d[1][i] == 0.0f || rp.d[2][i] == 0.0f;
     }
   }
 
@@ -93,6 +93,7 @@ struct PacketTraverser {
 
   void killLane(int lane) {
     tbest[lane] = -1.0f;
+    tcull[lane] = -1.0f;
     live &= ~(1u << lane);
   }
 
@@ -112,6 +113,7 @@ struct PacketTraverser {
         }
       } else if (t < tbest[i] || (t == tbest[i] && int32_t(p.id) < best[i])) {
         tbest[i] = t;
+        tcull[i] = t * kSlabWiden;
         best[i] = int32_t(p.id);
       }
     }
@@ -184,7 +186,9 @@ struct PacketTraverser {
         const auto bi = hn::Load(di, &best[c]);
         const auto better = hn::Or(t < tb, hn::And(t == tb, hn::RebindMask(df, id < bi)));
         ok = hn::And(ok, better);
-        hn::Store(hn::IfThenElse(ok, t, tb), df, &tbest[c]);
+        const auto nb = hn::IfThenElse(ok, t, tb);
+        hn::Store(nb, df, &tbest[c]);
+        hn::Store(hn::Mul(nb, hn::Set(df, kSlabWiden)), df, &tcull[c]);
         hn::Store(hn::IfThenElse(hn::RebindMask(di, ok), id, bi), di, &best[c]);
       }
     }
@@ -235,13 +239,16 @@ struct PacketTraverser {
                      iz = hn::Load(df, &inv[2][c]);
           const auto ox = hn::Load(df, &rp.o[0][c]), oy = hn::Load(df, &rp.o[1][c]),
                      oz = hn::Load(df, &rp.o[2][c]);
-          auto a0 = zero, a1 = zero, b0 = zero, b1 = zero, c0 = zero, c1 = zero;
-          slabAxis(df, lox, hix, ox, ix, zeroDir, hn::Load(df, &rp.d[0][c]) == zero, a0, a1);
-          slabAxis(df, loy, hiy, oy, iy, zeroDir, hn::Load(df, &rp.d[1][c]) == zero, b0, b1);
-          slabAxis(df, loz, hiz, oz, iz, zeroDir, hn::Load(df, &rp.d[2][c]) == zero, c0, c1);
-          const auto tn = hn::Max(hn::Max(a0, b0), hn::Max(c0, zero));
-          const auto tfBox = hn::Mul(hn::Min(hn::Min(a1, b1), c1), widen);
-          const auto tf = hn::Min(tfBox, hn::Mul(hn::Load(df, &tbest[c]), widen));
+          // (no +-0 direction components here: such packets go ray by ray, see packetAxis)
+          const auto t0x = hn::Mul(hn::Sub(lox, ox), ix), t1x = hn::Mul(hn::Sub(hix, ox), ix);
+          const auto t0y = hn::Mul(hn::Sub(loy, oy), iy), t1y = hn::Mul(hn::Sub(hiy, oy), iy);
+          const auto t0z = hn::Mul(hn::Sub(loz, oz), iz), t1z = hn::Mul(hn::Sub(hiz, oz), iz);
+          const auto tn = hn::Max(hn::Max(hn::Min(t0x, t1x), hn::Min(t0y, t1y)),
+                                  hn::Max(hn::Min(t0z, t1z), zero));
+          const auto tfBox = hn::Mul(hn::Min(hn::Min(hn::Max(t0x, t1x), hn::Max(t0y, t1y)),
+                                             hn::Max(t0z, t1z)),
+                                     widen);
+          const auto tf = hn::Min(tfBox, hn::Load(df, &tcull[c]));
           const auto m = tn <= tf;
           if (!hn::AllFalse(df, m)) {
             any = true;
@@ -338,7 +345,7 @@ HWY_INLINE float intersectTriangleKz(const float* o, const Shear& s, const float
   return t > 0.0f ? t : kRayInf;
 }
 
-template <bool kAnyHit, int KZ>
+template <bool kAnyHit, int KZ, bool kZero>
 bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters& tc) {
   using D8 = hn::CappedTag<float, 8>;
   const D8 d8;
@@ -352,7 +359,6 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
   const auto ox = hn::Set(d8, ray.o[0]), oy = hn::Set(d8, ray.o[1]), oz = hn::Set(d8, ray.o[2]);
   const auto zero = hn::Zero(d8);
   const auto widen = hn::Set(d8, kSlabWiden);
-  const bool zeroDir = ray.d[0] == 0.0f || ray.d[1] == 0.0f || ray.d[2] == 0.0f;
   const auto zx = hn::Set(d8, ray.d[0]) == zero, zy = hn::Set(d8, ray.d[1]) == zero,
              zz = hn::Set(d8, ray.d[2]) == zero;
   float tbest = ray.tmax;
@@ -473,9 +479,9 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
     for (size_t c = 0; c < 8; c += N) {
       if (c >= nd.numChildren) break;
       auto a0 = zero, a1 = zero, b0 = zero, b1 = zero, c0 = zero, c1 = zero;
-      slabAxis(d8, hn::Load(d8, nd.loX + c), hn::Load(d8, nd.hiX + c), ox, ix, zeroDir, zx, a0, a1);
-      slabAxis(d8, hn::Load(d8, nd.loY + c), hn::Load(d8, nd.hiY + c), oy, iy, zeroDir, zy, b0, b1);
-      slabAxis(d8, hn::Load(d8, nd.loZ + c), hn::Load(d8, nd.hiZ + c), oz, iz, zeroDir, zz, c0, c1);
+      slabAxis<kZero>(d8, hn::Load(d8, nd.loX + c), hn::Load(d8, nd.hiX + c), ox, ix, zx, a0, a1);
+      slabAxis<kZero>(d8, hn::Load(d8, nd.loY + c), hn::Load(d8, nd.hiY + c), oy, iy, zy, b0, b1);
+      slabAxis<kZero>(d8, hn::Load(d8, nd.loZ + c), hn::Load(d8, nd.hiZ + c), oz, iz, zz, c0, c1);
       const auto tn = hn::Max(hn::Max(a0, b0), hn::Max(c0, zero));
       const auto tf = hn::Min(hn::Mul(hn::Min(hn::Min(a1, b1), c1), widen), tb);
       const auto m = hn::And(tn <= tf, hn::FirstN(d8, nd.numChildren - c));
@@ -521,9 +527,15 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
 template <bool kAnyHit>
 HWY_INLINE bool traceSingleAxis(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters& tc) {
   const int kz = dominantAxis(ray.d);
-  if (kz == 0) return traceSingle<kAnyHit, 0>(bvh, ray, hit, tc);
-  if (kz == 1) return traceSingle<kAnyHit, 1>(bvh, ray, hit, tc);
-  return traceSingle<kAnyHit, 2>(bvh, ray, hit, tc);
+  // a direction component of exactly +-0 takes the slab variant that handles it
+  if (HWY_UNLIKELY(ray.d[0] == 0.0f || ray.d[1] == 0.0f || ray.d[2] == 0.0f)) {
+    if (kz == 0) return traceSingle<kAnyHit, 0, true>(bvh, ray, hit, tc);
+    if (kz == 1) return traceSingle<kAnyHit, 1, true>(bvh, ray, hit, tc);
+    return traceSingle<kAnyHit, 2, true>(bvh, ray, hit, tc);
+  }
+  if (kz == 0) return traceSingle<kAnyHit, 0, false>(bvh, ray, hit, tc);
+  if (kz == 1) return traceSingle<kAnyHit, 1, false>(bvh, ray, hit, tc);
+  return traceSingle<kAnyHit, 2, false>(bvh, ray, hit, tc);
 }
 
 void IntersectRaysImpl(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n,
@@ -553,12 +565,14 @@ namespace {
 // Packets with fewer live rays than this go ray by ray (packet overhead per node is fixed).
 constexpr int kMinPacketRays = 4;
 
-// The common dominant axis of the active lanes, or -1 when they disagree.
+// The common dominant axis of the active lanes, or -1 when they disagree or some ray has a
+// direction component of exactly +-0 (rare; the single-ray slab test handles those).
 int packetAxis(const RayPacket& rp, uint32_t active) {
   int kz = -1;
   for (uint32_t m = active; m; m &= m - 1) {
     const int i = std::countr_zero(m);
     const float d[3] = {rp.d[0][i], rp.d[1][i], rp.d[2][i]};
+    if (d[0] == 0.0f || d[1] == 0.0f || d[2] == 0.0f) return -1;
     const int k = dominantAxis(d);
     if (kz < 0) kz = k;
     else if (kz != k) return -1;
