@@ -159,7 +159,7 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
 
   const int frames = j.lastFrame - j.firstFrame + 1;
   const TileGrid grid = TileGrid::make(opt.width, opt.height, opt.tile, opt.tileOrder);
-  progress.start(frames, int64_t(grid.tiles.size()), "tegel render:");
+  progress.start(frames, int64_t(grid.tiles.size()), "tegel render " + j.stem + ":");
 
   Framebuffer fb;
   RenderStats stats;
