@@ -189,16 +189,11 @@ TEST(H2BvhTraversal, AxisAlignedSignedZeroRaysAndFlatBoxes) {
   check("sponza special (axis-aligned +-0, across faces, flat boxes)", in, other);
 }
 
-// Known bug (ray backend, raytrace/traverse_simd.cpp slab test): a ray whose direction
-// component is exactly +-0 and whose origin lies exactly on that slab's boundary plane
-// (lo or hi of a node box) loses the box when the sign of the zero and the side disagree:
-// slabInv maps -0 to -1e30, so (lo - o) * inv = -0 and the slab interval becomes
-// [-huge, -0]; any child entered at t > 0 is culled and its hits are missed. Run with
-// HC_RUN_KNOWN_BUGS=1 to measure it (docs/hard-cases.md).
+// Rays inside node-box face planes: direction component(s) across the boundary exactly +-0,
+// origin exactly on the box's lo/hi plane. This found a slab-test bug (slabInv(-0) = -1e30
+// turned the in-plane slab into [-huge, -0], so the box was culled), fixed by the ray
+// backend's owner in 6966f60 / 817ca1e.
 TEST(H2BvhTraversal, RaysInsideNodeFacePlanes) {
-  if (!std::getenv("HC_RUN_KNOWN_BUGS"))
-    GTEST_SKIP() << "fails: ray in a node-box face plane with a -0/+0 direction component loses the box "
-                    "(slab test, raytrace/traverse_simd.cpp); HC_RUN_KNOWN_BUGS=1 runs it";
   const BvhInput in = hc::bvhInput(sponzaWithFlatQuads());
   Bvh8 bvh;
   bvh.build(in, 16, 2);

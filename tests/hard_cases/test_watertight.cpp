@@ -223,6 +223,17 @@ void runAimed(const char* what, const BvhInput& in, const std::vector<Vec3>& ori
       if (b && bad < 5 && getenv("HC_DEBUG"))
         std::printf("slip %zu: p %.9g %.9g %.9g a %u b %u t %.9g prim %u fan %zu\n", i, targets[i].p[0], targets[i].p[1],
                     targets[i].p[2], targets[i].a, targets[i].b, hits[i].t, hits[i].prim, adj.fan[targets[i].a].size());
+      if (b && bad < 5 && getenv("HC_DEBUG"))
+        for (uint32_t t : adj.fan[targets[i].a]) {
+          const float* v = &in.triVerts[9 * size_t(t)];
+          const Vec3 o(rays[i].o[0], rays[i].o[1], rays[i].o[2]), d(rays[i].d[0], rays[i].d[1], rays[i].d[2]);
+          ref::TriangleHit h;
+          const bool dh = ref::intersectTriangle(ref::RefRay::make(o, glm::normalize(d)), Vec3(v[0], v[1], v[2]),
+                                                 Vec3(v[3], v[4], v[5]), Vec3(v[6], v[7], v[8]), 1e300, h);
+          const Vec3 v0(v[0], v[1], v[2]), v1(v[3], v[4], v[5]), v2(v[6], v[7], v[8]);
+          std::printf("   tri %u area %.3g double hit %d t/|d| %.9g b %.3g %.3g %.3g\n", t,
+                      glm::length(glm::cross(v1 - v0, v2 - v0)), dh, dh ? h.t / glm::length(d) : 0.0, h.b0, h.b1, h.b2);
+        }
       bad += b ? 1 : 0;
     }
     EXPECT_EQ(bad, 0u) << what << ": " << bad << " of " << crossingRays << " slipped through";
