@@ -13,7 +13,11 @@ void writeTextAtomic(const fs::path& p, const std::string& text) {
   const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw InputError(p.string() + ": folder does not exist");
-  const fs::path tmp = dir / ("." + p.filename().string() + ".tmp" + std::to_string(::getpid()));
+  std::string tmpName = ".";  // built with += : GCC 12 warns falsely on operator+ (bug 105329)
+  tmpName += p.filename().string();
+  tmpName += ".tmp";
+  tmpName += std::to_string(::getpid());
+  const fs::path tmp = dir / tmpName;
   {
     std::ofstream f(tmp, std::ios::binary);
     f << text;
