@@ -5,6 +5,9 @@
 #include "geometry.h"
 #include "scene.h"
 
+#include <cstdio>
+#include <limits>
+
 #include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
@@ -629,6 +632,33 @@ class PathTrackingSax {
 
 }  // namespace
 
+// Refuses scenes too small for the float backends (HARD-CASES H16): below an extent of
+// 1e-15 squared lengths of edges and offsets (~1e-30 and smaller) fall into float's
+// denormal range (< 1.2e-38) or flush to zero, so normals, ray directions and depths break.
+constexpr double kMinSceneExtent = 1e-15;
+
+static void checkSceneScale(const Scene& scene) {
+  Vec3 lo(std::numeric_limits<double>::infinity()), hi(-std::numeric_limits<double>::infinity());
+  for (const Mesh& m : scene.meshes)
+    for (const Vec3& p : m.positions) {
+      lo = glm::min(lo, p);
+      hi = glm::max(hi, p);
+    }
+  for (const Sphere& s : scene.spheres) {
+    lo = glm::min(lo, s.center - Vec3(s.radius));
+    hi = glm::max(hi, s.center + Vec3(s.radius));
+  }
+  if (!(hi.x >= lo.x)) return;  // no geometry
+  const Vec3 d = hi - lo;
+  const double extent = std::max({d.x, d.y, d.z});
+  if (extent < kMinSceneExtent) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.3g", extent);
+    throw InputError(scene.file.string() + ": objects: the scene's extent " + buf + " is below " +
+                     "1e-15; the float backends would underflow (scale the scene up)");
+  }
+}
+
 Scene loadSceneFromString(const std::string& text, const fs::path& file) {
   Json root;
   try {
@@ -645,6 +675,7 @@ Scene loadSceneFromString(const std::string& text, const fs::path& file) {
   Scene scene;
   scene.file = file;
   Loader(file, scene).load(root);
+  checkSceneScale(scene);
   return scene;
 }
 

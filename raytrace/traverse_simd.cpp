@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <bit>
 #include <climits>
+#include <cmath>
 
 HWY_BEFORE_NAMESPACE();
 namespace tegel {
@@ -580,6 +581,30 @@ int packetAxis(const RayPacket& rp, uint32_t active) {
   return kz;
 }
 
+// A ray with a NaN/Inf origin or direction (or NaN tmax) misses everything; it is dropped
+// before traversal, because NaN slab distances do not reject boxes and such a ray would
+// visit the whole BVH (HARD-CASES H8: 9-1000x the time of a clean ray).
+bool finiteRay(const float o[3], const float d[3], float tmax) {
+  return std::isfinite(o[0]) && std::isfinite(o[1]) && std::isfinite(o[2]) && std::isfinite(d[0]) &&
+         std::isfinite(d[1]) && std::isfinite(d[2]) && !std::isnan(tmax);
+}
+
+uint32_t finiteLanes(const RayPacket& rp, uint32_t active) {
+  for (uint32_t m = active; m; m &= m - 1) {
+    const int i = std::countr_zero(m);
+    const float o[3] = {rp.o[0][i], rp.o[1][i], rp.o[2][i]};
+    const float d[3] = {rp.d[0][i], rp.d[1][i], rp.d[2][i]};
+    if (!finiteRay(o, d, rp.tmax[i])) active &= ~(1u << i);
+  }
+  return active;
+}
+
+bool allFinite(const Ray1* rays, size_t n) {
+  for (size_t i = 0; i < n; ++i)
+    if (!finiteRay(rays[i].o, rays[i].d, rays[i].tmax)) return false;
+  return true;
+}
+
 Ray1 laneRay(const RayPacket& rp, int i) {
   Ray1 r;
   for (int a = 0; a < 3; ++a) {
@@ -596,6 +621,14 @@ void intersectRays(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n, Trav
     for (size_t i = 0; i < n; ++i) hits[i] = Hit1();
     return;
   }
+  if (!allFinite(rays, n)) {  // rare: trace the finite rays one by one
+    for (size_t i = 0; i < n; ++i) {
+      hits[i] = Hit1();
+      if (finiteRay(rays[i].o, rays[i].d, rays[i].tmax))
+        HWY_DYNAMIC_DISPATCH(IntersectRaysImpl)(bvh, &rays[i], &hits[i], 1, tc);
+    }
+    return;
+  }
   HWY_DYNAMIC_DISPATCH(IntersectRaysImpl)(bvh, rays, hits, n, tc);
 }
 
@@ -603,6 +636,14 @@ void occludedRays(const Bvh8& bvh, const Ray1* rays, uint8_t* occluded, size_t n
                   TraversalCounters& tc) {
   if (bvh.empty()) {
     for (size_t i = 0; i < n; ++i) occluded[i] = 0;
+    return;
+  }
+  if (!allFinite(rays, n)) {  // rare: test the finite rays one by one
+    for (size_t i = 0; i < n; ++i) {
+      occluded[i] = 0;
+      if (finiteRay(rays[i].o, rays[i].d, rays[i].tmax))
+        HWY_DYNAMIC_DISPATCH(OccludedRaysImpl)(bvh, &rays[i], &occluded[i], 1, tc);
+    }
     return;
   }
   HWY_DYNAMIC_DISPATCH(OccludedRaysImpl)(bvh, rays, occluded, n, tc);
@@ -615,6 +656,7 @@ void intersectPacket(const Bvh8& bvh, const RayPacket& rp, uint32_t active, HitP
     hp.t[i] = kRayInf;
     hp.prim[i] = kNoHit;
   }
+  active = finiteLanes(rp, active);
   if (bvh.empty() || active == 0) return;
   const int kz = packetAxis(rp, active);
   if (kz < 0 || std::popcount(active) < kMinPacketRays) {
@@ -633,7 +675,7 @@ void intersectPacket(const Bvh8& bvh, const RayPacket& rp, uint32_t active, HitP
 
 uint32_t occludedPacket(const Bvh8& bvh, const RayPacket& rp, uint32_t active,
                         TraversalCounters& tc) {
-  active &= (1u << kPacketSize) - 1u;
+  active = finiteLanes(rp, active & ((1u << kPacketSize) - 1u));
   if (bvh.empty() || active == 0) return 0;
   const int kz = packetAxis(rp, active);
   if (kz < 0 || std::popcount(active) < kMinPacketRays) {

@@ -218,9 +218,6 @@ TEST(H16Denormals, WorkersFlushToZero) {
 // Known bug: at 1e-30 (squared lengths underflow float, and FTZ flushes them to 0) both
 // backends render a wrong image and nothing refuses the scene.
 TEST(H16Denormals, TinySceneRendersLikeUnitSceneOrIsRefused) {
-  if (!std::getenv("HC_RUN_KNOWN_BUGS"))
-    GTEST_SKIP() << "fails: a scene scaled by 1e-30 is neither rendered correctly (raster 30%, ray 55% of pixels differ) "
-                    "nor refused by the loader; HC_RUN_KNOWN_BUGS=1 runs it";
   const Scene unit = hc::sceneFromJson(bunnyScene(Vec3(0), 1, false));
   Scene tiny;
   try {
