@@ -174,21 +174,19 @@ class RasterBackend final : public Backend {
       attr_[i * kAttrStride + 4] = ny_[i];
       attr_[i * kAttrStride + 5] = nz_[i];
     }
-    // near plane: far below any visible feature, far above float trouble
-    Vec3 lo(std::numeric_limits<double>::max()), hi(-std::numeric_limits<double>::max());
+    // scene bounds, for the per-frame near plane (beginFrame)
+    boxLo_ = Vec3(std::numeric_limits<double>::max());
+    boxHi_ = Vec3(-std::numeric_limits<double>::max());
     for (size_t i = 0; i < nVerts_; ++i) {
-      lo = glm::min(lo, Vec3(wx_[i], wy_[i], wz_[i]));
-      hi = glm::max(hi, Vec3(wx_[i], wy_[i], wz_[i]));
+      boxLo_ = glm::min(boxLo_, Vec3(wx_[i], wy_[i], wz_[i]));
+      boxHi_ = glm::max(boxHi_, Vec3(wx_[i], wy_[i], wz_[i]));
     }
-    const double diag = nVerts_ ? glm::length(hi - lo) : 1.0;
-    nearW_ = std::max(1e-6, 1e-5 * (std::isfinite(diag) ? diag : 1.0));
 
     nlohmann::json& r = stats.extra["raster"];
     r["aa_pattern"] = pattern_.name;
     r["aa_samples"] = int(pattern_.offsets.size());
     r["triangles"] = indices_.size();
     r["vertices"] = nVerts_;
-    r["near_plane"] = nearW_;
     r["subpixel_bits"] = kSubBits;
     r["block"] = kBlock;
     r["depth_only"] = cfg_.depthOnly;
@@ -200,6 +198,17 @@ class RasterBackend final : public Backend {
     const auto t0 = Clock::now();
     cam_ = cam;
     setup_ = ShadingSetup::make(*scene_, opt_.specular, opt_.math, cam.eye);
+    // near plane: far below any visible feature, far above float trouble. A fraction of the
+    // eye's distance to the scene's bounding box (a lower bound on the distance, so it can
+    // never cut visible geometry); 1e-6 when the eye is inside the box (a ground plane
+    // under the camera). Scaling it with the scene's diagonal instead cut a 2e6-unit
+    // ground plane at w = 28 under a camera at height 1 (hard case H10).
+    {
+      const Vec3 nearest = glm::clamp(cam.eye, boxLo_, boxHi_);
+      const double dist = nVerts_ ? glm::length(cam.eye - nearest) : 0.0;
+      nearW_ = std::max(1e-6, 1e-5 * (std::isfinite(dist) ? dist : 0.0));
+      stats.extra["raster"]["near_plane"] = nearW_;
+    }
     // vertex stage: camera-relative positions (double subtraction, then float)
     pcx_.resize(nVerts_ + kMaxLanes, 0.f);
     pcy_.resize(nVerts_ + kMaxLanes, 0.f);
@@ -676,7 +685,8 @@ class RasterBackend final : public Backend {
   Vec3f background_{0.f};
   uint32_t effectMask_ = 0;
   SamplePattern pattern_;
-  double nearW_ = 1e-6;
+  double nearW_ = 1e-6;           // per frame (beginFrame)
+  Vec3 boxLo_{0.0}, boxHi_{0.0};  // scene bounds (prepare)
   // scene geometry (prepare)
   size_t nVerts_ = 0;
   std::vector<double> wx_, wy_, wz_;

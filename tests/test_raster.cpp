@@ -317,6 +317,46 @@ TEST(RasterClip, NearPlaneQuad) {
   }
 }
 
+// Regression (hard case H10): the near plane used to scale with the scene's diagonal, so a
+// huge ground plane under a camera at height 1 was cut at w = 28 (a 2-row band below the
+// horizon), and a triangle 1e7 units wide cut everything nearer than w = 224. Coverage must
+// match the reference ray caster (double precision) pixel for pixel, apart from a few
+// samples exactly on silhouettes.
+TEST(RasterClip, HugeGeometryKeepsNearCoverage) {
+  const std::string ground = R"({ "version": 1,
+    "camera": { "eye": [0, 1, 0], "target": [0, 1, -10], "fov_y": 60 },
+    "image": { "width": 96, "height": 54, "background": [0, 0, 0] },
+    "render": { "shading": "flat", "cull_backfaces": false },
+    "lights": [ { "type": "directional", "direction": [0.2, -1, -0.3], "shadows": false } ],
+    "materials": { "m": { "diffuse": [0.5, 0.5, 0.5] } },
+    "objects": [ { "type": "triangles", "material": "m",
+                   "positions": [[-1e6, 0, -1e6], [1e6, 0, -1e6], [1e6, 0, 1e6], [-1e6, 0, 1e6]],
+                   "indices": [[0, 2, 1], [0, 3, 2]] } ] })";
+  const std::string wzero = R"({ "version": 1,
+    "camera": { "eye": [0, 0, 0], "target": [0, 0, -1], "fov_y": 60 },
+    "image": { "width": 96, "height": 54, "background": [0, 0, 0] },
+    "render": { "shading": "flat", "cull_backfaces": false },
+    "lights": [ { "type": "directional", "direction": [0, 0, -1], "shadows": false } ],
+    "materials": { "m": { "diffuse": [0.7, 0.7, 0.7] } },
+    "objects": [
+      { "type": "triangles", "material": "m", "positions": [[-1, -0.5, 0], [1, -0.2, -3], [-0.3, 0.4, -3]], "indices": [[0, 1, 2]] },
+      { "type": "triangles", "material": "m", "positions": [[0.6, 0.1, 1], [0.3, 0.5, -1e-6], [0.9, -0.4, -10]], "indices": [[0, 1, 2]] },
+      { "type": "triangles", "material": "m", "positions": [[-1e7, -0.3, -5], [1e7, -0.3, -5], [0, -1e7, -5]], "indices": [[0, 1, 2]] } ] })";
+  for (const std::string* json : {&ground, &wzero}) {
+    const Rendered ras = renderJson(*json);
+    const Rendered ref = renderJson(*json, {}, createReferenceBackend());
+    EXPECT_GT(ras.stats.counters.trianglesClipped, 0u);
+    size_t differ = 0, covered = 0;
+    for (size_t i = 0; i < ras.fb.depth.size(); ++i) {
+      ASSERT_FALSE(std::isnan(ras.fb.depth[i]));
+      covered += std::isfinite(ref.fb.depth[i]) ? 1 : 0;
+      differ += std::isfinite(ras.fb.depth[i]) != std::isfinite(ref.fb.depth[i]) ? 1 : 0;
+    }
+    EXPECT_GT(covered, ras.fb.depth.size() / 3);
+    EXPECT_LE(differ, 7u) << "of " << covered << " covered pixels";
+  }
+}
+
 double psnrAgainstReference(const std::string& sceneFile, ShadingModel model) {
   auto tweak = [&](RenderOptions& o) {
     o.shading = model;
