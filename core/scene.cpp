@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace tegel {
 
@@ -51,6 +52,20 @@ size_t Scene::triangleCount() const {
   size_t n = 0;
   for (const Mesh& m : meshes) n += m.indices.size();
   return n;
+}
+
+std::pair<Vec3, Vec3> Scene::bounds() const {
+  Vec3 lo(std::numeric_limits<double>::infinity()), hi(-std::numeric_limits<double>::infinity());
+  for (const Mesh& m : meshes)
+    for (const Vec3& p : m.positions) {
+      lo = glm::min(lo, p);
+      hi = glm::max(hi, p);
+    }
+  for (const Sphere& s : spheres) {
+    lo = glm::min(lo, s.center - Vec3(s.radius));
+    hi = glm::max(hi, s.center + Vec3(s.radius));
+  }
+  return {lo, hi};
 }
 
 uint32_t Scene::materialIndex(const std::string& name) const {

@@ -125,6 +125,8 @@ struct Scene {
   std::vector<std::string> warnings;
 
   size_t triangleCount() const;
+  // Axis-aligned bounds of all geometry (mesh vertices, spheres); lo > hi when empty.
+  std::pair<Vec3, Vec3> bounds() const;
   uint32_t materialIndex(const std::string& name) const;  // UINT32_MAX when absent
   Camera cameraAtFrame(int frame) const;                  // the animated camera
 };

@@ -638,16 +638,7 @@ class PathTrackingSax {
 constexpr double kMinSceneExtent = 1e-15;
 
 static void checkSceneScale(const Scene& scene) {
-  Vec3 lo(std::numeric_limits<double>::infinity()), hi(-std::numeric_limits<double>::infinity());
-  for (const Mesh& m : scene.meshes)
-    for (const Vec3& p : m.positions) {
-      lo = glm::min(lo, p);
-      hi = glm::max(hi, p);
-    }
-  for (const Sphere& s : scene.spheres) {
-    lo = glm::min(lo, s.center - Vec3(s.radius));
-    hi = glm::max(hi, s.center + Vec3(s.radius));
-  }
+  const auto [lo, hi] = scene.bounds();
   if (!(hi.x >= lo.x)) return;  // no geometry
   const Vec3 d = hi - lo;
   const double extent = std::max({d.x, d.y, d.z});

@@ -188,16 +188,7 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
   strataFor(opt.spp, nx_, ny_);
 
   // scene bounds (double) -> centre and offset scale
-  Vec3 lo(std::numeric_limits<double>::infinity()), hi(-std::numeric_limits<double>::infinity());
-  for (const Mesh& m : scene.meshes)
-    for (const Vec3& p : m.positions) {
-      lo = glm::min(lo, p);
-      hi = glm::max(hi, p);
-    }
-  for (const Sphere& s : scene.spheres) {
-    lo = glm::min(lo, s.center - Vec3(s.radius));
-    hi = glm::max(hi, s.center + Vec3(s.radius));
-  }
+  const auto [lo, hi] = scene.bounds();
   centre_ = lo.x <= hi.x ? 0.5 * (lo + hi) : Vec3(0.0);
   const double extent = lo.x <= hi.x ? std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z}) : 1.0;
   scale_ = std::ldexp(1.0f, std::max(-100, std::min(100, int(std::ceil(std::log2(std::max(extent, 1e-30)))))));
