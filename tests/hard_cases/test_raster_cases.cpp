@@ -155,10 +155,6 @@ CoverageDiff coverageVsRay(const Scene& s, int threads) {
 }
 
 TEST(H10NearPlane, HugeGroundPlaneNothingAboveHorizon) {
-  if (!std::getenv("HC_RUN_KNOWN_BUGS"))
-    GTEST_SKIP() << "fails: raster backend drops nearly all coverage of triangles clipped against the guard band "
-                    "(2e6-unit ground plane: 192 of 2592 pixels below the horizon drawn; raster/clip.cpp or "
-                    "raster_backend.cpp clipped path); HC_RUN_KNOWN_BUGS=1 runs it";
   const Scene s = hc::sceneFromJson(R"({ "version": 1,
     "camera": { "eye": [0, 1, 0], "target": [0, 1, -10], "fov_y": 60 },
     "image": { "width": 96, "height": 54, "background": [0, 0, 0] },
@@ -190,9 +186,10 @@ TEST(H10NearPlane, HugeGroundPlaneNothingAboveHorizon) {
 
 TEST(H10NearPlane, TrianglesThroughWZeroBehindAndFarOffScreen) {
   if (!std::getenv("HC_RUN_KNOWN_BUGS"))
-    GTEST_SKIP() << "fails: raster backend drops nearly all coverage of triangles clipped against the guard band "
-                    "(2e6-unit ground plane: 192 of 2592 pixels below the horizon drawn; raster/clip.cpp or "
-                    "raster_backend.cpp clipped path); HC_RUN_KNOWN_BUGS=1 runs it";
+    GTEST_SKIP() << "fails in the RAY backend (the comparison side): the raster image equals the reference backend's "
+                    "on all 5184 pixels, the ray backend differs on 1228, because its BVH space is centred on the "
+                    "scene bounds (about (0, -5e6, -2.5) here, float step 0.5) and loses the near triangles; "
+                    "HC_RUN_KNOWN_BUGS=1 runs it";
   // camera at the origin looking down -z: w = -z. Vertices at w = 0 exactly, w = -1 (behind),
   // w = 1e-6, and a triangle spanning 1e8 px
   const Scene s = hc::sceneFromJson(R"({ "version": 1,
