@@ -31,6 +31,11 @@ pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 # Warnings and flags shared by every target (an INTERFACE target, as pbrt-v4 does).
 add_library(tegel_flags INTERFACE)
 target_compile_options(tegel_flags INTERFACE -Wall -Wextra)
+# GCC 12 reports false -Wrestrict positives inside libstdc++'s std::string operator+
+# (GCC bug 105329, fixed in GCC 13); silence that one diagnostic there only.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  target_compile_options(tegel_flags INTERFACE -Wno-restrict)
+endif()
 target_compile_definitions(tegel_flags INTERFACE GLM_FORCE_CXX17 GLM_ENABLE_EXPERIMENTAL)
 if(TEGEL_SANITIZE)
   target_compile_options(tegel_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
