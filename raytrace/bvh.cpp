@@ -18,6 +18,7 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <memory>
 #if defined(__SSE2__)
@@ -413,8 +414,7 @@ void Bvh8::build(const BvhInput& in, int bins, int threads) {
   const auto t0 = Clock::now();
   nodes_.clear();
   prims_.clear();
-  for (auto& col : soa_) col.clear();
-  soaId_.clear();
+  leaf_.clear();
   stats_ = BvhBuildStats();
   triangleCount_ = uint32_t(in.triangles());
   const uint32_t nTri = triangleCount_;
@@ -493,22 +493,6 @@ void Bvh8::build(const BvhInput& in, int bins, int threads) {
       }
     });
   });
-  // SoA columns of the leaf-ordered primitives (padding: ids past the end are kNoHit-like)
-  for (auto& col : soa_) col.assign(size_t(n) + kMaxLeafPrims, 0.0f);
-  soaId_.assign(size_t(n) + kMaxLeafPrims, 0xffffffffu);
-  arena.execute([&] {
-    tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n, 16384), [&](const tbb::blocked_range<uint32_t>& r) {
-      for (uint32_t i = r.begin(); i != r.end(); ++i) {
-        const PrimRef& pr = prims_[i];
-        for (int a = 0; a < 3; ++a) {
-          soa_[a][i] = pr.v0[a];
-          soa_[3 + a][i] = pr.v1[a];
-          soa_[6 + a][i] = pr.v2[a];
-        }
-        soaId_[i] = pr.id;
-      }
-    });
-  });
   for (int a = 0; a < 3; ++a) {
     lo_[a] = b.nodes[0].box.lo[a];
     hi_[a] = b.nodes[0].box.hi[a];
@@ -518,6 +502,30 @@ void Bvh8::build(const BvhInput& in, int bins, int threads) {
   nodes_.reserve(b.nextNode.load() / 4 + 1);
   Collapser c{b.nodes.get(), nodes_, stats_, b.nodes[0].box.area()};
   c.collapse(0, 1);
+  // per-leaf SoA blocks (see bvh.h); every leaf is a child slot of exactly one wide node
+  leaf_.assign(size_t(kLeafFloats) * n + kLeafPad, 0.0f);
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, nodes_.size(), 1024), [&](const tbb::blocked_range<size_t>& r) {
+      for (size_t ni = r.begin(); ni != r.end(); ++ni) {
+        const Bvh8Node& w = nodes_[ni];
+        for (int ch = 0; ch < w.numChildren; ++ch) {
+          const uint32_t cnt = w.count[ch];
+          if (cnt == 0) continue;
+          const uint32_t first = w.child[ch];
+          float* blk = leaf_.data() + size_t(kLeafFloats) * first;
+          for (uint32_t k = 0; k < cnt; ++k) {
+            const PrimRef& pr = prims_[first + k];
+            for (int a = 0; a < 3; ++a) {
+              blk[a * cnt + k] = pr.v0[a];
+              blk[(3 + a) * cnt + k] = pr.v1[a];
+              blk[(6 + a) * cnt + k] = pr.v2[a];
+            }
+            std::memcpy(&blk[9 * cnt + k], &pr.id, sizeof(float));
+          }
+        }
+      }
+    });
+  });
   stats_.nodes = nodes_.size();
   stats_.avgLeafSize = stats_.leaves ? double(n) / double(stats_.leaves) : 0;
   stats_.seconds = std::chrono::duration<double>(Clock::now() - t0).count();

@@ -78,11 +78,17 @@ class Bvh8 {
 
   const std::vector<Bvh8Node>& nodes() const { return nodes_; }
   const std::vector<PrimRef>& prims() const { return prims_; }
-  // The same primitives as SoA columns, in leaf order, padded by kMaxLeafPrims entries:
-  // soa(k * 3 + axis)[i] = vertex k of prims()[i] (spheres: centre and radius as in
-  // PrimRef), so a single ray tests a whole leaf with one 8-lane watertight test.
-  const float* soa(int column) const { return soa_[column].data(); }
-  const uint32_t* soaId() const { return soaId_.data(); }
+  // The same primitives as one SoA block per leaf (Embree's triangle4/8 idea, with the
+  // leaf's own width): the leaf [first, first + count) starts at leafBlock(first) =
+  // 10 * first floats into one array and holds count floats per column, columns in the order
+  // v0x v0y v0z v1x v1y v1z v2x v2y v2z id (id bit-cast to float; spheres: centre and
+  // radius as in PrimRef). A leaf is 40 * count contiguous bytes, so a single ray tests it
+  // with one 8-lane watertight test over a few adjacent cache lines. The array is padded
+  // by kLeafPad floats of zeros: full-width loads past a leaf's end stay inside it (those
+  // lanes are masked off).
+  static constexpr int kLeafFloats = 10;
+  static constexpr int kLeafPad = 16 * kLeafFloats;
+  const float* leafBlock(uint32_t first) const { return leaf_.data() + size_t(kLeafFloats) * first; }
   uint32_t triangleCount() const { return triangleCount_; }
   const BvhBuildStats& stats() const { return stats_; }
   bool empty() const { return prims_.empty(); }
@@ -93,8 +99,7 @@ class Bvh8 {
  private:
   std::vector<Bvh8Node> nodes_;  // nodes_[0] is the root (when non-empty)
   std::vector<PrimRef> prims_;
-  std::vector<float> soa_[9];
-  std::vector<uint32_t> soaId_;
+  std::vector<float> leaf_;
   uint32_t triangleCount_ = 0;
   BvhBuildStats stats_;
   float lo_[3] = {0, 0, 0}, hi_[3] = {0, 0, 0};

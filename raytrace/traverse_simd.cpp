@@ -349,8 +349,12 @@ HWY_INLINE float intersectTriangleKz(const float* o, const Shear& s, const float
 template <bool kAnyHit, int KZ, bool kZero>
 bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters& tc) {
   using D8 = hn::CappedTag<float, 8>;
+  using DI8 = hn::RebindToSigned<D8>;
   const D8 d8;
+  const DI8 di8;
   constexpr size_t N = hn::MaxLanes(d8);
+  constexpr int KX = KZ == 2 ? 0 : KZ + 1;
+  constexpr int KY = KX == 2 ? 0 : KX + 1;
   const Bvh8Node* nodes = bvh.nodes().data();
   const PrimRef* prims = bvh.prims().data();
   const uint32_t nTri = bvh.triangleCount();
@@ -362,31 +366,22 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
   const auto widen = hn::Set(d8, kSlabWiden);
   const auto zx = hn::Set(d8, ray.d[0]) == zero, zy = hn::Set(d8, ray.d[1]) == zero,
              zz = hn::Set(d8, ray.d[2]) == zero;
-  float tbest = ray.tmax;
-  uint32_t best = kNoHit;
-  uint64_t visits = 0, tris = 0, spheres = 0;
-  StackEntry stack[kTraversalStack];
-  int sp = 0;
-  stack[sp++] = {0, 0, 0.0f};
-  bool found = false;
-  // intersects a leaf, all its triangles at once (8 lanes of the SoA columns, the same
-  // operations per ray/triangle pair as the packet kernel); any hit: true on the first hit
-  // in (0, tmax)
-  using DI8 = hn::RebindToSigned<D8>;
-  const DI8 di8;
-  const float* col[9];
-  for (int k = 0; k < 9; ++k) col[k] = bvh.soa(k);
-  const int32_t* ids = reinterpret_cast<const int32_t*>(bvh.soaId());
-  constexpr int KX = KZ == 2 ? 0 : KZ + 1;
-  constexpr int KY = KX == 2 ? 0 : KX + 1;
   const auto rox = hn::Set(d8, ray.o[KX]), roy = hn::Set(d8, ray.o[KY]), roz = hn::Set(d8, ray.o[KZ]);
   const auto rsx = hn::Set(d8, sh.sx), rsy = hn::Set(d8, sh.sy), rsz = hn::Set(d8, sh.sz);
   const auto vnTri = hn::Set(di8, int32_t(nTri));
   const auto inf8 = hn::Set(d8, kRayInf);
+  float tbest = ray.tmax;
+  uint32_t best = kNoHit;
+  uint64_t visits = 0, tris = 0, spheres = 0;
+
+  // Intersects a leaf, all its triangles at once (8 lanes of the leaf's SoA block, the same
+  // operations per ray/triangle pair as the packet kernel); any hit: true on the first hit
+  // in (0, tmax).
   auto leaf = [&](uint32_t first, uint32_t count) {
+    const float* blk = bvh.leafBlock(first);
     for (uint32_t c = 0; c < count; c += uint32_t(N)) {
-      const uint32_t base = first + c;
-      const auto idv = hn::LoadU(di8, ids + base);
+      const float* b = blk + c;
+      const auto idv = hn::BitCast(di8, hn::LoadU(d8, b + 9 * count));
       const auto liveI = hn::FirstN(di8, count - c);
       const auto triI = hn::And(liveI, idv < vnTri);
       // spheres (rare): scalar, double precision
@@ -407,12 +402,12 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
       }
       if (hn::AllFalse(di8, triI)) continue;
       tris += hn::CountTrue(di8, triI);
-      const auto v0x = hn::LoadU(d8, col[KX] + base), v0y = hn::LoadU(d8, col[KY] + base),
-                 v0z = hn::LoadU(d8, col[KZ] + base);
-      const auto v1x = hn::LoadU(d8, col[3 + KX] + base), v1y = hn::LoadU(d8, col[3 + KY] + base),
-                 v1z = hn::LoadU(d8, col[3 + KZ] + base);
-      const auto v2x = hn::LoadU(d8, col[6 + KX] + base), v2y = hn::LoadU(d8, col[6 + KY] + base),
-                 v2z = hn::LoadU(d8, col[6 + KZ] + base);
+      const auto v0x = hn::LoadU(d8, b + KX * count), v0y = hn::LoadU(d8, b + KY * count),
+                 v0z = hn::LoadU(d8, b + KZ * count);
+      const auto v1x = hn::LoadU(d8, b + (3 + KX) * count), v1y = hn::LoadU(d8, b + (3 + KY) * count),
+                 v1z = hn::LoadU(d8, b + (3 + KZ) * count);
+      const auto v2x = hn::LoadU(d8, b + (6 + KX) * count), v2y = hn::LoadU(d8, b + (6 + KY) * count),
+                 v2z = hn::LoadU(d8, b + (6 + KZ) * count);
       const auto az0 = hn::Sub(v0z, roz), bz0 = hn::Sub(v1z, roz), cz0 = hn::Sub(v2z, roz);
       const auto ax = hn::Sub(hn::Sub(v0x, rox), hn::Mul(rsx, az0));
       const auto ay = hn::Sub(hn::Sub(v0y, roy), hn::Mul(rsy, az0));
@@ -463,57 +458,99 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
     }
     return false;
   };
-  while (sp > 0 && !found) {
-    const StackEntry e = stack[--sp];
-    if (e.tnear > tbest * kSlabWiden) continue;
-    if (e.count > 0) {
-      found = leaf(e.ref, e.count);
-      continue;
-    }
-    const Bvh8Node& nd = nodes[e.ref];
-    ++visits;
-    alignas(32) float tnear[8];
-    uint32_t mask = 0;
-    // culling against the best hit is widened like the far distance: a box entered at the
-    // best hit's distance may hold a tie with a lower id (the entry is not rounded down)
-    const auto tb = hn::Set(d8, tbest * kSlabWiden);
-    for (size_t c = 0; c < 8; c += N) {
-      if (c >= nd.numChildren) break;
-      auto a0 = zero, a1 = zero, b0 = zero, b1 = zero, c0 = zero, c1 = zero;
-      slabAxis<kZero>(d8, hn::Load(d8, nd.loX + c), hn::Load(d8, nd.hiX + c), ox, ix, zx, a0, a1);
-      slabAxis<kZero>(d8, hn::Load(d8, nd.loY + c), hn::Load(d8, nd.hiY + c), oy, iy, zy, b0, b1);
-      slabAxis<kZero>(d8, hn::Load(d8, nd.loZ + c), hn::Load(d8, nd.hiZ + c), oz, iz, zz, c0, c1);
-      const auto tn = hn::Max(hn::Max(a0, b0), hn::Max(c0, zero));
-      const auto tf = hn::Min(hn::Mul(hn::Min(hn::Min(a1, b1), c1), widen), tb);
-      const auto m = hn::And(tn <= tf, hn::FirstN(d8, nd.numChildren - c));
-      hn::Store(tn, d8, tnear + c);
-      alignas(8) uint8_t bits[8] = {0};
-      hn::StoreMaskBits(d8, m, bits);
-      mask |= uint32_t(bits[0]) << c;
-    }
-    if (kAnyHit) {  // any hit: no order needed; leaves at once (no stack round trip)
-      for (; mask && !found; mask &= mask - 1) {
-        const int ch = std::countr_zero(mask);
-        if (nd.count[ch] > 0) found = leaf(nd.child[ch], nd.count[ch]);
-        else stack[sp++] = {nd.child[ch], 0, 0.0f};
+
+  // Depth first with a small stack: the nearest hit child is visited next without a stack
+  // round trip, the others are pushed far to near; popped entries that start beyond the
+  // (widened) best hit are skipped.
+  StackEntry stack[kTraversalStack];
+  int sp = 0;
+  uint32_t cur = 0, curCount = 0;  // nodes_[0]: the root, an inner node
+  bool found = false;
+  while (true) {
+    if (curCount > 0) {
+      if (leaf(cur, curCount)) {
+        found = true;
+        break;
       }
-      continue;
-    }
-    // near-to-far: sort hit children by entry distance, push the farthest first
-    StackEntry hitc[8];
-    int nh = 0;
-    for (; mask; mask &= mask - 1) {
-      const int ch = std::countr_zero(mask);
-      StackEntry x{nd.child[ch], nd.count[ch], tnear[ch]};
-      int j = nh - 1;
-      while (j >= 0 && hitc[j].tnear < x.tnear) {
-        hitc[j + 1] = hitc[j];
-        --j;
+    } else {
+      const Bvh8Node& nd = nodes[cur];
+      ++visits;
+      alignas(32) float tnear[8];
+      uint32_t mask = 0;
+      // culling against the best hit is widened like the far distance: a box entered at the
+      // best hit's distance may hold a tie with a lower id (the entry is not rounded down)
+      const auto tb = hn::Set(d8, tbest * kSlabWiden);
+      for (size_t c = 0; c < 8; c += N) {
+        if (c >= nd.numChildren) break;
+        auto a0 = zero, a1 = zero, b0 = zero, b1 = zero, c0 = zero, c1 = zero;
+        slabAxis<kZero>(d8, hn::Load(d8, nd.loX + c), hn::Load(d8, nd.hiX + c), ox, ix, zx, a0, a1);
+        slabAxis<kZero>(d8, hn::Load(d8, nd.loY + c), hn::Load(d8, nd.hiY + c), oy, iy, zy, b0, b1);
+        slabAxis<kZero>(d8, hn::Load(d8, nd.loZ + c), hn::Load(d8, nd.hiZ + c), oz, iz, zz, c0, c1);
+        const auto tn = hn::Max(hn::Max(a0, b0), hn::Max(c0, zero));
+        const auto tf = hn::Min(hn::Mul(hn::Min(hn::Min(a1, b1), c1), widen), tb);
+        const auto m = hn::And(tn <= tf, hn::FirstN(d8, nd.numChildren - c));
+        hn::Store(tn, d8, tnear + c);
+        alignas(8) uint8_t bits[8] = {0};
+        hn::StoreMaskBits(d8, m, bits);
+        mask |= uint32_t(bits[0]) << c;
       }
-      hitc[j + 1] = x;
-      ++nh;
+      if (kAnyHit) {  // any hit: no order needed; leaves at once (no stack round trip)
+        bool next = false;
+        for (; mask && !found; mask &= mask - 1) {
+          const int ch = std::countr_zero(mask);
+          if (nd.count[ch] > 0) {
+            found = leaf(nd.child[ch], nd.count[ch]);
+          } else if (!next) {
+            cur = nd.child[ch];
+            curCount = 0;
+            next = true;
+          } else {
+            stack[sp++] = {nd.child[ch], 0, 0.0f};
+          }
+        }
+        if (found) break;
+        if (next) continue;
+      } else if (mask) {
+        const int ch0 = std::countr_zero(mask);
+        mask &= mask - 1;
+        if (mask == 0) {  // one child hit: descend
+          cur = nd.child[ch0];
+          curCount = nd.count[ch0];
+          continue;
+        }
+        // near-to-far: sort the hit children by entry distance (descending), push all but
+        // the nearest, descend into the nearest
+        StackEntry hitc[8];
+        hitc[0] = {nd.child[ch0], nd.count[ch0], tnear[ch0]};
+        int nh = 1;
+        for (; mask; mask &= mask - 1) {
+          const int ch = std::countr_zero(mask);
+          const StackEntry x{nd.child[ch], nd.count[ch], tnear[ch]};
+          int j = nh - 1;
+          while (j >= 0 && hitc[j].tnear < x.tnear) {
+            hitc[j + 1] = hitc[j];
+            --j;
+          }
+          hitc[j + 1] = x;
+          ++nh;
+        }
+        for (int i = 0; i < nh - 1; ++i) stack[sp++] = hitc[i];
+        cur = hitc[nh - 1].ref;
+        curCount = hitc[nh - 1].count;
+        continue;
+      }
     }
-    for (int i = 0; i < nh; ++i) stack[sp++] = hitc[i];
+    // pop the next entry that may still hold a closer hit
+    bool popped = false;
+    while (sp > 0) {
+      const StackEntry e = stack[--sp];
+      if (e.tnear > tbest * kSlabWiden) continue;
+      cur = e.ref;
+      curCount = e.count;
+      popped = true;
+      break;
+    }
+    if (!popped) break;
   }
   tc.nodes += visits;
   tc.triangles += tris;
