@@ -15,7 +15,9 @@
 //    with blocks rejected > 0.
 //  - H13 perspective-correct interpolation: a Phong quad with strongly varying normals at
 //    80 degrees: raster colour (Lambert of the interpolated normal) and depth equal the ray
-//    tracer's exact values at pixel centres to 1e-4 on pixels not adjacent to an edge.
+//    tracer's exact values at pixel centres to 1e-4 on pixels not adjacent to an edge; a UV
+//    field (carried as Gouraud vertex colours, the scene format has no UVs) equals the exact
+//    UV of the pixel ray's plane hit to 1e-4 in raster and ray.
 #include "hard_case_util.h"
 
 namespace tegel {
@@ -185,11 +187,6 @@ TEST(H10NearPlane, HugeGroundPlaneNothingAboveHorizon) {
 }
 
 TEST(H10NearPlane, TrianglesThroughWZeroBehindAndFarOffScreen) {
-  if (!std::getenv("HC_RUN_KNOWN_BUGS"))
-    GTEST_SKIP() << "fails in the RAY backend (the comparison side): the raster image equals the reference backend's "
-                    "on all 5184 pixels, the ray backend differs on 1228, because its BVH space is centred on the "
-                    "scene bounds (about (0, -5e6, -2.5) here, float step 0.5) and loses the near triangles; "
-                    "HC_RUN_KNOWN_BUGS=1 runs it";
   // camera at the origin looking down -z: w = -z. Vertices at w = 0 exactly, w = -1 (behind),
   // w = 1e-6, and a triangle spanning 1e8 px
   const Scene s = hc::sceneFromJson(R"({ "version": 1,
@@ -364,6 +361,115 @@ TEST(H13PerspectiveCorrect, PhongQuadAt80DegreesMatchesRayTracer) {
     std::printf("[measured] H13 quad at 80 deg %s: %zu interior pixels, max |raster - ray| colour %.2g, depth %.2g rel\n",
                 c.str().c_str(), judged, maxColour, maxDepth);
   });
+}
+
+// UVs: the scene format has none, so a Gouraud quad carries them as vertex colours. Three
+// directional lights, red, green and blue, along an orthonormal frame (l_R, l_G, l_B) with
+// l_B toward the eye; vertex k of the rectangle has UV (u_k, v_k) and the unit normal
+// n_k = 0.3 u_k l_R + 0.3 v_k l_G + w_k l_B, so its Lambert colour is exactly
+// (0.3 u_k, 0.3 v_k, w_k) (ambient 0, no specular; every n_k faces its vertex's eye vector,
+// so two-sided lighting flips none). Gouraud interpolates these colours with the resolve
+// stage's barycentrics, so red / 0.3 and green / 0.3 are the interpolated UV. On a rectangle
+// UV is affine in world space: the exact value at a pixel centre is the UV of the point where
+// the pixel's ray (double) meets the plane. Raster and ray must match it to 1e-4; affine
+// screen-space interpolation (computed here for comparison) would miss by far more.
+TEST(H13PerspectiveCorrect, UvAsGouraudColoursAt80DegreesMatchExactValues) {
+  const double a = 10 * M_PI / 180;
+  const Vec3 eye(0, 3 * std::sin(a), 3 * std::cos(a));
+  const std::array<Vec3, 4> P = {Vec3(-2, 0, -6), Vec3(2, 0, -6), Vec3(2, 0, 2), Vec3(-2, 0, 2)};
+  const std::array<std::array<double, 2>, 4> uv = {{{0, 0}, {1, 0}, {1, 1}, {0, 1}}};
+  auto uvAt = [](const Vec3& p) { return std::array<double, 2>{(p.x + 2) / 4, (p.z + 6) / 8}; };
+  const Vec3 lB = glm::normalize(eye - Vec3(0, 0, -2));
+  const Vec3 lR = glm::normalize(glm::cross(Vec3(0, 1, 0), lB));
+  const Vec3 lG = glm::cross(lB, lR);
+  Mesh m;
+  for (int k = 0; k < 4; ++k) {
+    const double u = 0.3 * uv[k][0], v = 0.3 * uv[k][1];
+    const Vec3 n = u * lR + v * lG + std::sqrt(1 - u * u - v * v) * lB;
+    ASSERT_GT(glm::dot(n, eye - P[k]), 0.0) << "vertex " << k << " would be flipped";
+    m.positions.push_back(P[k]);
+    m.normals.push_back(n);
+  }
+  m.indices = {{0, 2, 1}, {0, 3, 2}};
+  const std::string json = R"({ "version": 1,
+    "camera": { "eye": )" + hc::vec(eye) + R"(, "target": [0, 0, 0], "fov_y": 30 },
+    "image": { "width": 96, "height": 54, "background": [0, 0, 0] },
+    "render": { "shading": "gouraud", "cull_backfaces": false, "max_depth": 0 },
+    "ambient": 0,
+    "lights": [ { "type": "directional", "direction": )" + hc::vec(-lR) + R"(, "color": [1, 0, 0], "shadows": false },
+                { "type": "directional", "direction": )" + hc::vec(-lG) + R"(, "color": [0, 1, 0], "shadows": false },
+                { "type": "directional", "direction": )" + hc::vec(-lB) + R"(, "color": [0, 0, 1], "shadows": false } ],
+    "materials": { "m": { "diffuse": [1, 1, 1], "specular": 0 } },
+    "objects": [ )" + hc::trianglesJson(m, "m", true) + " ] }";
+  const Scene s = hc::sceneFromJson(json);
+  const CameraFrame cam = CameraFrame::make(s.camera, s.image.width, s.image.height);
+  const int W = cam.width, H = cam.height;
+  // exact UV per pixel centre (NaN off the quad), and affine screen-space interpolation
+  std::vector<std::array<double, 2>> exact(size_t(W) * H, {NAN, NAN}), affine = exact;
+  std::array<std::array<double, 2>, 4> scr;  // projected corners
+  for (int k = 0; k < 4; ++k) {
+    double depth;
+    ASSERT_TRUE(cam.project(P[k], scr[k][0], scr[k][1], depth));
+  }
+  double affineErr = 0;
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      const Vec3 d = cam.rayDirection(x + 0.5, y + 0.5);
+      if (d.y >= 0) continue;
+      const Vec3 p = cam.eye + (-cam.eye.y / d.y) * d;
+      if (p.x < -2 || p.x > 2 || p.z < -6 || p.z > 2) continue;
+      const size_t i = size_t(y) * W + x;
+      exact[i] = uvAt(p);
+      // affine: screen-space barycentrics in whichever triangle holds the pixel centre
+      for (const auto& t : m.indices) {
+        const auto &A = scr[t[0]], &B = scr[t[1]], &C = scr[t[2]];
+        const double px = x + 0.5, py = y + 0.5;
+        const double area = (B[0] - A[0]) * (C[1] - A[1]) - (B[1] - A[1]) * (C[0] - A[0]);
+        const double l1 = ((px - A[0]) * (C[1] - A[1]) - (py - A[1]) * (C[0] - A[0])) / area;
+        const double l2 = ((B[0] - A[0]) * (py - A[1]) - (B[1] - A[1]) * (px - A[0])) / area;
+        const double l0 = 1 - l1 - l2;
+        if (l0 < 0 || l1 < 0 || l2 < 0) continue;
+        for (int k = 0; k < 2; ++k) {
+          affine[i][k] = l0 * uv[t[0]][k] + l1 * uv[t[1]][k] + l2 * uv[t[2]][k];
+          affineErr = std::max(affineErr, std::fabs(affine[i][k] - exact[i][k]));
+        }
+        break;
+      }
+    }
+  EXPECT_GT(affineErr, 0.05) << "affine interpolation would pass too: the scene does not test perspective correction";
+  const hc::Rendered ray = hc::render(s, BackendKind::Ray, 2);
+  double worstRas = 0, worstRay = 0;
+  size_t judgedMin = SIZE_MAX;
+  hc::forEachConfig([&](const hc::Config& c) {
+    const hc::Rendered ras = hc::render(s, BackendKind::Raster, c.threads);
+    HC_EXPECT_FINITE(ras.fb);
+    double maxRas = 0, maxRay = 0;
+    size_t judged = 0;
+    for (int y = 1; y < H - 1; ++y)
+      for (int x = 1; x < W - 1; ++x) {
+        bool interior = true;
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dx = -1; dx <= 1; ++dx) {
+            const size_t j = size_t(y + dy) * W + x + dx;
+            interior = interior && std::isfinite(ras.fb.depth[j]) && std::isfinite(ray.fb.depth[j]) && !std::isnan(exact[j][0]);
+          }
+        if (!interior) continue;
+        ++judged;
+        const size_t i = size_t(y) * W + x;
+        for (int k = 0; k < 2; ++k) {
+          maxRas = std::max(maxRas, std::fabs(ras.fb.rgb[3 * i + k] / 0.3 - exact[i][k]));
+          maxRay = std::max(maxRay, std::fabs(ray.fb.rgb[3 * i + k] / 0.3 - exact[i][k]));
+        }
+      }
+    EXPECT_GT(judged, size_t(W * H / 4));
+    EXPECT_LE(maxRas, 1e-4) << "raster UV";
+    EXPECT_LE(maxRay, 1e-4) << "ray UV";
+    worstRas = std::max(worstRas, maxRas);
+    worstRay = std::max(worstRay, maxRay);
+    judgedMin = std::min(judgedMin, judged);
+  });
+  std::printf("[measured] H13 UV (Gouraud colours) at 80 deg, every config: %zu interior pixels, max |uv - exact| raster %.2g, "
+              "ray %.2g (affine screen-space interpolation: %.2g)\n", judgedMin, worstRas, worstRay, affineErr);
 }
 
 }  // namespace
