@@ -4,8 +4,9 @@
 // lighting kernel (shadeBatch over SoA sample batches).
 //
 // Conventions and decisions:
-//  - Space: everything runs in "BVH space" = world minus the centre of the scene's bounding
-//    box (double subtraction, then float): camera-independent, so the BVH is built once, and
+//  - Space: everything runs in "BVH space" = world minus the point of the scene's bounding
+//    box nearest the first frame's eye (double subtraction, then float): fixed per render, so
+//    the BVH is built once; camera-relative when the eye is inside the scene (H10) and
 //    precise for scenes far from the origin (hard case H7: a scene at 1e5..1e7 keeps float
 //    precision relative to its own size). The camera position is translated in double per
 //    frame. Shading uses the same space (ShadingSetup origin = centre), so checker cells
@@ -187,9 +188,13 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
   effects_ = effects;
   strataFor(opt.spp, nx_, ny_);
 
-  // scene bounds (double) -> centre and offset scale
+  // BVH-space origin: the point of the scene bounds nearest the (first frame's) eye. Camera-
+  // relative where the eye is inside the scene (geometry near the eye keeps full float
+  // precision however large the scene: hard case H10's 2e7-unit triangles beside a camera
+  // at the origin), and on the scene's own box where the eye is outside (a small scene far
+  // from the origin keeps precision relative to its size, H7). Offset scale from the extent.
   const auto [lo, hi] = scene.bounds();
-  centre_ = lo.x <= hi.x ? 0.5 * (lo + hi) : Vec3(0.0);
+  centre_ = lo.x <= hi.x ? glm::clamp(scene.camera.eye, lo, hi) : Vec3(0.0);
   const double extent = lo.x <= hi.x ? std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z}) : 1.0;
   scale_ = std::ldexp(1.0f, std::max(-100, std::min(100, int(std::ceil(std::log2(std::max(extent, 1e-30)))))));
 
@@ -285,7 +290,7 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
       {"kernel", std::string(effects.forcedAll ? "general (--effects all): " : "") + kernelName},
       {"packet_size", kPacketSize},
       {"simd_target", currentSimdTarget()},
-      {"space", "world minus scene-bounds centre, float"},
+      {"space", "world minus the scene-bounds point nearest the eye, float"},
       {"aa_pattern", opt.spp > 1 ? "stratified " + std::to_string(nx_) + "x" + std::to_string(ny_) +
                                        " jittered, box filter"
                                  : "pixel centre"},
