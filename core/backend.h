@@ -54,6 +54,13 @@ class Backend {
   }
   virtual void renderTile(const Tile& tile, Framebuffer& fb, Counters& counters) = 0;
   virtual void endFrame(RenderStats& stats) { (void)stats; }
+  // Framebuffer channels the Renderer must not clear before renderTile (valid after
+  // prepare): those the backend writes at every pixel of every tile it renders, and those
+  // it leaves as they were by contract (a depth-only pass keeps the colour, as a GL depth
+  // pass with the colour writes masked does). The Renderer clears the other channels tile
+  // by tile (colour to the background, depth to +inf, cost to 0). Bit set of kChannel*.
+  static constexpr uint32_t kChannelRgb = 1, kChannelDepth = 2, kChannelCost = 4;
+  virtual uint32_t unclearedChannels() const { return 0; }
 };
 
 }  // namespace tegel

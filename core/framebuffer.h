@@ -18,6 +18,10 @@ struct Framebuffer {
   Framebuffer(int w, int h) { resize(w, h); }
   void resize(int w, int h);  // keeps the contents when the size is unchanged (call clear)
   void clear(const Vec3& background);
+  // clear() restricted to the rectangle [x0, x1) x [y0, y1) (one tile: the renderer clears
+  // each tile on its worker right before the backend writes it, in parallel and cache-hot)
+  // `keep`: channels left as they are (bit 1 rgb, 2 depth, 4 cost; Backend::kChannel*)
+  void clearRect(const Vec3& background, int x0, int y0, int x1, int y1, uint32_t keep = 0);
   float* pixel(int x, int y) { return &rgb[3 * (size_t(y) * width + x)]; }
   const float* pixel(int x, int y) const { return &rgb[3 * (size_t(y) * width + x)]; }
   void set(int x, int y, const Vec3f& c) {

@@ -65,8 +65,7 @@ void Renderer::renderFrame(const Camera& camera, Framebuffer& fb, RenderStats& s
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
   stats = base_;
-  fb.resize(opt_.width, opt_.height);
-  fb.clear(scene_.image.background);
+  fb.resize(opt_.width, opt_.height);  // cleared tile by tile below (the tiles cover the image)
   const CameraFrame cam = CameraFrame::make(camera, opt_.width, opt_.height);
   backend_->beginFrame(cam, sched_, stats);
   TileGrid grid = TileGrid::make(opt_.width, opt_.height, opt_.tile, opt_.tileOrder);
@@ -77,8 +76,15 @@ void Renderer::renderFrame(const Camera& camera, Framebuffer& fb, RenderStats& s
       return t.x1 <= opt_.cropX || t.x0 >= cx1 || t.y1 <= opt_.cropY || t.y0 >= cy1;
     });
   std::vector<Counters> perTile(size_t(grid.cols) * grid.rows);
+  const Vec3 bg = scene_.image.background;
+  const uint32_t keep = backend_->unclearedChannels();
   stats.tiles = sched_.run(
-      grid, [&](const Tile& t, int) { backend_->renderTile(t, fb, perTile[t.index]); }, onTileDone);
+      grid,
+      [&](const Tile& t, int) {
+        if (keep != 7) fb.clearRect(bg, t.x0, t.y0, t.x1, t.y1, keep);
+        backend_->renderTile(t, fb, perTile[t.index]);
+      },
+      onTileDone);
   if (crop) {
     const Framebuffer full = fb;
     fb.clear(scene_.image.background);

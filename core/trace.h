@@ -77,6 +77,7 @@ class ProfilingBackend : public Backend {
   void beginFrame(const CameraFrame& cam, Scheduler& sched, RenderStats& stats) override;
   void renderTile(const Tile& tile, Framebuffer& fb, Counters& counters) override;
   void endFrame(RenderStats& stats) override;
+  uint32_t unclearedChannels() const override { return inner_->unclearedChannels(); }
 
   Backend& inner() { return *inner_; }
   // Last prepare() and last frame.

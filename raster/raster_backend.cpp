@@ -99,6 +99,15 @@ class RasterBackend final : public Backend {
  public:
   explicit RasterBackend(const RasterConfig& cfg) : cfg_(cfg) {}
   const char* name() const override { return "raster"; }
+  // spp 1 without the coverage debug: every pixel's colour and depth are written by
+  // renderTile; depth-only keeps the colour (and cost) as they were, like a GL depth pass
+  // with colour writes masked (bench/peers compares against exactly that).
+  uint32_t unclearedChannels() const override {
+    if (opt_.coverageDebug) return 0;
+    const bool single = pattern_.offsets.size() == 1;
+    if (cfg_.depthOnly) return kChannelRgb | kChannelCost | (single ? kChannelDepth : 0);
+    return single ? kChannelRgb | kChannelDepth : 0;
+  }
 
   void prepare(const Scene& scene, const RenderOptions& opt, EffectSet& effects,
                RenderStats& stats) override {
