@@ -17,6 +17,67 @@ struct Disagreement {
   size_t count = 0, packet = 0, hits = 0;
 };
 
+// HC_DEBUG: why the BVH missed the brute-force hit. Prints both primitives' t from the shared
+// triangle routine and, for every node on the path from the root to the leaf holding the
+// brute-force primitive, the float slab interval as the traversal computes it (Ize-widened
+// far distance), against the brute-force t and the BVH's own hit t (the culling bound).
+void explainDisagreement(const Bvh8& bvh, const Ray1& r, const Hit1& got, const Hit1& want) {
+  const Shear sh = makeShear(r.d);
+  auto triT = [&](uint32_t id) {
+    for (const PrimRef& p : bvh.prims())
+      if (p.id == id) return intersectTriangle(r.o, sh, p.v0, p.v1, p.v2);
+    return kRayInf;
+  };
+  std::printf("  explain: bvh prim %u t %.10g (routine: %.10g), brute prim %u t %.10g (routine: %.10g); "
+              "bvh t * widen = %.10g\n", got.prim, got.t, got.prim == kNoHit ? kRayInf : triT(got.prim), want.prim,
+              want.t, want.prim == kNoHit ? kRayInf : triT(want.prim), got.t * kSlabWiden);
+  if (want.prim == kNoHit) return;
+  const auto& nodes = bvh.nodes();
+  const auto& prims = bvh.prims();
+  std::vector<std::pair<uint32_t, int>> parent(nodes.size(), {UINT32_MAX, -1});
+  uint32_t leafNode = UINT32_MAX;
+  int leafSlot = -1;
+  for (uint32_t n = 0; n < nodes.size(); ++n)
+    for (int c = 0; c < nodes[n].numChildren; ++c) {
+      if (nodes[n].count[c] == 0) {
+        parent[nodes[n].child[c]] = {n, c};
+      } else {
+        for (uint32_t k = 0; k < nodes[n].count[c]; ++k)
+          if (prims[nodes[n].child[c] + k].id == want.prim) { leafNode = n; leafSlot = c; }
+      }
+    }
+  std::vector<std::pair<uint32_t, int>> path;
+  for (std::pair<uint32_t, int> at{leafNode, leafSlot}; at.first != UINT32_MAX; at = parent[at.first]) {
+    path.push_back(at);
+    if (at.first == 0) break;
+  }
+  for (auto it = path.rbegin(); it != path.rend(); ++it) {
+    const Bvh8Node& nd = nodes[it->first];
+    const int c = it->second;
+    const float lo[3] = {nd.loX[c], nd.loY[c], nd.loZ[c]}, hi[3] = {nd.hiX[c], nd.hiY[c], nd.hiZ[c]};
+    float tn = 0.0f, tf = kRayInf;
+    for (int a = 0; a < 3; ++a) {
+      float t0, t1;
+      if (r.d[a] == 0.0f) {
+        const bool in = lo[a] <= r.o[a] && r.o[a] <= hi[a];
+        t0 = in ? -kRayInf : kRayInf;
+        t1 = in ? kRayInf : -kRayInf;
+      } else {
+        const float inv = slabInv(r.d[a]);
+        const float a0 = (lo[a] - r.o[a]) * inv, a1 = (hi[a] - r.o[a]) * inv;
+        t0 = std::min(a0, a1);
+        t1 = std::max(a0, a1);
+      }
+      tn = std::max(tn, t0);
+      tf = std::min(tf, t1);
+    }
+    tf *= kSlabWiden;
+    std::printf("    node %u slot %d (%s): box x [%.9g, %.9g] y [%.9g, %.9g] z [%.9g, %.9g]: tnear %.10g tfar %.10g%s%s\n",
+                it->first, c, nd.count[c] ? "leaf" : "inner", lo[0], hi[0], lo[1], hi[1], lo[2], hi[2], tn, tf,
+                tn <= tf ? "" : "  <- MISSED BY THE SLAB TEST", tn > got.t * kSlabWiden ? "  <- culled by the bvh hit" : "");
+  }
+}
+
 // BVH (single + packet) against precomputed brute-force hits.
 Disagreement compare(const Bvh8& bvh, const std::vector<Ray1>& rays, const std::vector<Hit1>& truth, int threads) {
   std::vector<Hit1> hits;
@@ -29,6 +90,7 @@ Disagreement compare(const Bvh8& bvh, const std::vector<Ray1>& rays, const std::
                       << " d " << rays[i].d[0] << "," << rays[i].d[1] << "," << rays[i].d[2] << ": bvh prim "
                       << hits[i].prim << " t " << hits[i].t << ", brute force prim " << truth[i].prim << " t "
                       << truth[i].t;
+      if (d.count < 3 && std::getenv("HC_DEBUG")) explainDisagreement(bvh, rays[i], hits[i], truth[i]);
       ++d.count;
     }
     d.hits += truth[i].prim != kNoHit ? 1 : 0;
@@ -192,7 +254,13 @@ TEST(H2BvhTraversal, AxisAlignedSignedZeroRaysAndFlatBoxes) {
 // Rays inside node-box face planes: direction component(s) across the boundary exactly +-0,
 // origin exactly on the box's lo/hi plane. This found a slab-test bug (slabInv(-0) = -1e30
 // turned the in-plane slab into [-huge, -0], so the box was culled), fixed by the ray
-// backend's owner in 6966f60 / 817ca1e.
+// backend's owner in 6966f60 / 817ca1e. Open (long run: 4 of 35,248 rays; HC_DEBUG=1 prints
+// the path): the brute-force hit's leaf box is entered (computed tnear) after that
+// triangle's computed t and after the BVH's own hit t * kSlabWiden, so best-hit culling
+// skips it. The watertight test's t carries an absolute error of a few ulps of the vertex
+// coordinates relative to the origin (Woop et al. 2013 section 4), which the relative
+// widening 1 + 2 gamma(3) does not cover where t is small against the geometry; the hit
+// point lies on the box face (in-plane rays along walls). The tracer's culling, not the test.
 TEST(H2BvhTraversal, RaysInsideNodeFacePlanes) {
   const BvhInput in = hc::bvhInput(sponzaWithFlatQuads());
   Bvh8 bvh;

@@ -161,11 +161,14 @@ struct Aimed {
 struct Adjacency {
   std::vector<uint32_t> corner;                 // welded position id per triangle corner
   std::vector<std::vector<uint32_t>> fan;       // position id -> triangles
+  std::vector<Vec3> pos;                        // position id -> position
   explicit Adjacency(const BvhInput& in) {
     std::map<std::array<float, 3>, uint32_t> ids;
     for (size_t i = 0; i < in.triangles() * 3; ++i) {
       const float* v = &in.triVerts[3 * i];
-      corner.push_back(ids.emplace(std::array<float, 3>{v[0], v[1], v[2]}, uint32_t(ids.size())).first->second);
+      const auto [it, added] = ids.emplace(std::array<float, 3>{v[0], v[1], v[2]}, uint32_t(ids.size()));
+      if (added) pos.push_back(Vec3(v[0], v[1], v[2]));
+      corner.push_back(it->second);
     }
     fan.resize(ids.size());
     for (size_t i = 0; i < corner.size(); ++i) fan[corner[i]].push_back(uint32_t(i / 3));
@@ -179,6 +182,7 @@ void runAimed(const char* what, const BvhInput& in, const std::vector<Vec3>& ori
   const Adjacency adj(in);
   std::vector<Ray1> rays(targets.size());
   std::vector<uint8_t> crossing(targets.size(), 0);
+  size_t grazing = 0;  // edge rays too close to tangent to one of the edge's triangles (below)
   for (size_t i = 0; i < rays.size(); ++i) {
     const Vec3& o = origins[i % origins.size()];
     for (int a = 0; a < 3; ++a) {
@@ -186,13 +190,24 @@ void runAimed(const char* what, const BvhInput& in, const std::vector<Vec3>& ori
       rays[i].d[a] = targets[i].p[a] - rays[i].o[a];
     }
     int pos = 0, neg = 0;
+    // An edge point rounded to float lies up to half an ulp (delta) off the edge line, so the
+    // ray passes the edge at that distance; where it runs at a grazing angle (cosine c) to
+    // one of the edge's triangles, it crosses that triangle's plane up to delta / c away from
+    // the target, possibly beyond the triangle: the ray legitimately crosses the surface
+    // elsewhere or passes a silhouette (the long run's 4 "slipped" teapot-seam rays of
+    // 952,127, at c = 6e-7..2e-6, delta ~ 1e-7: the double-precision test misses those
+    // triangles as well). Such rays are not judged: delta / c must stay below 1e-3 of the
+    // edge length (the targets are at least 1/16 of it from the edge's ends).
+    double minCos = 1.0;
     for (uint32_t t : adj.fan[targets[i].a]) {
       const float* v = &in.triVerts[9 * size_t(t)];
       const uint32_t* c = &adj.corner[3 * size_t(t)];
       if (targets[i].a != targets[i].b && c[0] != targets[i].b && c[1] != targets[i].b && c[2] != targets[i].b)
         continue;
       const Vec3 v0(v[0], v[1], v[2]), v1(v[3], v[4], v[5]), v2(v[6], v[7], v[8]);
-      const double s = glm::dot(glm::cross(v1 - v0, v2 - v0), Vec3(rays[i].d[0], rays[i].d[1], rays[i].d[2]));
+      const Vec3 dir(rays[i].d[0], rays[i].d[1], rays[i].d[2]), ng = glm::cross(v1 - v0, v2 - v0);
+      const double s = glm::dot(ng, dir);
+      minCos = std::min(minCos, std::fabs(s) / (glm::length(ng) * glm::length(dir)));
       if (s > 0) {
         ++pos;
       } else if (s < 0) {
@@ -203,6 +218,15 @@ void runAimed(const char* what, const BvhInput& in, const std::vector<Vec3>& ori
       }
     }
     crossing[i] = (pos == 0) != (neg == 0) ? 1 : 0;
+    if (targets[i].a != targets[i].b && crossing[i]) {
+      const Vec3 pa = adj.pos[targets[i].a], pb = adj.pos[targets[i].b];
+      const Vec3 p(targets[i].p[0], targets[i].p[1], targets[i].p[2]);
+      const double len = glm::length(pb - pa), delta = glm::length(glm::cross(p - pa, pb - pa)) / len;
+      if (delta > 1e-3 * len * minCos) {
+        crossing[i] = 0;
+        ++grazing;
+      }
+    }
   }
   size_t crossingRays = 0;
   for (uint8_t c : crossing) crossingRays += c;
@@ -233,13 +257,22 @@ void runAimed(const char* what, const BvhInput& in, const std::vector<Vec3>& ori
           const Vec3 v0(v[0], v[1], v[2]), v1(v[3], v[4], v[5]), v2(v[6], v[7], v[8]);
           std::printf("   tri %u area %.3g double hit %d t/|d| %.9g b %.3g %.3g %.3g\n", t,
                       glm::length(glm::cross(v1 - v0, v2 - v0)), dh, dh ? h.t / glm::length(d) : 0.0, h.b0, h.b1, h.b2);
+          // plane crossing in double: cosine of incidence and unclamped barycentrics
+          const Vec3 ng = glm::cross(v1 - v0, v2 - v0);
+          const double tp = glm::dot(v0 - o, ng) / glm::dot(d, ng);
+          const Vec3 x = o + tp * d;
+          const double A = glm::dot(ng, ng);
+          const double b1 = glm::dot(glm::cross(v2 - x, v0 - x), ng) / A, b2 = glm::dot(glm::cross(v0 - x, v1 - x), ng) / A;
+          const uint32_t* cc = &adj.corner[3 * size_t(t)];
+          std::printf("      corners %u %u %u cos %.3g plane t %.9g bary %.3g %.3g %.3g\n", cc[0], cc[1], cc[2],
+                      glm::dot(d, ng) / glm::length(d) / std::sqrt(A), tp, 1 - b1 - b2, b1, b2);
         }
       bad += b ? 1 : 0;
     }
     EXPECT_EQ(bad, 0u) << what << ": " << bad << " of " << crossingRays << " slipped through";
     EXPECT_EQ(mism, 0u) << what;
-    std::printf("[measured] H1 aimed %s %s: %zu slipped / %zu crossing rays (%zu silhouette rays not judged)\n",
-                what, c.str().c_str(), bad, crossingRays, rays.size() - crossingRays);
+    std::printf("[measured] H1 aimed %s %s: %zu slipped / %zu crossing rays (%zu silhouette and %zu grazing rays not "
+                "judged)\n", what, c.str().c_str(), bad, crossingRays, rays.size() - crossingRays - grazing, grazing);
   });
   EXPECT_GT(crossingRays, rays.size() / 2);
 }
