@@ -7,6 +7,7 @@
 // Method under test: Ize 2013 far-distance widening and +-0-safe reciprocals
 // (raytrace/intersect.h), every SIMD target, 1 and 2 threads.
 #include "hard_case_util.h"
+#include "raytrace/reference_tracer.h"
 
 #include <set>
 
@@ -32,6 +33,16 @@ void explainDisagreement(const Bvh8& bvh, const Ray1& r, const Hit1& got, const 
               "bvh t * widen = %.10g\n", got.prim, got.t, got.prim == kNoHit ? kRayInf : triT(got.prim), want.prim,
               want.t, want.prim == kNoHit ? kRayInf : triT(want.prim), got.t * kSlabWiden);
   if (want.prim == kNoHit) return;
+  const Vec3 o(r.o[0], r.o[1], r.o[2]), dir(r.d[0], r.d[1], r.d[2]);
+  for (const PrimRef& p : bvh.prims())
+    if (p.id == want.prim || p.id == got.prim) {
+      ref::TriangleHit h;
+      const bool hit = ref::intersectTriangle(ref::RefRay::make(o, glm::normalize(dir)), Vec3(p.v0[0], p.v0[1], p.v0[2]),
+                                              Vec3(p.v1[0], p.v1[1], p.v1[2]), Vec3(p.v2[0], p.v2[1], p.v2[2]), 1e300, h);
+      std::printf("    prim %u: v0 (%.9g, %.9g, %.9g) v1 (%.9g, %.9g, %.9g) v2 (%.9g, %.9g, %.9g); double hit %d at t %.12g\n",
+                  p.id, p.v0[0], p.v0[1], p.v0[2], p.v1[0], p.v1[1], p.v1[2], p.v2[0], p.v2[1], p.v2[2], hit,
+                  hit ? h.t / glm::length(dir) : 0.0);
+    }
   const auto& nodes = bvh.nodes();
   const auto& prims = bvh.prims();
   std::vector<std::pair<uint32_t, int>> parent(nodes.size(), {UINT32_MAX, -1});
@@ -72,8 +83,11 @@ void explainDisagreement(const Bvh8& bvh, const Ray1& r, const Hit1& got, const 
       tf = std::min(tf, t1);
     }
     tf *= kSlabWiden;
-    std::printf("    node %u slot %d (%s): box x [%.9g, %.9g] y [%.9g, %.9g] z [%.9g, %.9g]: tnear %.10g tfar %.10g%s%s\n",
-                it->first, c, nd.count[c] ? "leaf" : "inner", lo[0], hi[0], lo[1], hi[1], lo[2], hi[2], tn, tf,
+    double tnExact = 0;  // exact entry in double (the inputs are floats)
+    for (int a = 0; a < 3; ++a)
+      if (r.d[a] != 0.0f) tnExact = std::max(tnExact, std::min((double(lo[a]) - r.o[a]) / r.d[a], (double(hi[a]) - r.o[a]) / r.d[a]));
+    std::printf("    node %u slot %d (%s): box x [%.9g, %.9g] y [%.9g, %.9g] z [%.9g, %.9g]: tnear %.10g (double %.12g) tfar %.10g%s%s\n",
+                it->first, c, nd.count[c] ? "leaf" : "inner", lo[0], hi[0], lo[1], hi[1], lo[2], hi[2], tn, tnExact, tf,
                 tn <= tf ? "" : "  <- MISSED BY THE SLAB TEST", tn > got.t * kSlabWiden ? "  <- culled by the bvh hit" : "");
   }
 }
