@@ -5,15 +5,22 @@
 // scalar) and dispatched at run time, as the lighting kernels are.
 //
 // Packets: the 16 rays run across SIMD lanes (one AVX-512 vector, two AVX2 or four SSE4
-// vectors); each wide node tests all children against all live rays and visits a child if
-// any ray hits its box, near to far by the packet's smallest entry distance (Wald, Slusallek,
-// Benthin and Wagner 2001, "Interactive Rendering with Coherent Ray Tracing"; Embree's
-// hybrid traversal). Dead lanes carry tmax = -1, so no box or triangle test accepts them.
+// vectors). When the live rays agree on the direction sign of every axis (nearly every
+// coherent packet), traversal is by frustum: one 8-lane interval test per wide node bounds
+// the slab distances of all rays at once, conservatively in float (see makeFrustum() in
+// traverse_simd.cpp), children near to far by that bound; a leaf the frustum admits is
+// tested ray by ray against its box before its triangles (Reshetov, Soupikov and Hurley
+// 2005; Embree's intersectCoherent). Otherwise each wide node tests all children against
+// all live rays and visits a child if any ray hits its box, near to far by the packet's
+// smallest entry distance (Wald, Slusallek, Benthin and Wagner 2001, "Interactive Rendering
+// with Coherent Ray Tracing"). Dead lanes carry tmax = -1, so no box or triangle test
+// accepts them. Both ways every ray tests every triangle its own slab test would reach, so
+// the hits are the same.
 // The watertight test needs one shear axis per packet: a packet whose rays disagree on the
 // dominant axis (rare: a line across the image) is traced ray by ray, which gives the same
 // result bit for bit.
-// Single rays: one 8-lane slab test per node over the SoA child boxes, children visited
-// near to far.
+// Single rays: one 8-lane slab test per node over the SoA child boxes, the nearest hit child
+// next without a stack round trip, the others pushed far to near (and prefetched).
 // Results never depend on the path: distances are computed by the same operations
 // (raytrace/intersect.h), ties go to the lower primitive id, and node culling is
 // conservative (tnear <= tbest, not <).

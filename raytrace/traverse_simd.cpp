@@ -16,6 +16,7 @@
 #include <bit>
 #include <climits>
 #include <cmath>
+#include <cstring>
 
 HWY_BEFORE_NAMESPACE();
 namespace tegel {
@@ -29,6 +30,15 @@ struct StackEntry {
   uint32_t count;  // 0: inner node
   float tnear;
 };
+
+// Prefetches a stack entry's node (256 bytes) or leaf block (40 bytes per primitive): it
+// is visited after its nearer siblings, so its cache misses overlap their work.
+HWY_INLINE void prefetchEntry(const Bvh8& bvh, uint32_t ref, uint32_t count) {
+  const char* p = count == 0 ? reinterpret_cast<const char*>(bvh.nodes().data() + ref)
+                             : reinterpret_cast<const char*>(bvh.leafBlock(ref));
+  const uint32_t bytes = count == 0 ? uint32_t(sizeof(Bvh8Node)) : 4u * Bvh8::kLeafFloats * count;
+  for (uint32_t off = 0; off < bytes; off += 64) __builtin_prefetch(p + off);
+}
 
 // Slab interval of one axis. A direction component of exactly +-0 leaves the ray in the
 // slab for all t or for none, by whether the origin lies in [lo, hi]; the reciprocal trick
@@ -49,6 +59,11 @@ HWY_INLINE void slabAxis(D d, V lo, V hi, V o, V inv, M zeroDir, V& tmin, V& tma
 
 // ---------------------------------------------------------------------------------------
 // Packets: kPacketSize rays across lanes.
+
+// Frustum traversal tests a leaf lane by lane (one packet slab test) before its triangles.
+// (Testing inner children lane by lane as well made no measurable difference.)
+constexpr bool kLaneLeafTest = true;
+constexpr bool kLaneInnerTest = false;
 
 template <int KZ, bool kAnyHit>
 struct PacketTraverser {
@@ -72,19 +87,39 @@ struct PacketTraverser {
 
   PacketTraverser(const Bvh8& b, const RayPacket& r, uint32_t active, TraversalCounters& c)
       : bvh(b), rp(r), nTri(b.triangleCount()), live(active), tc(c) {
-    for (int i = 0; i < kPacketSize; ++i) {
-      const bool on = (active >> i) & 1;
-      for (int a = 0; a < 3; ++a) inv[a][i] = slabInv(rp.d[a][i]);
+    const DF df;
+    const DI di;
+    constexpr size_t N = hn::MaxLanes(df);
+    const auto one = hn::Set(df, 1.0f), minDir = hn::Set(df, kMinDir);
+    for (size_t c = 0; c < size_t(kPacketSize); c += N) {
+      const auto on = laneMask(active, c);
+      // slabInv() per axis: the same IEEE operations, so the same bits
+      for (int a = 0; a < 3; ++a) {
+        const auto d = hn::Load(df, &rp.d[a][c]);
+        const auto dd = hn::IfThenElse(hn::Abs(d) < minDir, hn::CopySign(minDir, d), d);
+        hn::Store(hn::Div(one, dd), df, &inv[a][c]);
+      }
       // the same divisions as makeShear()
-      const float dz = on ? rp.d[KZ][i] : 1.0f;
-      sx[i] = on ? rp.d[KX][i] / dz : 0.0f;
-      sy[i] = on ? rp.d[KY][i] / dz : 0.0f;
-      sz[i] = 1.0f / dz;
-      tbest[i] = on ? rp.tmax[i] : -1.0f;
-      tcull[i] = tbest[i] * kSlabWiden;
-      best[i] = -1;
+      const auto dz = hn::IfThenElse(on, hn::Load(df, &rp.d[KZ][c]), one);
+      hn::Store(hn::IfThenElseZero(on, hn::Div(hn::Load(df, &rp.d[KX][c]), dz)), df, &sx[c]);
+      hn::Store(hn::IfThenElseZero(on, hn::Div(hn::Load(df, &rp.d[KY][c]), dz)), df, &sy[c]);
+      hn::Store(hn::Div(one, dz), df, &sz[c]);
+      const auto tb = hn::IfThenElse(on, hn::Load(df, &rp.tmax[c]), hn::Set(df, -1.0f));
+      hn::Store(tb, df, &tbest[c]);
+      hn::Store(hn::Mul(tb, hn::Set(df, kSlabWiden)), df, &tcull[c]);
+      hn::Store(hn::Set(di, -1), di, &best[c]);
     }
   }
+
+  // Lanes c.. of a bit mask as a vector mask.
+  static HWY_INLINE hn::Mask<DF> laneMask(uint32_t bits, size_t c) {
+    const DI di;
+    alignas(64) static constexpr int32_t kBit[kPacketSize] = {1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024,
+                                                               2048, 4096, 8192, 16384, 32768};
+    const auto b = hn::And(hn::Set(di, int32_t(bits >> c)), hn::Load(di, kBit));
+    return hn::RebindMask(DF(), b != hn::Zero(di));
+  }
+
 
   float maxBest() const {
     float m = -1.0f;
@@ -120,16 +155,21 @@ struct PacketTraverser {
     }
   }
 
-  HWY_INLINE void triangle(const PrimRef& p) {
+  // Triangle k of a leaf block of `cnt` primitives (see Bvh8::leafBlock) against every
+  // live lane.
+  HWY_INLINE void triangle(const float* blk, uint32_t cnt, uint32_t k, uint32_t primId) {
     const DF df;
     const DI di;
     constexpr size_t N = hn::MaxLanes(df);
     tc.triangles += std::popcount(live);
-    const auto v0x = hn::Set(df, p.v0[KX]), v0y = hn::Set(df, p.v0[KY]), v0z = hn::Set(df, p.v0[KZ]);
-    const auto v1x = hn::Set(df, p.v1[KX]), v1y = hn::Set(df, p.v1[KY]), v1z = hn::Set(df, p.v1[KZ]);
-    const auto v2x = hn::Set(df, p.v2[KX]), v2y = hn::Set(df, p.v2[KY]), v2z = hn::Set(df, p.v2[KZ]);
+    const float* b = blk + k;
+    const auto v0x = hn::Set(df, b[KX * cnt]), v0y = hn::Set(df, b[KY * cnt]), v0z = hn::Set(df, b[KZ * cnt]);
+    const auto v1x = hn::Set(df, b[(3 + KX) * cnt]), v1y = hn::Set(df, b[(3 + KY) * cnt]),
+               v1z = hn::Set(df, b[(3 + KZ) * cnt]);
+    const auto v2x = hn::Set(df, b[(6 + KX) * cnt]), v2y = hn::Set(df, b[(6 + KY) * cnt]),
+               v2z = hn::Set(df, b[(6 + KZ) * cnt]);
     const auto zero = hn::Zero(df);
-    const auto id = hn::Set(di, int32_t(p.id));
+    const auto id = hn::Set(di, int32_t(primId));
     for (size_t c = 0; c < size_t(kPacketSize); c += N) {
       if (((live >> c) & ((1u << N) - 1u)) == 0 && N < 32) continue;
       const auto ox = hn::Load(df, &rp.o[KX][c]), oy = hn::Load(df, &rp.o[KY][c]),
@@ -165,11 +205,14 @@ struct PacketTraverser {
       const auto neg = hn::Or(hn::Or(u < zero, v < zero), w < zero);
       const auto pos = hn::Or(hn::Or(u > zero, v > zero), w > zero);
       const auto det = hn::Add(hn::Add(u, v), w);
+      // most tests fail on the edge functions: skip the division then
+      const auto inside = hn::AndNot(hn::And(neg, pos), det != zero);
+      if (hn::AllFalse(df, inside)) continue;
       const auto tt = hn::Add(hn::Add(hn::Mul(u, hn::Mul(vsz, az0)), hn::Mul(v, hn::Mul(vsz, bz0))),
                               hn::Mul(w, hn::Mul(vsz, cz0)));
       const auto t = hn::Div(tt, det);
       const auto tb = hn::Load(df, &tbest[c]);
-      auto ok = hn::AndNot(hn::And(neg, pos), hn::And(det != zero, t > zero));
+      auto ok = hn::And(inside, t > zero);
       if (kAnyHit) {
         ok = hn::And(ok, t < tb);
         if (hn::AllFalse(df, ok)) continue;
@@ -196,13 +239,221 @@ struct PacketTraverser {
   }
 
   void leaf(uint32_t first, uint32_t count) {
-    const PrimRef* prims = bvh.prims().data();
+    const float* blk = bvh.leafBlock(first);
     for (uint32_t k = 0; k < count; ++k) {
-      const PrimRef& p = prims[first + k];
-      if (p.id >= nTri) sphere(p);
-      else triangle(p);
+      uint32_t id;
+      std::memcpy(&id, blk + 9 * count + k, sizeof(id));
+      if (id >= nTri) sphere(bvh.prims()[first + k]);
+      else triangle(blk, count, k, id);
       if (kAnyHit && live == 0) return;
     }
+  }
+
+  // Packet frustum: per axis the range of the live lanes' reciprocal directions and origins
+  // (Reshetov, Soupikov and Hurley 2005, "Multi-level ray tracing algorithm"; Embree's
+  // intersectCoherent). When every live lane's direction has the same sign on an axis, the
+  // near and far planes of a box are the same for all of them, and interval bounds of the
+  // lanes' slab distances follow from the corners: float subtraction and multiplication
+  // are monotone in each argument (round to nearest is monotone), so
+  //   min over lanes of fl(fl(near - o) * inv) >= min(fl(fl(near - oE) * invLo), fl(... * invHi))
+  // with oE the origin bound that makes (near - o) smallest, and likewise for the far
+  // plane. A box that any lane's own (Ize-widened) slab test accepts therefore passes the
+  // frustum test computed in the same float operations: the frustum never culls a box a
+  // lane would visit, and leaves test each live lane exactly, so hits do not change.
+  float fInvLo[3], fInvHi[3], fOE[3], fOX[3];
+  int nearOff[3], farOff[3];
+  float maxCull = -1.0f;  // largest tcull of any live lane
+
+  // false when some axis has directions of both signs (the per-lane path handles those)
+  bool makeFrustum() {
+    const DF df;
+    constexpr size_t N = hn::MaxLanes(df);
+    const auto inf = hn::Set(df, kRayInf), ninf = hn::Set(df, -kRayInf);
+    for (int a = 0; a < 3; ++a) {
+      auto ilo = inf, ihi = ninf, olo = inf, ohi = ninf;
+      for (size_t c = 0; c < size_t(kPacketSize); c += N) {
+        const auto on = laneMask(live, c);
+        const auto iv = hn::Load(df, &inv[a][c]), o = hn::Load(df, &rp.o[a][c]);
+        ilo = hn::Min(ilo, hn::IfThenElse(on, iv, inf));
+        ihi = hn::Max(ihi, hn::IfThenElse(on, iv, ninf));
+        olo = hn::Min(olo, hn::IfThenElse(on, o, inf));
+        ohi = hn::Max(ohi, hn::IfThenElse(on, o, ninf));
+      }
+      const float lo = hn::GetLane(hn::MinOfLanes(df, ilo)), hi = hn::GetLane(hn::MaxOfLanes(df, ihi));
+      if (!(lo > 0.0f) && !(hi < 0.0f)) return false;
+      const bool pos = lo > 0.0f;
+      const float omin = hn::GetLane(hn::MinOfLanes(df, olo)), omax = hn::GetLane(hn::MaxOfLanes(df, ohi));
+      fInvLo[a] = lo;
+      fInvHi[a] = hi;
+      fOE[a] = pos ? omax : omin;
+      fOX[a] = pos ? omin : omax;
+      nearOff[a] = (2 * a + (pos ? 0 : 1)) * 8;  // Bvh8Node: loX, hiX, loY, hiY, loZ, hiZ
+      farOff[a] = (2 * a + (pos ? 1 : 0)) * 8;
+    }
+    return true;
+  }
+
+
+  // Whether any live lane's own slab test (as in run()) accepts child ch of nd: the
+  // frustum admits boxes between the rays, so a leaf is tested lane by lane first.
+  HWY_INLINE bool lanesHitChild(const Bvh8Node& nd, int ch) const {
+    const DF df;
+    constexpr size_t N = hn::MaxLanes(df);
+    const auto lox = hn::Set(df, nd.loX[ch]), hix = hn::Set(df, nd.hiX[ch]);
+    const auto loy = hn::Set(df, nd.loY[ch]), hiy = hn::Set(df, nd.hiY[ch]);
+    const auto loz = hn::Set(df, nd.loZ[ch]), hiz = hn::Set(df, nd.hiZ[ch]);
+    const auto zero = hn::Zero(df);
+    const auto widen = hn::Set(df, kSlabWiden);
+    for (size_t c = 0; c < size_t(kPacketSize); c += N) {
+      const auto ix = hn::Load(df, &inv[0][c]), iy = hn::Load(df, &inv[1][c]), iz = hn::Load(df, &inv[2][c]);
+      const auto ox = hn::Load(df, &rp.o[0][c]), oy = hn::Load(df, &rp.o[1][c]), oz = hn::Load(df, &rp.o[2][c]);
+      const auto t0x = hn::Mul(hn::Sub(lox, ox), ix), t1x = hn::Mul(hn::Sub(hix, ox), ix);
+      const auto t0y = hn::Mul(hn::Sub(loy, oy), iy), t1y = hn::Mul(hn::Sub(hiy, oy), iy);
+      const auto t0z = hn::Mul(hn::Sub(loz, oz), iz), t1z = hn::Mul(hn::Sub(hiz, oz), iz);
+      const auto tn = hn::Max(hn::Max(hn::Min(t0x, t1x), hn::Min(t0y, t1y)), hn::Max(hn::Min(t0z, t1z), zero));
+      const auto tfBox =
+          hn::Mul(hn::Min(hn::Min(hn::Max(t0x, t1x), hn::Max(t0y, t1y)), hn::Max(t0z, t1z)), widen);
+      const auto tf = hn::Min(tfBox, hn::Load(df, &tcull[c]));
+      if (!hn::AllFalse(df, tn <= tf)) return true;
+    }
+    return false;
+  }
+
+  void updateMaxCull() {
+    const DF df;
+    constexpr size_t N = hn::MaxLanes(df);
+    auto m = hn::Set(df, -1.0f);
+    for (size_t c = 0; c < size_t(kPacketSize); c += N) m = hn::Max(m, hn::Load(df, &tcull[c]));
+    maxCull = hn::GetLane(hn::MaxOfLanes(df, m));
+  }
+
+
+  // Frustum traversal: one 8-lane interval test per node (all children at once), nearest
+  // child next, the others pushed far to near; leaves test every live lane.
+  void runFrustum() {
+    using D8 = hn::CappedTag<float, 8>;
+    const D8 d8;
+    constexpr size_t N8 = hn::MaxLanes(d8);
+    const Bvh8Node* nodes = bvh.nodes().data();
+    StackEntry stack[kTraversalStack];
+    int sp = 0;
+    const auto zero = hn::Zero(d8);
+    const auto widen = hn::Set(d8, kSlabWiden);
+    uint64_t visits = 0;
+    updateMaxCull();
+    uint32_t cur = 0, curCount = 0;
+    while (true) {
+      if (curCount > 0) {
+        const uint32_t before = live;
+        leaf(cur, curCount);
+        if (kAnyHit) {
+          if (live == 0) break;
+          if (live != before) makeFrustum();
+        }
+        updateMaxCull();
+      } else {
+        const Bvh8Node& nd = nodes[cur];
+        const float* base = reinterpret_cast<const float*>(&nd);
+        visits += std::popcount(live);
+        alignas(32) float tnear[8];
+        uint32_t mask = 0;
+        const auto tc8 = hn::Set(d8, maxCull);
+        for (size_t c = 0; c < 8; c += N8) {
+          if (c >= nd.numChildren) break;
+          auto tn = zero, tf = hn::Set(d8, kRayInf);
+          for (int a = 0; a < 3; ++a) {
+            const auto ilo = hn::Set(d8, fInvLo[a]), ihi = hn::Set(d8, fInvHi[a]);
+            const auto xn = hn::Sub(hn::Load(d8, base + nearOff[a] + c), hn::Set(d8, fOE[a]));
+            const auto xf = hn::Sub(hn::Load(d8, base + farOff[a] + c), hn::Set(d8, fOX[a]));
+            tn = hn::Max(tn, hn::Min(hn::Mul(xn, ilo), hn::Mul(xn, ihi)));
+            tf = hn::Min(tf, hn::Max(hn::Mul(xf, ilo), hn::Mul(xf, ihi)));
+          }
+          tf = hn::Min(hn::Mul(tf, widen), tc8);
+          const auto m = hn::And(tn <= tf, hn::FirstN(d8, nd.numChildren - c));
+          hn::Store(tn, d8, tnear + c);
+          alignas(8) uint8_t bits[8] = {0};
+          hn::StoreMaskBits(d8, m, bits);
+          mask |= uint32_t(bits[0]) << c;
+        }
+        if (kAnyHit) {  // no order needed; leaves at once
+          bool next = false;
+          for (; mask; mask &= mask - 1) {
+            const int ch = std::countr_zero(mask);
+            if (nd.count[ch] > 0) {
+              if (kLaneLeafTest && !lanesHitChild(nd, ch)) continue;
+              const uint32_t before = live;
+              leaf(nd.child[ch], nd.count[ch]);
+              if (live == 0) break;
+              if (live != before) makeFrustum();
+            } else if (kLaneInnerTest && !lanesHitChild(nd, ch)) {
+              continue;
+            } else if (!next) {
+              cur = nd.child[ch];
+              curCount = 0;
+              next = true;
+            } else {
+              prefetchEntry(bvh, nd.child[ch], 0);
+              prefetchEntry(bvh, nd.child[ch], 0);
+            stack[sp++] = {nd.child[ch], 0, 0.0f};
+            }
+          }
+          if (live == 0) break;
+          if (next) continue;
+        } else {
+          if (kLaneLeafTest)
+            for (uint32_t m = mask; m; m &= m - 1) {
+              const int ch = std::countr_zero(m);
+              if ((kLaneInnerTest || nd.count[ch] > 0) && !lanesHitChild(nd, ch)) mask &= ~(1u << ch);
+            }
+        }
+        if (!kAnyHit && mask) {
+          const int ch0 = std::countr_zero(mask);
+          mask &= mask - 1;
+          if (mask == 0) {
+            cur = nd.child[ch0];
+            curCount = nd.count[ch0];
+            continue;
+          }
+          StackEntry hitc[8];
+          hitc[0] = {nd.child[ch0], nd.count[ch0], tnear[ch0]};
+          int nh = 1;
+          for (; mask; mask &= mask - 1) {
+            const int ch = std::countr_zero(mask);
+            const StackEntry x{nd.child[ch], nd.count[ch], tnear[ch]};
+            int j = nh - 1;
+            while (j >= 0 && hitc[j].tnear < x.tnear) {
+              hitc[j + 1] = hitc[j];
+              --j;
+            }
+            hitc[j + 1] = x;
+            ++nh;
+          }
+          for (int i = 0; i < nh - 1; ++i) {
+            prefetchEntry(bvh, hitc[i].ref, hitc[i].count);
+            stack[sp++] = hitc[i];
+          }
+          cur = hitc[nh - 1].ref;
+          curCount = hitc[nh - 1].count;
+          continue;
+        }
+      }
+      bool popped = false;
+      while (sp > 0) {
+        const StackEntry e = stack[--sp];
+        if (e.tnear > maxCull) continue;
+        cur = e.ref;
+        curCount = e.count;
+        popped = true;
+        break;
+      }
+      if (!popped) break;
+    }
+    tc.nodes += visits;
+  }
+
+  void trace() {
+    if (makeFrustum()) runFrustum();
+    else run();
   }
 
   void run() {
@@ -287,7 +538,7 @@ template <int KZ>
 void intersectPacketKz(const Bvh8& bvh, const RayPacket& rp, uint32_t active, HitPacket& hp,
                        TraversalCounters& tc) {
   PacketTraverser<KZ, false> tr(bvh, rp, active, tc);
-  tr.run();
+  tr.trace();
   for (int i = 0; i < kPacketSize; ++i) {
     const bool hit = ((active >> i) & 1) && tr.best[i] >= 0;
     hp.t[i] = hit ? tr.tbest[i] : kRayInf;
@@ -299,7 +550,7 @@ template <int KZ>
 uint32_t occludedPacketKz(const Bvh8& bvh, const RayPacket& rp, uint32_t active,
                           TraversalCounters& tc) {
   PacketTraverser<KZ, true> tr(bvh, rp, active, tc);
-  tr.run();
+  tr.trace();
   return tr.occluded;
 }
 
@@ -436,10 +687,12 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
       const auto neg = hn::Or(hn::Or(u < zero, v < zero), w < zero);
       const auto pos = hn::Or(hn::Or(u > zero, v > zero), w > zero);
       const auto det = hn::Add(hn::Add(u, v), w);
+      const auto inside = hn::And(tri, hn::AndNot(hn::And(neg, pos), det != zero));
+      if (hn::AllFalse(d8, inside)) continue;  // no division when every edge test fails
       const auto tt = hn::Add(hn::Add(hn::Mul(u, hn::Mul(rsz, az0)), hn::Mul(v, hn::Mul(rsz, bz0))),
                               hn::Mul(w, hn::Mul(rsz, cz0)));
       const auto t = hn::Div(tt, det);
-      const auto ok = hn::And(tri, hn::AndNot(hn::And(neg, pos), hn::And(det != zero, t > zero)));
+      const auto ok = hn::And(inside, t > zero);
       if (kAnyHit) {
         if (!hn::AllFalse(d8, hn::And(ok, t < hn::Set(d8, tbest)))) return true;
         continue;
@@ -505,6 +758,7 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
             curCount = 0;
             next = true;
           } else {
+            prefetchEntry(bvh, nd.child[ch], 0);
             stack[sp++] = {nd.child[ch], 0, 0.0f};
           }
         }
@@ -534,7 +788,10 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
           hitc[j + 1] = x;
           ++nh;
         }
-        for (int i = 0; i < nh - 1; ++i) stack[sp++] = hitc[i];
+        for (int i = 0; i < nh - 1; ++i) {
+          prefetchEntry(bvh, hitc[i].ref, hitc[i].count);
+          stack[sp++] = hitc[i];
+        }
         cur = hitc[nh - 1].ref;
         curCount = hitc[nh - 1].count;
         continue;

@@ -7,7 +7,7 @@
 // runs, tegel and Embree interleaved so that a busy machine slows both alike; the table
 // prints both figures and the ratio tegel / Embree from this one run.
 //
-// Usage: bench_embree [scene ...] [--reps N]   (scenes from scenes/, default: bunny terrain)
+// Usage: bench_embree [scene ...] [--reps N] [--cpu]   (scenes from scenes/, default: bunny terrain)
 #include "core/scene.h"
 #include "core/shading.h"
 #include "raytrace/ray_workload.h"
@@ -21,6 +21,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <filesystem>
 #include <functional>
 #include <string>
@@ -33,12 +34,26 @@ namespace {
 constexpr int kThreads = 2;
 constexpr int kWidth = 1920, kHeight = 1080;
 
+// --cpu: time by the process's CPU time divided by the thread count instead of wall time
+// (a machine shared with compile jobs slows wall time by whatever else runs; CPU time
+// counts only this process, so ratios stay comparable under load).
+bool gCpuTime = false;
+
+double now() {
+  if (gCpuTime) {
+    timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return (double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec)) / kThreads;
+  }
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
 double bestOf(int reps, const std::function<void()>& fn) {
   double best = 1e30;
   for (int i = 0; i < reps; ++i) {
-    const auto t0 = std::chrono::steady_clock::now();
+    const double t0 = now();
     fn();
-    best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    best = std::min(best, now() - t0);
   }
   return best;
 }
@@ -63,11 +78,13 @@ int main(int argc, char** argv) {
   int reps = 5;
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--reps") == 0 && i + 1 < argc) reps = std::max(1, std::atoi(argv[++i]));
+    else if (std::strcmp(argv[i], "--cpu") == 0) gCpuTime = true;
     else scenes.emplace_back(argv[i]);
   }
   if (scenes.empty()) scenes = {"bunny", "terrain"};
-  std::printf("tegel ray backend vs Embree %s, %dx%d, %d threads, best of %d, tegel SIMD target %s\n",
-              RTC_VERSION_STRING, kWidth, kHeight, kThreads, reps, currentSimdTarget().c_str());
+  std::printf("tegel ray backend vs Embree %s, %dx%d, %d threads, best of %d, %s, tegel SIMD target %s\n",
+              RTC_VERSION_STRING, kWidth, kHeight, kThreads, reps,
+              gCpuTime ? "process CPU time / threads" : "wall time", currentSimdTarget().c_str());
 
   RTCDevice device = rtcNewDevice("threads=2");
   if (!device) {
@@ -141,6 +158,29 @@ int main(int argc, char** argv) {
     });
     std::printf("\n%s: %zu triangles, %zu primary rays (%zu hits tegel, %zu hits embree), %zu shadow rays\n",
                 name.c_str(), nTri, w.primaryRays, hitsT.load(), hitsE.load(), w.shadowRays);
+
+    // --- tegel's work per ray (nodes visited, triangle tests), packets and single rays
+    {
+      TraversalCounters pc[2], sc[2];
+      const std::vector<Ray1> p1 = RayWorkload::flatten(w.primary, w.primaryActive);
+      const std::vector<Ray1> s1 = RayWorkload::flatten(w.shadow, w.shadowActive);
+      HitPacket hp;
+      for (size_t p = 0; p < w.primary.size(); ++p) intersectPacket(w.bvh, w.primary[p], w.primaryActive[p], hp, pc[0]);
+      for (size_t p = 0; p < w.shadow.size(); ++p) occludedPacket(w.bvh, w.shadow[p], w.shadowActive[p], pc[1]);
+      std::vector<Hit1> h1(p1.size());
+      std::vector<uint8_t> o1(s1.size());
+      intersectRays(w.bvh, p1.data(), h1.data(), p1.size(), sc[0]);
+      occludedRays(w.bvh, s1.data(), o1.data(), s1.size(), sc[1]);
+      const double np = double(w.primaryRays), ns = double(std::max<size_t>(w.shadowRays, 1));
+      std::printf("tegel per ray (nodes, triangle tests): primary packets %.1f %.1f, single %.1f %.1f; "
+                  "shadow packets %.1f %.1f, single %.1f %.1f\n",
+                  double(pc[0].nodes) / np, double(pc[0].triangles) / np, double(sc[0].nodes) / np,
+                  double(sc[0].triangles) / np, double(pc[1].nodes) / ns, double(pc[1].triangles) / ns,
+                  double(sc[1].nodes) / ns, double(sc[1].triangles) / ns);
+      const auto& st = w.bvh.stats();
+      std::printf("tegel bvh: %zu wide nodes, %zu leaves (%.2f prims/leaf), SAH cost %.1f, depth %d\n", st.nodes,
+                  st.leaves, st.avgLeafSize, st.sahCost, st.maxDepth);
+    }
 
     // --- packets of 16
     auto embreePackets = [&](bool shadow) {
