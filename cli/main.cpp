@@ -1,6 +1,50 @@
 // tegel: tile-based multithreaded CPU renderer. Thin main: subcommands live in cli/*_cmd.cpp.
 #include "commands.h"
 
+#include <cstdlib>
+#include <cstring>
+#include <new>
+#include <sys/mman.h>
+
+// Transparent huge pages for large C++ allocations of this program. A render touches most
+// of its memory exactly once (mesh arrays, the BVH, the vertex stage, bins, the
+// framebuffer), so first-touch page faults are a large part of a single `tegel render`:
+// on the 2-vCPU development VM a 4 KiB fault costs about 15 us, and rendering the
+// 1.3M-triangle icosphere at 1080p took 97k faults, 2.9 s in all with the frame itself at
+// 0.70 s (a warm frame: 0.05 s). Allocations of 4 MiB and more are advised MADV_HUGEPAGE
+// (the kernel's THP "madvise" mode, the Debian default) before their first touch, so they
+// fault in 2 MiB pages. The memory still comes from malloc and goes back with free (the
+// default operator delete), only the advice is added. TEGEL_HUGEPAGES=0 turns it off.
+// (glibc's own tunable glibc.malloc.hugetlb=1 does the same for every allocation, but is
+// read at process start only; re-executing with it set costs a second 0.45 s of dynamic
+// loading.)
+namespace {
+const bool kHugePages = [] {
+  const char* v = std::getenv("TEGEL_HUGEPAGES");
+  return !(v && std::strcmp(v, "0") == 0);
+}();
+constexpr size_t kHugeFrom = size_t(4) << 20;
+constexpr uintptr_t kHugePage = uintptr_t(2) << 20;
+
+void* allocate(size_t n) {
+  void* p = std::malloc(n ? n : 1);
+  if (!p) throw std::bad_alloc();
+  if (n >= kHugeFrom && kHugePages) {
+    const uintptr_t lo = (reinterpret_cast<uintptr_t>(p) + kHugePage - 1) & ~(kHugePage - 1);
+    const uintptr_t hi = (reinterpret_cast<uintptr_t>(p) + n) & ~(kHugePage - 1);
+    if (hi > lo) madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);  // advice only
+  }
+  return p;
+}
+}  // namespace
+
+void* operator new(size_t n) { return allocate(n); }
+void* operator new[](size_t n) { return allocate(n); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, size_t) noexcept { std::free(p); }
+void operator delete[](void* p, size_t) noexcept { std::free(p); }
+
 int main(int argc, char** argv) {
   CLI::App app{"tegel: tile-based multithreaded CPU renderer (raster, ray, reference backends)"};
   app.require_subcommand(1);
