@@ -11,7 +11,7 @@
 // framebuffer), so first-touch page faults are a large part of a single `tegel render`:
 // on the 2-vCPU development VM a 4 KiB fault costs about 15 us, and rendering the
 // 1.3M-triangle icosphere at 1080p took 97k faults, 2.9 s in all with the frame itself at
-// 0.70 s (a warm frame: 0.05 s). Allocations of 4 MiB and more are advised MADV_HUGEPAGE
+// 0.70 s (a warm frame: 0.05 s). Allocations of 2 MiB and more are advised MADV_HUGEPAGE
 // (the kernel's THP "madvise" mode, the Debian default) before their first touch, so they
 // fault in 2 MiB pages. The memory still comes from malloc and goes back with free (the
 // default operator delete), only the advice is added. TEGEL_HUGEPAGES=0 turns it off.
@@ -23,7 +23,7 @@ const bool kHugePages = [] {
   const char* v = std::getenv("TEGEL_HUGEPAGES");
   return !(v && std::strcmp(v, "0") == 0);
 }();
-constexpr size_t kHugeFrom = size_t(4) << 20;
+constexpr size_t kHugeFrom = size_t(2) << 20;
 constexpr uintptr_t kHugePage = uintptr_t(2) << 20;
 
 void* allocate(size_t n) {

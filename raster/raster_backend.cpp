@@ -87,12 +87,30 @@ struct TileScratch {
 };
 thread_local TileScratch tlsScratch;
 
+// A chunk's kept triangles, in triangle order: the first `cap` records in the chunk's own
+// slice of the shared pools (one slot per triangle of the chunk: one large allocation, in
+// huge pages, written in place), the rest (clipped triangles emit up to 7) in `extra*`.
 struct ChunkBins {
-  std::vector<BinnedTri> tris;    // kept triangles, in triangle order
-  std::vector<uint64_t> rects;    // tile rectangle per kept triangle: tx0 | ty0 << 16 | tx1 << 32 | ty1 << 48
+  BinnedTri* tris = nullptr;  // pool slice
+  uint64_t* rects = nullptr;  // tile rectangle per record: tx0 | ty0 << 16 | tx1 << 32 | ty1 << 48
+  size_t cap = 0, count = 0;
+  std::vector<BinnedTri> extraTris;
+  std::vector<uint64_t> extraRects;
   std::vector<uint32_t> tileCount;
   Counters counters;
   uint64_t missed = 0;  // on screen but covering no sample position
+  void push(const BinnedTri& t, uint64_t rect) {
+    if (count < cap) {
+      tris[count] = t;
+      rects[count] = rect;
+    } else {
+      extraTris.push_back(t);
+      extraRects.push_back(rect);
+    }
+    ++count;
+  }
+  const BinnedTri& tri(size_t k) const { return k < cap ? tris[k] : extraTris[k - cap]; }
+  uint64_t rect(size_t k) const { return k < cap ? rects[k] : extraRects[k - cap]; }
 };
 
 class RasterBackend final : public Backend {
@@ -448,6 +466,10 @@ class RasterBackend final : public Backend {
     const size_t nTris = indices_.size();
     const size_t nChunks = std::max<size_t>(1, (nTris + kChunkTriangles - 1) / kChunkTriangles);
     chunks_.resize(nChunks);
+    if (triPool_.size() < nTris) {  // one slot per scene triangle (kept for later frames)
+      triPool_.resize(nTris);
+      rectPool_.resize(nTris);
+    }
     int32_t sMinX = 0, sMaxX = 0, sMinY = 0, sMaxY = 0;
     for (const auto& [ox, oy] : pattern_.offsets) {
       sMinX = std::min(sMinX, ox); sMaxX = std::max(sMaxX, ox);
@@ -459,8 +481,12 @@ class RasterBackend final : public Backend {
     sched.parallelFor(nChunks, 1, [&](size_t cb, size_t ce) {
       for (size_t c = cb; c < ce; ++c) {
         ChunkBins& cbin = chunks_[c];
-        cbin.tris.clear();
-        cbin.rects.clear();
+        cbin.tris = triPool_.data() + c * kChunkTriangles;
+        cbin.rects = rectPool_.data() + c * kChunkTriangles;
+        cbin.cap = std::min(nTris, (c + 1) * kChunkTriangles) - c * kChunkTriangles;
+        cbin.count = 0;
+        cbin.extraTris.clear();
+        cbin.extraRects.clear();
         cbin.tileCount.assign(nTiles, 0);
         cbin.counters = Counters();
         cbin.missed = 0;
@@ -484,8 +510,7 @@ class RasterBackend final : public Backend {
             return;
           }
           const uint64_t tx0 = px0 / ts, tx1 = px1 / ts, ty0 = py0 / ts, ty1 = py1 / ts;
-          cbin.tris.push_back(bt);
-          cbin.rects.push_back(tx0 | ty0 << 16 | tx1 << 32 | ty1 << 48);
+          cbin.push(bt, tx0 | ty0 << 16 | tx1 << 32 | ty1 << 48);
           for (uint64_t ty = ty0; ty <= ty1; ++ty)
             for (uint64_t tx = tx0; tx <= tx1; ++tx) ++cbin.tileCount[ty * grid_.cols + tx];
         };
@@ -527,7 +552,7 @@ class RasterBackend final : public Backend {
     uint64_t missed = 0;
     size_t kept = 0;
     for (size_t c = 0; c < nChunks; ++c) {
-      kept += chunks_[c].tris.size();
+      kept += chunks_[c].count;
       fc += chunks_[c].counters;
       missed += chunks_[c].missed;
     }
@@ -548,9 +573,9 @@ class RasterBackend final : public Backend {
       for (size_t c = cb; c < ce; ++c) {
         const ChunkBins& cbin = chunks_[c];
         uint32_t* cur = cursor_.data() + c * nTiles;
-        for (size_t k = 0; k < cbin.tris.size(); ++k) {
-          const BinnedTri& e = cbin.tris[k];
-          const uint64_t r = cbin.rects[k];
+        for (size_t k = 0; k < cbin.count; ++k) {
+          const BinnedTri& e = cbin.tri(k);
+          const uint64_t r = cbin.rect(k);
           const uint32_t tx0 = r & 0xffff, ty0 = (r >> 16) & 0xffff, tx1 = (r >> 32) & 0xffff,
                          ty1 = (r >> 48) & 0xffff;
           for (uint32_t ty = ty0; ty <= ty1; ++ty)
@@ -717,6 +742,8 @@ class RasterBackend final : public Backend {
   std::vector<float> colR_, colG_, colB_, ex_, ey_, ez_;
   TileGrid grid_;
   std::vector<ChunkBins> chunks_;
+  std::vector<BinnedTri> triPool_;  // ChunkBins slices
+  std::vector<uint64_t> rectPool_;
   std::vector<size_t> binStart_;
   std::vector<uint32_t> cursor_;
   std::vector<BinnedTri> bins_;
