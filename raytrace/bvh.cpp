@@ -5,7 +5,10 @@
 // Binning works on 4-float boxes (SSE on x86, plain arrays elsewhere): per primitive one
 // vector computes the bin of all three axes, and each bin grows by one min and one max.
 // Bins keep only bounds and counts; the children's centroid bounds come out of the
-// partition loop (as in Wald 2007).
+// partition loop (as in Wald 2007). Primitive boxes move with their ids during
+// partitioning, so every pass reads memory in order; the big arrays live on transparent
+// huge pages and are not zero-filled (see HugePageAllocator in bvh.h); the leaf-ordered
+// primitives and the per-leaf SoA blocks are written in one parallel pass over the leaves.
 #include "raytrace/bvh.h"
 
 #include <tbb/blocked_range.h>
@@ -19,13 +22,36 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <cstdlib>
 #include <limits>
 #include <memory>
+#include <new>
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif
 
 namespace tegel {
+
+void* hugePageAlloc(size_t bytes) {
+  constexpr size_t kHuge = size_t(2) << 20;
+  if (bytes < kHuge) {  // cache-line aligned (Bvh8Node is alignas(64))
+    void* p = std::aligned_alloc(64, (std::max<size_t>(bytes, 1) + 63) / 64 * 64);
+    if (!p) throw std::bad_alloc();
+    return p;
+  }
+  const size_t size = (bytes + kHuge - 1) / kHuge * kHuge;
+  void* p = std::aligned_alloc(kHuge, size);
+  if (!p) throw std::bad_alloc();
+#if defined(__linux__)
+  madvise(p, size, MADV_HUGEPAGE);  // advice only: failure just means small pages
+#endif
+  return p;
+}
+
+void hugePageFree(void* p) noexcept { std::free(p); }
 
 namespace {
 
@@ -156,13 +182,17 @@ struct Bins {
 
 struct Builder {
   int bins;
-  std::vector<Box4> primBox;
-  std::vector<F4> centroid2;  // lo + hi (twice the centroid: one add less per primitive)
-  std::vector<uint32_t> idx;
-  std::unique_ptr<BNode[]> nodes;
+  // Primitive boxes and ids by position: partitioning moves the boxes along with the ids,
+  // so binning and partitioning read memory in order at every level (no gather through
+  // the id; Embree's PrimRef arrays). Doubled centroids are lo + hi, computed when needed.
+  BvhArray<Box4> box;
+  BvhArray<uint32_t> idx;
+  BvhArray<BNode> nodes;
   std::atomic<uint32_t> nextNode{1};
 
   explicit Builder(int nb) : bins(nb) {}
+
+  F4 c2(uint32_t pos) const { return box[pos].lo + box[pos].hi; }
 
   // Bin coordinate of a doubled centroid on axis a, as a float in [0, bins - 1]; the same
   // operations in binning (all axes at once) and partitioning (one axis).
@@ -171,10 +201,9 @@ struct Builder {
   void binRange(uint32_t begin, uint32_t end, F4 lo, F4 scale, Bins& out) const {
     const F4 top = F4::splat(float(bins - 1));
     for (uint32_t i = begin; i < end; ++i) {
-      const uint32_t p = idx[i];
       alignas(16) int32_t b[4];
-      binCoord(centroid2[p], lo, scale, top).toInt(b);
-      const Box4& pb = primBox[p];
+      const Box4& pb = box[i];
+      binCoord(pb.lo + pb.hi, lo, scale, top).toInt(b);
       for (int a = 0; a < 3; ++a) {
         Bin& bin = out.b[a][b[a]];
         bin.box.grow(pb);
@@ -281,17 +310,18 @@ struct Builder {
     // partition (Hoare), growing the children's centroid bounds on the way
     const int a = bestAxis;
     const float loA = cb.lo[a], sA = scale[a], topA = float(bins - 1);
-    auto isLeft = [&](uint32_t p) {
-      const float f = std::min(std::max((centroid2[p][a] - loA) * sA, 0.0f), topA);
+    auto isLeft = [&](uint32_t pos) {
+      const float f = std::min(std::max((c2(pos)[a] - loA) * sA, 0.0f), topA);
       return int32_t(f) < bestSplit;
     };
     Box4 leftC = Box4::empty(), rightC = Box4::empty();
     uint32_t i = begin, j = end;
     while (true) {
-      while (i < j && isLeft(idx[i])) leftC.grow(centroid2[idx[i++]]);
-      while (i < j && !isLeft(idx[j - 1])) rightC.grow(centroid2[idx[--j]]);
+      while (i < j && isLeft(i)) leftC.grow(c2(i++));
+      while (i < j && !isLeft(j - 1)) rightC.grow(c2(--j));
       if (i >= j) break;
       std::swap(idx[i], idx[j - 1]);
+      std::swap(box[i], box[j - 1]);
     }
     const uint32_t mid = i;
     split(nodeIndex, begin, mid, end, Aabb(leftBox), Aabb(rightBox), leftC, rightC, depth);
@@ -318,19 +348,32 @@ struct Builder {
   // and splits ranges whose centroids all coincide.
   void medianSplit(uint32_t nodeIndex, uint32_t begin, uint32_t end, int depth) {
     Box4 cb = Box4::empty();
-    for (uint32_t i = begin; i < end; ++i) cb.grow(centroid2[idx[i]]);
+    for (uint32_t i = begin; i < end; ++i) cb.grow(c2(i));
     int a = 0;
     for (int k = 1; k < 3; ++k)
       if (cb.hi[k] - cb.lo[k] > cb.hi[a] - cb.lo[a]) a = k;
     const uint32_t mid = begin + (end - begin) / 2;
-    std::nth_element(idx.begin() + begin, idx.begin() + mid, idx.begin() + end, [&](uint32_t p, uint32_t q) {
-      const float cp = centroid2[p][a], cq = centroid2[q][a];
-      return cp < cq || (cp == cq && p < q);
+    // positions ordered by (centroid, id), then boxes and ids moved into that order
+    std::vector<uint32_t> perm(end - begin);
+    for (uint32_t i = begin; i < end; ++i) perm[i - begin] = i;
+    std::nth_element(perm.begin(), perm.begin() + (mid - begin), perm.end(), [&](uint32_t p, uint32_t q) {
+      const float cp = c2(p)[a], cq = c2(q)[a];
+      return cp < cq || (cp == cq && idx[p] < idx[q]);
     });
+    {
+      std::vector<Box4> tb(perm.size());
+      std::vector<uint32_t> ti(perm.size());
+      for (size_t k = 0; k < perm.size(); ++k) {
+        tb[k] = box[perm[k]];
+        ti[k] = idx[perm[k]];
+      }
+      std::copy(tb.begin(), tb.end(), box.begin() + begin);
+      std::copy(ti.begin(), ti.end(), idx.begin() + begin);
+    }
     Box4 lb = Box4::empty(), rb = Box4::empty(), lc = Box4::empty(), rc = Box4::empty();
     for (uint32_t i = begin; i < end; ++i) {
-      (i < mid ? lb : rb).grow(primBox[idx[i]]);
-      (i < mid ? lc : rc).grow(centroid2[idx[i]]);
+      (i < mid ? lb : rb).grow(box[i]);
+      (i < mid ? lc : rc).grow(c2(i));
     }
     split(nodeIndex, begin, mid, end, Aabb(lb), Aabb(rb), lc, rc, depth);
   }
@@ -344,7 +387,7 @@ void setChild(Bvh8Node& w, int slot, const NodeBox& b) {
 
 struct Collapser {
   const BNode* bn;
-  std::vector<Bvh8Node>& out;
+  BvhArray<Bvh8Node>& out;
   BvhBuildStats& st;
   float rootArea;
 
@@ -423,10 +466,9 @@ void Bvh8::build(const BvhInput& in, int bins, int threads) {
   if (n == 0) return;
 
   Builder b(std::clamp(bins, 2, kMaxBins));
-  b.primBox.resize(n);
-  b.centroid2.resize(n);
+  b.box.resize(n);
   b.idx.resize(n);
-  b.nodes.reset(new BNode[size_t(2) * n]);
+  b.nodes.resize(size_t(2) * n);  // default-initialised: untouched until used
 
   tbb::task_arena arena(threads <= 0 ? tbb::task_arena::automatic : threads);
   arena.execute([&] {
@@ -452,11 +494,10 @@ void Bvh8::build(const BvhInput& in, int bins, int threads) {
               }
               box = {F4::set(lo[0], lo[1], lo[2]), F4::set(hi[0], hi[1], hi[2])};
             }
-            b.primBox[p] = box;
-            b.centroid2[p] = box.lo + box.hi;
+            b.box[p] = box;
             b.idx[p] = p;
             acc.box.grow(box);
-            acc.cb.grow(b.centroid2[p]);
+            acc.cb.grow(box.lo + box.hi);
           }
           return acc;
         },
@@ -468,30 +509,6 @@ void Bvh8::build(const BvhInput& in, int bins, int threads) {
     b.nodes[0].box = Aabb(all.box);
     b.build(0, 0, n, all.cb, 0);
 
-    // primitives in leaf order
-    prims_.resize(n);
-    tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n, 8192), [&](const tbb::blocked_range<uint32_t>& r) {
-      for (uint32_t i = r.begin(); i != r.end(); ++i) {
-        const uint32_t p = b.idx[i];
-        PrimRef& pr = prims_[i];
-        pr.id = p;
-        if (p < nTri) {
-          const float* v = &in.triVerts[size_t(9) * p];
-          for (int a = 0; a < 3; ++a) {
-            pr.v0[a] = v[a];
-            pr.v1[a] = v[3 + a];
-            pr.v2[a] = v[6 + a];
-          }
-        } else {
-          const float* s = &in.sphereCR[size_t(4) * (p - nTri)];
-          for (int a = 0; a < 3; ++a) {
-            pr.v0[a] = s[a];
-            pr.v1[a] = pr.v2[a] = 0;
-          }
-          pr.v1[0] = s[3];
-        }
-      }
-    });
   });
   for (int a = 0; a < 3; ++a) {
     lo_[a] = b.nodes[0].box.lo[a];
@@ -500,12 +517,16 @@ void Bvh8::build(const BvhInput& in, int bins, int threads) {
   stats_.binaryNodes = b.nextNode.load();
 
   nodes_.reserve(b.nextNode.load() / 4 + 1);
-  Collapser c{b.nodes.get(), nodes_, stats_, b.nodes[0].box.area()};
+  Collapser c{b.nodes.data(), nodes_, stats_, b.nodes[0].box.area()};
   c.collapse(0, 1);
-  // per-leaf SoA blocks (see bvh.h); every leaf is a child slot of exactly one wide node
-  leaf_.assign(size_t(kLeafFloats) * n + kLeafPad, 0.0f);
+  // primitives in leaf order and the per-leaf SoA blocks (see bvh.h), one pass over the
+  // leaves: every leaf is a child slot of exactly one wide node, and the leaves tile
+  // [0, n), so every element is written (the arrays are not zero-filled first)
+  prims_.resize(n);
+  leaf_.resize(size_t(kLeafFloats) * n + kLeafPad);
+  std::fill(leaf_.end() - kLeafPad, leaf_.end(), 0.0f);
   arena.execute([&] {
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, nodes_.size(), 1024), [&](const tbb::blocked_range<size_t>& r) {
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, nodes_.size(), 512), [&](const tbb::blocked_range<size_t>& r) {
       for (size_t ni = r.begin(); ni != r.end(); ++ni) {
         const Bvh8Node& w = nodes_[ni];
         for (int ch = 0; ch < w.numChildren; ++ch) {
@@ -514,7 +535,24 @@ void Bvh8::build(const BvhInput& in, int bins, int threads) {
           const uint32_t first = w.child[ch];
           float* blk = leaf_.data() + size_t(kLeafFloats) * first;
           for (uint32_t k = 0; k < cnt; ++k) {
-            const PrimRef& pr = prims_[first + k];
+            const uint32_t p = b.idx[first + k];
+            PrimRef& pr = prims_[first + k];
+            pr.id = p;
+            if (p < nTri) {
+              const float* v = &in.triVerts[size_t(9) * p];
+              for (int a = 0; a < 3; ++a) {
+                pr.v0[a] = v[a];
+                pr.v1[a] = v[3 + a];
+                pr.v2[a] = v[6 + a];
+              }
+            } else {
+              const float* sp = &in.sphereCR[size_t(4) * (p - nTri)];
+              for (int a = 0; a < 3; ++a) {
+                pr.v0[a] = sp[a];
+                pr.v1[a] = pr.v2[a] = 0;
+              }
+              pr.v1[0] = sp[3];
+            }
             for (int a = 0; a < 3; ++a) {
               blk[a * cnt + k] = pr.v0[a];
               blk[(3 + a) * cnt + k] = pr.v1[a];

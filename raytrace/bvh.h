@@ -20,10 +20,41 @@
 
 #include "core/scene.h"
 
+#include <cstddef>
 #include <cstdint>
+#include <new>
+#include <utility>
 #include <vector>
 
 namespace tegel {
+
+// Allocator for the BVH's big arrays: blocks of 2 MiB and more are 2 MiB aligned and
+// advised for transparent huge pages (as Embree's os_malloc does), so a build of a 1M
+// triangle scene takes a few hundred page faults instead of tens of thousands (each one
+// costly under virtualisation); elements are default-initialised (no zero fill of arrays
+// that the build overwrites anyway).
+void* hugePageAlloc(size_t bytes);
+void hugePageFree(void* p) noexcept;
+
+template <class T>
+struct HugePageAllocator {
+  using value_type = T;
+  HugePageAllocator() = default;
+  template <class U>
+  HugePageAllocator(const HugePageAllocator<U>&) noexcept {}
+  T* allocate(size_t n) { return static_cast<T*>(hugePageAlloc(n * sizeof(T))); }
+  void deallocate(T* p, size_t) noexcept { hugePageFree(p); }
+  template <class U, class... A>
+  void construct(U* p, A&&... a) {
+    if constexpr (sizeof...(A) == 0) ::new (static_cast<void*>(p)) U;
+    else ::new (static_cast<void*>(p)) U(std::forward<A>(a)...);
+  }
+  template <class U>
+  bool operator==(const HugePageAllocator<U>&) const noexcept { return true; }
+};
+
+template <class T>
+using BvhArray = std::vector<T, HugePageAllocator<T>>;
 
 constexpr int kBvhWidth = 8;     // N: children per wide node (one 8-lane box test)
 constexpr int kMaxLeafPrims = 8; // M: primitives per leaf at most
@@ -76,8 +107,8 @@ class Bvh8 {
   // Builds with `bins` SAH bins per axis and up to `threads` workers (<= 0: all cores).
   void build(const BvhInput& in, int bins, int threads);
 
-  const std::vector<Bvh8Node>& nodes() const { return nodes_; }
-  const std::vector<PrimRef>& prims() const { return prims_; }
+  const BvhArray<Bvh8Node>& nodes() const { return nodes_; }
+  const BvhArray<PrimRef>& prims() const { return prims_; }
   // The same primitives as one SoA block per leaf (Embree's triangle4/8 idea, with the
   // leaf's own width): the leaf [first, first + count) starts at leafBlock(first) =
   // 10 * first floats into one array and holds count floats per column, columns in the order
@@ -97,9 +128,9 @@ class Bvh8 {
   const float* boundsHi() const { return hi_; }
 
  private:
-  std::vector<Bvh8Node> nodes_;  // nodes_[0] is the root (when non-empty)
-  std::vector<PrimRef> prims_;
-  std::vector<float> leaf_;
+  BvhArray<Bvh8Node> nodes_;  // nodes_[0] is the root (when non-empty)
+  BvhArray<PrimRef> prims_;
+  BvhArray<float> leaf_;
   uint32_t triangleCount_ = 0;
   BvhBuildStats stats_;
   float lo_[3] = {0, 0, 0}, hi_[3] = {0, 0, 0};
