@@ -309,10 +309,13 @@ struct Builder {
 
     // partition (Hoare), growing the children's centroid bounds on the way
     const int a = bestAxis;
-    const float loA = cb.lo[a], sA = scale[a], topA = float(bins - 1);
+    // int(clamp(x, 0, bins - 1)) < bestSplit <=> x < bestSplit (1 <= bestSplit <= bins - 1,
+    // x finite): the bins' own assignment, without the clamp, conversion or a lane
+    // extraction; the centroid coordinate is the same float sum as lane a of lo + hi
+    const float loA = cb.lo[a], sA = scale[a], splitA = float(bestSplit);
     auto isLeft = [&](uint32_t pos) {
-      const float f = std::min(std::max((c2(pos)[a] - loA) * sA, 0.0f), topA);
-      return int32_t(f) < bestSplit;
+      const float* bx = reinterpret_cast<const float*>(&box[pos]);
+      return ((bx[a] + bx[4 + a]) - loA) * sA < splitA;
     };
     Box4 leftC = Box4::empty(), rightC = Box4::empty();
     uint32_t i = begin, j = end;
