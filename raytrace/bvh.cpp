@@ -25,6 +25,8 @@
 #include <cstdlib>
 #include <limits>
 #include <memory>
+#include <mutex>
+#include <utility>
 #include <new>
 #if defined(__linux__)
 #include <sys/mman.h>
@@ -35,23 +37,69 @@
 
 namespace tegel {
 
+namespace {
+// Blocks of 2 MiB and more that were freed, kept for the next build (up to kHugeCacheBytes
+// in all): a rebuild (a new frame, a benchmark repetition) then finds its huge pages
+// already faulted in instead of zeroing them again.
+constexpr size_t kHuge = size_t(2) << 20;
+constexpr size_t kHugeCacheBytes = size_t(512) << 20;
+struct HugeBlocks {
+  std::mutex mutex;
+  std::vector<std::pair<void*, size_t>> live, cached;  // (pointer, size)
+  size_t cachedBytes = 0;
+};
+HugeBlocks& hugeBlocks() {
+  static HugeBlocks* b = new HugeBlocks;  // never destroyed: frees may run at exit
+  return *b;
+}
+}  // namespace
+
 void* hugePageAlloc(size_t bytes) {
-  constexpr size_t kHuge = size_t(2) << 20;
   if (bytes < kHuge) {  // cache-line aligned (Bvh8Node is alignas(64))
     void* p = std::aligned_alloc(64, (std::max<size_t>(bytes, 1) + 63) / 64 * 64);
     if (!p) throw std::bad_alloc();
     return p;
   }
   const size_t size = (bytes + kHuge - 1) / kHuge * kHuge;
+  HugeBlocks& hb = hugeBlocks();
+  {
+    std::lock_guard<std::mutex> lock(hb.mutex);
+    for (size_t i = 0; i < hb.cached.size(); ++i)
+      if (hb.cached[i].second == size) {
+        void* p = hb.cached[i].first;
+        hb.cachedBytes -= size;
+        hb.cached.erase(hb.cached.begin() + std::ptrdiff_t(i));
+        hb.live.emplace_back(p, size);
+        return p;
+      }
+  }
   void* p = std::aligned_alloc(kHuge, size);
   if (!p) throw std::bad_alloc();
 #if defined(__linux__)
   madvise(p, size, MADV_HUGEPAGE);  // advice only: failure just means small pages
 #endif
+  std::lock_guard<std::mutex> lock(hb.mutex);
+  hb.live.emplace_back(p, size);
   return p;
 }
 
-void hugePageFree(void* p) noexcept { std::free(p); }
+void hugePageFree(void* p) noexcept {
+  if (!p) return;
+  HugeBlocks& hb = hugeBlocks();
+  {
+    std::lock_guard<std::mutex> lock(hb.mutex);
+    for (size_t i = 0; i < hb.live.size(); ++i)
+      if (hb.live[i].first == p) {
+        const size_t size = hb.live[i].second;
+        hb.live.erase(hb.live.begin() + std::ptrdiff_t(i));
+        if (hb.cachedBytes + size > kHugeCacheBytes) break;  // too much cached: give it back
+        hb.cached.emplace_back(p, size);
+        hb.cachedBytes += size;
+        return;
+      }
+  }
+  std::free(p);
+}
 
 namespace {
 
@@ -115,11 +163,20 @@ struct Box4 {
     hi = max(hi, p);
   }
   bool valid() const { return lo[0] <= hi[0]; }
-  float area() const {
-    if (!valid()) return 0;
+  float area() const { return valid() ? areaNonEmpty() : 0.0f; }
+  // area() of a box known to be non-empty (the SAH sweep), the same float operations in
+  // the same order, without lane extractions through memory
+  float areaNonEmpty() const {
+#if defined(__SSE2__)
+    const __m128 d = _mm_sub_ps(hi.v, lo.v);
+    const __m128 p = _mm_mul_ps(d, _mm_shuffle_ps(d, d, _MM_SHUFFLE(3, 0, 2, 1)));  // dx dy, dy dz, dz dx
+    const __m128 s = _mm_add_ss(_mm_add_ss(p, _mm_shuffle_ps(p, p, _MM_SHUFFLE(1, 1, 1, 1))), _mm_movehl_ps(p, p));
+    return 2.0f * _mm_cvtss_f32(s);
+#else
     const F4 d = hi - lo;
     const float dx = d[0], dy = d[1], dz = d[2];
     return 2.0f * (dx * dy + dy * dz + dz * dx);
+#endif
   }
 };
 
@@ -274,10 +331,12 @@ struct Builder {
         const Bin* b = bn.b[a];
         Box4 acc = Box4::empty();
         uint32_t cnt = 0;
+        // (an empty right side gives NaN here: only read for splits that leave the left
+        // side all n, which are skipped)
         for (int i = bins - 1; i >= 1; --i) {
           acc.grow(b[i].box);
           cnt += b[i].count;
-          rightCost[i] = acc.area() * float(cnt);
+          rightCost[i] = acc.areaNonEmpty() * float(cnt);
         }
         acc = Box4::empty();
         cnt = 0;
@@ -285,7 +344,7 @@ struct Builder {
           acc.grow(b[i - 1].box);
           cnt += b[i - 1].count;
           if (cnt == 0 || cnt == n) continue;
-          const float cost = acc.area() * float(cnt) + rightCost[i];
+          const float cost = acc.areaNonEmpty() * float(cnt) + rightCost[i];
           if (cost < bestCost) {
             bestCost = cost;
             bestAxis = a;
