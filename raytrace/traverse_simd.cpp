@@ -697,7 +697,8 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
         if (!hn::AllFalse(d8, hn::And(ok, t < hn::Set(d8, tbest)))) return true;
         continue;
       }
-      if (hn::AllFalse(d8, ok)) continue;
+      // only hits at or before the best so far can win (ties: by id below)
+      if (hn::AllFalse(d8, hn::And(ok, t <= hn::Set(d8, tbest)))) continue;
       // lexicographic minimum (t, id) of the hits, then against the best so far
       const auto tm = hn::IfThenElse(ok, t, inf8);
       const auto tmin = hn::MinOfLanes(d8, tm);
@@ -747,7 +748,9 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
         hn::StoreMaskBits(d8, m, bits);
         mask |= uint32_t(bits[0]) << c;
       }
-      if (kAnyHit) {  // any hit: no order needed; leaves at once (no stack round trip)
+      // any hit: no order needed; leaves at once (no stack round trip). (Nearest first, as
+      // for closest hits, measured 10-15% slower on shadow rays.)
+      if (kAnyHit) {
         bool next = false;
         for (; mask && !found; mask &= mask - 1) {
           const int ch = std::countr_zero(mask);
