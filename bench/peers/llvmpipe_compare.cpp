@@ -9,8 +9,10 @@
 // scene's lights, two-sided normal, no shadows); tegel renders the same scene with
 // --shading phong (shadows, which the z-buffer cannot do, are dropped in both). Depth-only:
 // llvmpipe with colour writes masked and an empty fragment shader; tegel with
-// RasterConfig::depthOnly. Each figure is the median of `frames` frames after one warm-up;
-// llvmpipe frames end with glFinish. The two images are compared (PSNR) as a check that
+// RasterConfig::depthOnly. Each figure is the median (and the minimum) of `frames` frames
+// after one warm-up, llvmpipe and tegel frames interleaved so that other load on a shared
+// machine falls on both alike; llvmpipe frames end with glFinish. The depth-only passes are
+// also set beside the Masked Occlusion Culling figures quoted in issue 3 (not built here). The two images are compared (PSNR) as a check that
 // both draw the same thing (llvmpipe's colour buffer is 8-bit linear RGBA, its fastest
 // format, so dark tones are quantised: the PSNR is bounded by that, not by disagreement).
 //
@@ -130,10 +132,10 @@ struct GlMesh {
 };
 
 struct Result {
-  double glMs = 0, tegelMs = 0, psnr = 0;
+  double glMs = 0, tegelMs = 0, glMin = 0, tegelMin = 0, psnr = 0;
 };
 
-Result compare(const Scene& scene, bool depthOnly, int frames) {
+Result compare(const Scene& scene, bool depthOnly, int frames, int threads = 2, bool gl = true) {
   const CameraFrame cam = CameraFrame::make(scene.camera, kW, kH);
   // --- llvmpipe ---
   std::vector<GlMesh> meshes;
@@ -211,12 +213,36 @@ Result compare(const Scene& scene, bool depthOnly, int frames) {
     }
     glFinish();
   };
+  // --- tegel ---
+  RenderOptions opt = optionsFromScene(scene);
+  opt.backend = BackendKind::Raster;
+  opt.width = kW;
+  opt.height = kH;
+  opt.threads = threads;
+  opt.spp = 1;
+  opt.shading = ShadingModel::Phong;
+  opt.shadingForced = true;
+  opt.specular = SpecularModel::Blinn;
+  opt.cullBackfaces = true;
+  RasterConfig cfg;
+  cfg.depthOnly = depthOnly;
+  Renderer renderer(scene, opt, createRasterBackend(cfg));
+  Framebuffer fb;
+  RenderStats stats;
+  // one warm-up frame each, then the frames interleaved (llvmpipe, tegel, llvmpipe, ...) so
+  // that load from other processes on a shared machine falls on both alike
   drawFrame();
-  std::vector<double> glTimes;
+  renderer.renderFrame(scene.camera, fb, stats);
+  std::vector<double> glTimes, tegelTimes;
   for (int i = 0; i < frames; ++i) {
-    const auto a = Clock::now();
-    drawFrame();
-    glTimes.push_back(std::chrono::duration<double, std::milli>(Clock::now() - a).count());
+    auto a = Clock::now();
+    if (gl) {
+      drawFrame();
+      glTimes.push_back(std::chrono::duration<double, std::milli>(Clock::now() - a).count());
+    }
+    a = Clock::now();
+    renderer.renderFrame(scene.camera, fb, stats);
+    tegelTimes.push_back(std::chrono::duration<double, std::milli>(Clock::now() - a).count());
   }
   Image glImg;
   if (!depthOnly) {
@@ -235,33 +261,12 @@ Result compare(const Scene& scene, bool depthOnly, int frames) {
   }
   glDeleteProgram(prog);
 
-  // --- tegel ---
-  RenderOptions opt = optionsFromScene(scene);
-  opt.backend = BackendKind::Raster;
-  opt.width = kW;
-  opt.height = kH;
-  opt.threads = 2;
-  opt.spp = 1;
-  opt.shading = ShadingModel::Phong;
-  opt.shadingForced = true;
-  opt.specular = SpecularModel::Blinn;
-  opt.cullBackfaces = true;
-  RasterConfig cfg;
-  cfg.depthOnly = depthOnly;
-  Renderer renderer(scene, opt, createRasterBackend(cfg));
-  Framebuffer fb;
-  RenderStats stats;
-  renderer.renderFrame(scene.camera, fb, stats);
-  std::vector<double> tegelTimes;
-  for (int i = 0; i < frames; ++i) {
-    const auto a = Clock::now();
-    renderer.renderFrame(scene.camera, fb, stats);
-    tegelTimes.push_back(std::chrono::duration<double, std::milli>(Clock::now() - a).count());
-  }
   Result r;
-  r.glMs = median(glTimes);
+  r.glMs = gl ? median(glTimes) : 0;
   r.tegelMs = median(tegelTimes);
-  r.psnr = depthOnly ? 0 : computeSimpleMetrics(glImg, toImage(fb)).psnr;
+  r.glMin = gl ? *std::min_element(glTimes.begin(), glTimes.end()) : 0;
+  r.tegelMin = *std::min_element(tegelTimes.begin(), tegelTimes.end());
+  r.psnr = depthOnly || !gl ? 0 : computeSimpleMetrics(glImg, toImage(fb)).psnr;
   return r;
 }
 
@@ -286,16 +291,29 @@ int main(int argc, char** argv) {
               reinterpret_cast<const char*>(glGetString(GL_VERSION)), currentSimdTarget().c_str(), frames);
   const Scene ico = loadSceneFromString(kIcosphereScene, "icosphere8.json");
   const Scene bunny = loadScene(TEGEL_SOURCE_DIR "/scenes/bunny.json");
-  std::printf("%-28s %10s %10s %8s %9s\n", "case (1920x1080)", "llvmpipe", "tegel", "ratio", "PSNR");
+  std::printf("%-28s %10s %10s %8s %9s   %s\n", "case (1920x1080)", "llvmpipe", "tegel", "ratio", "PSNR",
+              "(min llvmpipe / min tegel / ratio of minima)");
   for (const auto& [name, scene] : {std::pair<const char*, const Scene*>{"icosphere8 (1.31M tris)", &ico},
                                     std::pair<const char*, const Scene*>{"bunny (69k tris + floor)", &bunny}}) {
     for (const bool depthOnly : {false, true}) {
       const Result r = compare(*scene, depthOnly, frames);
-      std::printf("%-20s %-7s %8.2f ms %7.2f ms %7.2fx %7.1f dB\n", name, depthOnly ? "depth" : "phong",
-                  r.glMs, r.tegelMs, r.glMs / r.tegelMs, r.psnr);
+      std::printf("%-20s %-7s %8.2f ms %7.2f ms %7.2fx %7.1f dB   (%.2f / %.2f / %.2fx)\n", name,
+                  depthOnly ? "depth" : "phong", r.glMs, r.tegelMs, r.glMs / r.tegelMs, r.psnr, r.glMin,
+                  r.tegelMin, r.glMin / r.tegelMin);
       std::fflush(stdout);
     }
   }
+  // Intel's Masked Occlusion Culling is not packaged for Debian, so it is not built here: its
+  // figures on these meshes and cameras (issue 3, measured on this machine by the issue's
+  // author) are printed as the anchor beside tegel's exact-coverage depth-only pass.
+  const Result ico2 = compare(ico, true, frames, 2, false);
+  const Result bunny1 = compare(bunny, true, frames, 1, false);
+  std::printf("\ndepth-only anchor: Masked Occlusion Culling (precise coverage; issue 3's figures, not built here)\n");
+  std::printf("%-28s %10s %10s %8s\n", "case (1920x1080)", "MOC", "tegel", "ratio");
+  std::printf("%-28s %7.2f ms %7.2f ms %7.2fx   (tegel min %.2f ms)\n", "icosphere8 depth, 2 threads", 15.0,
+              ico2.tegelMs, 15.0 / ico2.tegelMs, ico2.tegelMin);
+  std::printf("%-28s %7.2f ms %7.2f ms %7.2fx   (tegel min %.2f ms)\n", "bunny depth, 1 thread", 1.4,
+              bunny1.tegelMs, 1.4 / bunny1.tegelMs, bunny1.tegelMin);
   OSMesaDestroyContext(ctx);
   return 0;
 }
