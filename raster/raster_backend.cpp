@@ -687,13 +687,10 @@ class RasterBackend final : public Backend {
     rj.sEx = sb.ex.data(); rj.sEy = sb.ey.data(); rj.sEz = sb.ez.data();
     rj.sMaterial = sb.material.data();
     rj.sPixel = s.samplePixel.data();
-    if (!multi) {  // what a pixel without a surface shows
-      const size_t np = size_t(bxN) * byN * kBlockPixels;
-      std::fill_n(s.colR.begin(), np, background_.x);
-      std::fill_n(s.colG.begin(), np, background_.y);
-      std::fill_n(s.colB.begin(), np, background_.z);
-      std::fill_n(s.viewDepth.begin(), np, std::numeric_limits<float>::infinity());
-    }
+    // what a pixel without a surface shows (written by resolveTile)
+    rj.background[0] = background_.x;
+    rj.background[1] = background_.y;
+    rj.background[2] = background_.z;
     resolveTile(rj);
     counters.samplesShaded += rj.visible;
     if (!multi) counters.pixelsShaded += rj.visible;

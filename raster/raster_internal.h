@@ -119,8 +119,11 @@ struct ResolveJob {
   // meshes) or the vertex colour (Gouraud meshes)
   const float* attr = nullptr;
   const float *fnx = nullptr, *fny = nullptr, *fnz = nullptr;  // face normals
-  // outputs (block layout): colour of Gouraud samples, view depth of every visible sample
+  // outputs (block layout), every sample of the tile written: colour of Gouraud samples and
+  // the background where no triangle was seen (flat and Phong samples: filled in from the
+  // shading batch by the caller), view depth of every visible sample, +inf elsewhere
   float *outR = nullptr, *outG = nullptr, *outB = nullptr, *depth = nullptr;
+  float background[3] = {0, 0, 0};
   // shading batch (capacity: tile samples + 16)
   float *sPx, *sPy, *sPz, *sNx, *sNy, *sNz, *sEx, *sEy, *sEz;
   uint32_t* sMaterial = nullptr;

@@ -310,6 +310,8 @@ void ResolveTileImpl(ResolveJob& job) {
   const auto vax = hn::Set(df, job.ax), vbx = hn::Set(df, job.bx), vay = hn::Set(df, job.ay), vby = hn::Set(df, job.by);
   const auto zero = hn::Zero(df), one = hn::Set(df, 1.0f), third = hn::Set(df, 1.0f / 3.0f);
   const auto inf = hn::Set(df, std::numeric_limits<float>::infinity());
+  const auto bgR = hn::Set(df, job.background[0]), bgG = hn::Set(df, job.background[1]),
+             bgB = hn::Set(df, job.background[2]);
   const auto none = hn::Set(du, kNoTriangle);
   const auto seven = hn::Set(di, 7);
   const auto gouraud = hn::Set(di, 1), flat = hn::Set(di, 0), phongFace = hn::Set(di, 3);
@@ -326,8 +328,17 @@ void ResolveTileImpl(ResolveJob& job) {
         const size_t off = blk + c * N;
         const auto idv = hn::LoadU(du, job.id + off);
         const auto validU = hn::Ne(idv, none);
-        if (hn::AllFalse(du, validU)) continue;
+        if (hn::AllFalse(du, validU)) {  // nothing here: the background at infinite depth
+          hn::StoreU(bgR, df, job.outR + off);
+          hn::StoreU(bgG, df, job.outG + off);
+          hn::StoreU(bgB, df, job.outB + off);
+          hn::StoreU(inf, df, job.depth + off);
+          continue;
+        }
         const auto valid = hn::RebindMask(df, validU);
+        hn::BlendedStore(bgR, hn::Not(valid), df, job.outR + off);
+        hn::BlendedStore(bgG, hn::Not(valid), df, job.outG + off);
+        hn::BlendedStore(bgB, hn::Not(valid), df, job.outB + off);
         const auto validI = hn::RebindMask(di, validU);
         visible += hn::CountTrue(du, validU);
         const auto tri = hn::IfThenElseZero(validI, hn::BitCast(di, idv));
@@ -384,7 +395,7 @@ void ResolveTileImpl(ResolveJob& job) {
         u = hn::Mul(u, k);
         v = hn::Mul(v, k);
         const auto w0 = hn::Sub(hn::Sub(one, u), v);
-        hn::BlendedStore(t, valid, df, job.depth + off);
+        hn::StoreU(hn::IfThenElse(valid, t, inf), df, job.depth + off);
         const auto model = hn::And(matModel, hn::Set(di, 3));
         const auto isG = hn::And(validI, hn::Eq(model, gouraud));
         if (!hn::AllFalse(di, isG)) {
