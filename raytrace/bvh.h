@@ -67,8 +67,10 @@ struct PrimRef {
 };
 
 // Wide node: 8 children, boxes as SoA. An unused slot has an empty box (lo = +inf,
-// hi = -inf) that no slab test can hit. count[i] == 0: child[i] is an inner node index;
-// otherwise child[i] is the first PrimRef of a leaf of count[i] primitives.
+// hi = -inf); traversal masks slots >= numChildren, because the reciprocal slab test does
+// not reject such a box by itself (its slabs come out as (-inf, +inf)). count[i] == 0:
+// child[i] is an inner node index; otherwise child[i] is the first PrimRef of a leaf of
+// count[i] primitives (and its SoA block is leafBlock(child[i])).
 struct alignas(64) Bvh8Node {
   float loX[8], hiX[8], loY[8], hiY[8], loZ[8], hiZ[8];
   uint32_t child[8];
