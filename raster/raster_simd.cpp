@@ -169,7 +169,9 @@ void RasterTileImpl(TileRasterJob& job) {
   float tileFar = 0;
   for (int b = 0; b < nb; ++b) tileFar = b == 0 ? job.blockFar[0] : std::min(tileFar, job.blockFar[b]);
   unsigned writers = 0;
+#if HWY_TARGET == HWY_SCALAR
   alignas(64) int32_t laneTmp[16];
+#endif
   const auto seven = hn::Set(di, 7);
   // Iota once: Highway 1.0.3 builds it through the stack (a store-forwarding stall per use)
   const auto iota = hn::Iota(di, 0);
@@ -249,7 +251,8 @@ void RasterTileImpl(TileRasterJob& job) {
                                                hn::Mul(jv, hn::Set(di, int32_t(s.b[k] * kSubPixel)))));
                 acc = hn::Or(acc, e);
               }
-            } else {  // large triangle: exact int64 per sample, sign only
+            } else {  // large triangle: exact edge values, sign only
+#if HWY_TARGET == HWY_SCALAR
               for (size_t l = 0; l < N; ++l) {
                 const int pi = int(c * N + l) & 7, pj = int(c * N + l) >> 3;
                 int64_t m = 0;
@@ -260,6 +263,29 @@ void RasterTileImpl(TileRasterJob& job) {
                 laneTmp[l] = m < 0 ? -1 : 0;
               }
               acc = hn::Or(acc, hn::Load(di, laneTmp));
+#else
+              // in double lanes, two half vectors per chunk: every term is an integer below
+              // 2^52 in magnitude (|E| < 2^51 by the fixed-point bounds of raster_internal.h),
+              // so each product and sum is exact; the minimum over the partial edges,
+              // demoted to float, keeps its sign bit (E = 0 gives +0: inside)
+              const hn::Repartition<double, decltype(df)> dd;
+              const hn::Half<decltype(di)> dih;
+              const hn::Rebind<float, decltype(dd)> dfh;
+              const auto ivLo = hn::PromoteTo(dd, hn::LowerHalf(dih, iv));
+              const auto ivHi = hn::PromoteTo(dd, hn::UpperHalf(dih, iv));
+              const auto jvLo = hn::PromoteTo(dd, hn::LowerHalf(dih, jv));
+              const auto jvHi = hn::PromoteTo(dd, hn::UpperHalf(dih, jv));
+              auto mLo = hn::Set(dd, 1.0), mHi = hn::Set(dd, 1.0);
+              for (int t = 0; t < np; ++t) {
+                const int k = partial[t];
+                const auto ev = hn::Set(dd, double(e0[k]));
+                const auto av = hn::Set(dd, double(s.a[k] * kSubPixel)), bv = hn::Set(dd, double(s.b[k] * kSubPixel));
+                mLo = hn::Min(mLo, hn::Add(ev, hn::Add(hn::Mul(av, ivLo), hn::Mul(bv, jvLo))));
+                mHi = hn::Min(mHi, hn::Add(ev, hn::Add(hn::Mul(av, ivHi), hn::Mul(bv, jvHi))));
+              }
+              const auto f = hn::Combine(df, hn::DemoteTo(dfh, mHi), hn::DemoteTo(dfh, mLo));
+              acc = hn::Or(acc, hn::BitCast(di, f));
+#endif
             }
           }
           const auto covered = hn::Gt(acc, hn::Set(di, -1));
