@@ -188,6 +188,62 @@ TEST(Bvh, PacketsEqualSingleRaysAtEveryTarget) {
 }
 
 // Many identical primitives (coincident centroids) and a deep, unbalanced distribution.
+// Packets whose rays share direction signs but not origins (shadow rays of a tile toward a
+// light, rays converging on a point) take the frustum traversal, whose bounds come from the
+// lanes' extreme origins and reciprocal directions: every lane must still get its
+// brute-force closest hit and its any-hit answer, at every SIMD target.
+TEST(Bvh, FrustumPacketsWithSpreadOriginsMatchBruteForce) {
+  const BvhInput in = randomSoup(11, 4000, 10);
+  Bvh8 bvh;
+  bvh.build(in, 16, 2);
+  for (const std::string& target : simdTargets()) {
+    ASSERT_TRUE(forceSimdTarget(target));
+    std::mt19937 rng(17);
+    std::uniform_real_distribution<float> u(-1.5f, 1.5f), spread(-0.3f, 0.3f);
+    int hits = 0, occluded = 0;
+    for (int p = 0; p < 200; ++p) {
+      const float base[3] = {u(rng), u(rng), u(rng)};
+      const float target3[3] = {u(rng), u(rng), u(rng)};
+      const bool shadow = p % 2 == 0;  // tmax at the target point, like a point light
+      RayPacket rp;
+      for (int i = 0; i < kPacketSize; ++i) {
+        float d[3], len = 0;
+        for (int a = 0; a < 3; ++a) {
+          rp.o[a][i] = base[a] + spread(rng);
+          d[a] = target3[a] - rp.o[a][i];
+          len += d[a] * d[a];
+        }
+        len = std::sqrt(len);
+        for (int a = 0; a < 3; ++a) rp.d[a][i] = d[a] / len;
+        rp.tmax[i] = shadow ? len : kRayInf;
+      }
+      const uint32_t active = (p % 5 == 0) ? 0x0ff0u : 0xffffu;
+      HitPacket hp;
+      TraversalCounters tc;
+      intersectPacket(bvh, rp, active, hp, tc);
+      const uint32_t occ = occludedPacket(bvh, rp, active, tc);
+      for (int i = 0; i < kPacketSize; ++i) {
+        if (!((active >> i) & 1)) continue;
+        Ray1 r;
+        for (int a = 0; a < 3; ++a) {
+          r.o[a] = rp.o[a][i];
+          r.d[a] = rp.d[a][i];
+        }
+        r.tmax = rp.tmax[i];
+        const Hit1 ref = bruteForce(in, r);
+        ASSERT_EQ(hp.prim[i], ref.prim) << target << " packet " << p << " lane " << i;
+        ASSERT_EQ(hp.t[i], ref.t) << target << " packet " << p << " lane " << i;
+        ASSERT_EQ(((occ >> i) & 1) != 0, ref.prim != kNoHit) << target << " packet " << p << " lane " << i;
+        hits += ref.prim != kNoHit;
+        occluded += (occ >> i) & 1;
+      }
+    }
+    EXPECT_GT(hits, 300) << target;
+    EXPECT_GT(occluded, 100) << target;
+  }
+  forceSimdTarget("");
+}
+
 TEST(Bvh, DegenerateInputs) {
   BvhInput in;
   for (int i = 0; i < 200; ++i)
