@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <random>
 
 namespace tegel {
@@ -83,6 +84,17 @@ TEST(Bvh, WideNodesWellFormed) {
       for (uint32_t k = 0; k < n.count[c]; ++k) {
         const PrimRef& p = bvh.prims()[n.child[c] + k];
         seen[n.child[c] + k]++;
+        // the leaf's SoA block holds the same primitive in column k (see Bvh8::leafBlock)
+        const float* blk = bvh.leafBlock(n.child[c]);
+        const uint32_t cnt = n.count[c];
+        for (int a = 0; a < 3; ++a) {
+          EXPECT_EQ(blk[a * cnt + k], p.v0[a]);
+          EXPECT_EQ(blk[(3 + a) * cnt + k], p.v1[a]);
+          EXPECT_EQ(blk[(6 + a) * cnt + k], p.v2[a]);
+        }
+        uint32_t blkId;
+        std::memcpy(&blkId, &blk[9 * cnt + k], sizeof(blkId));
+        EXPECT_EQ(blkId, p.id);
         if (p.id < bvh.triangleCount()) {
           for (const float* v : {p.v0, p.v1, p.v2}) {
             EXPECT_GE(v[0], n.loX[c]); EXPECT_LE(v[0], n.hiX[c]);
