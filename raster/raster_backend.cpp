@@ -477,6 +477,11 @@ class RasterBackend final : public Backend {
     }
     const int W = opt_.width, H = opt_.height, ts = grid_.tileSize;
     const bool cull = opt_.cullBackfaces;
+    // pixel -> tile index without a division by the (run-time) tile size: floor(x / ts) =
+    // (x * m) >> 32 with m = floor(2^32 / ts) + 1 is exact while x * (m * ts - 2^32) < 2^32,
+    // which holds for x < 2^14 and ts <= 2^12 (pixel and tile limits of validateOptions)
+    const uint64_t tileMagic = (uint64_t(1) << 32) / uint64_t(ts) + 1;
+    auto tileOf = [tileMagic](int p) { return (uint64_t(uint32_t(p)) * tileMagic) >> 32; };
     // pass 1: per chunk, cull / clip / bound, count per tile
     sched.parallelFor(nChunks, 1, [&](size_t cb, size_t ce) {
       for (size_t c = cb; c < ce; ++c) {
@@ -509,7 +514,7 @@ class RasterBackend final : public Backend {
             ++cbin.missed;
             return;
           }
-          const uint64_t tx0 = px0 / ts, tx1 = px1 / ts, ty0 = py0 / ts, ty1 = py1 / ts;
+          const uint64_t tx0 = tileOf(px0), tx1 = tileOf(px1), ty0 = tileOf(py0), ty1 = tileOf(py1);
           cbin.push(bt, tx0 | ty0 << 16 | tx1 << 32 | ty1 << 48);
           for (uint64_t ty = ty0; ty <= ty1; ++ty)
             for (uint64_t tx = tx0; tx <= tx1; ++tx) ++cbin.tileCount[ty * grid_.cols + tx];
