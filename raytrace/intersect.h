@@ -19,6 +19,7 @@
 // -std=c++20, where GCC does not contract), in the same operation order as the SIMD kernels.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -29,6 +30,23 @@ constexpr float kRayInf = std::numeric_limits<float>::infinity();
 constexpr uint32_t kNoHit = 0xffffffffu;
 // 1 + 2 gamma(3), gamma(n) = n u / (1 - n u), u = 2^-24 (Ize 2013, section 3.3).
 constexpr float kSlabWiden = 1.0f + 2.0f * (3.0f * 0x1p-24f) / (1.0f - 3.0f * 0x1p-24f);
+// Absolute slack added to every cull bound (tbest * kSlabWiden + slack): a triangle's
+// computed t may lie below its exact value by about u |v - o| / |d|, with v its vertices, not
+// by a multiple of t (a ray running along a large triangle close to its origin), so a box
+// entered just beyond tbest * kSlabWiden may still hold a triangle whose computed t is
+// smaller than the best one's, or equal with a lower id. Hard case H2 found 4 of 35,248
+// in-plane rays in Sponza picking a neighbour whose computed t was 8-100 ulps low (t =
+// 0.0037, |o| ~ 16). Slack: 4u times the largest distance from the origin to the scene
+// bounds over the largest direction component, over 100x the errors seen there.
+inline float cullSlack(const float o[3], const float d[3], const float lo[3], const float hi[3]) {
+  float r = 0.0f, dm = 0.0f;
+  for (int a = 0; a < 3; ++a) {
+    r = std::max(r, std::max(std::fabs(lo[a] - o[a]), std::fabs(hi[a] - o[a])));
+    dm = std::max(dm, std::fabs(d[a]));
+  }
+  const float s = 4.0f * 0x1p-24f * 1.0001f * r / dm;
+  return s < kRayInf ? s : 0.0f;  // no finite bound (empty bounds, zero direction): none
+}
 // Direction components below this are replaced by +-kMinDir in the slab reciprocal.
 constexpr float kMinDir = 1e-30f;
 

@@ -23,7 +23,8 @@
 // next without a stack round trip, the others pushed far to near (and prefetched).
 // Results never depend on the path: distances are computed by the same operations
 // (raytrace/intersect.h), ties go to the lower primitive id, and node culling is
-// conservative (tnear <= tbest, not <).
+// conservative (tnear <= tbest * kSlabWiden + cullSlack(), not <: the slack covers the
+// absolute error of a triangle's computed t, see intersect.h).
 #pragma once
 
 #include "raytrace/bvh.h"

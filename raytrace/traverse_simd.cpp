@@ -79,7 +79,8 @@ struct PacketTraverser {
   alignas(64) float inv[3][kPacketSize];
   alignas(64) float sx[kPacketSize], sy[kPacketSize], sz[kPacketSize];
   alignas(64) float tbest[kPacketSize];  // closest: best t so far; any hit: tmax; dead: -1
-  alignas(64) float tcull[kPacketSize];  // tbest * kSlabWiden: boxes beyond are skipped
+  alignas(64) float tcull[kPacketSize];  // tbest * kSlabWiden + tpad: boxes beyond are skipped
+  alignas(64) float tpad[kPacketSize];   // cullSlack() per lane
   alignas(64) int32_t best[kPacketSize];
   uint32_t occluded = 0;
   uint32_t live = 0;
@@ -91,6 +92,10 @@ struct PacketTraverser {
     const DI di;
     constexpr size_t N = hn::MaxLanes(df);
     const auto one = hn::Set(df, 1.0f), minDir = hn::Set(df, kMinDir);
+    for (int i = 0; i < kPacketSize; ++i) {
+      const float o[3] = {rp.o[0][i], rp.o[1][i], rp.o[2][i]}, d[3] = {rp.d[0][i], rp.d[1][i], rp.d[2][i]};
+      tpad[i] = (active >> i) & 1 ? cullSlack(o, d, b.boundsLo(), b.boundsHi()) : 0.0f;
+    }
     for (size_t c = 0; c < size_t(kPacketSize); c += N) {
       const auto on = laneMask(active, c);
       // slabInv() per axis: the same IEEE operations, so the same bits
@@ -106,7 +111,8 @@ struct PacketTraverser {
       hn::Store(hn::Div(one, dz), df, &sz[c]);
       const auto tb = hn::IfThenElse(on, hn::Load(df, &rp.tmax[c]), hn::Set(df, -1.0f));
       hn::Store(tb, df, &tbest[c]);
-      hn::Store(hn::Mul(tb, hn::Set(df, kSlabWiden)), df, &tcull[c]);
+      hn::Store(hn::IfThenElse(on, hn::Add(hn::Mul(tb, hn::Set(df, kSlabWiden)), hn::Load(df, &tpad[c])), tb), df,
+                &tcull[c]);
       hn::Store(hn::Set(di, -1), di, &best[c]);
     }
   }
@@ -121,9 +127,9 @@ struct PacketTraverser {
   }
 
 
-  float maxBest() const {
+  float maxCullBound() const {
     float m = -1.0f;
-    for (int i = 0; i < kPacketSize; ++i) m = std::max(m, tbest[i]);
+    for (int i = 0; i < kPacketSize; ++i) m = std::max(m, tcull[i]);
     return m;
   }
 
@@ -149,7 +155,7 @@ struct PacketTraverser {
         }
       } else if (t < tbest[i] || (t == tbest[i] && int32_t(p.id) < best[i])) {
         tbest[i] = t;
-        tcull[i] = t * kSlabWiden;
+        tcull[i] = t * kSlabWiden + tpad[i];
         best[i] = int32_t(p.id);
       }
     }
@@ -232,7 +238,7 @@ struct PacketTraverser {
         ok = hn::And(ok, better);
         const auto nb = hn::IfThenElse(ok, t, tb);
         hn::Store(nb, df, &tbest[c]);
-        hn::Store(hn::Mul(nb, hn::Set(df, kSlabWiden)), df, &tcull[c]);
+        hn::Store(hn::Add(hn::Mul(nb, hn::Set(df, kSlabWiden)), hn::Load(df, &tpad[c])), df, &tcull[c]);
         hn::Store(hn::IfThenElse(hn::RebindMask(di, ok), id, bi), di, &best[c]);
       }
     }
@@ -469,7 +475,7 @@ struct PacketTraverser {
     uint64_t visits = 0;
     while (sp > 0) {
       const StackEntry e = stack[--sp];
-      if (e.tnear > maxBest() * kSlabWiden) continue;  // every ray already has a closer hit
+      if (e.tnear > maxCullBound()) continue;  // every ray already has a closer hit
       if (e.count > 0) {
         leaf(e.ref, e.count);
         if (kAnyHit && live == 0) break;
@@ -624,6 +630,7 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
   float tbest = ray.tmax;
   uint32_t best = kNoHit;
   uint64_t visits = 0, tris = 0, spheres = 0;
+  const float pad = cullSlack(ray.o, ray.d, bvh.boundsLo(), bvh.boundsHi());
 
   // Intersects a leaf, all its triangles at once (8 lanes of the leaf's SoA block, the same
   // operations per ray/triangle pair as the packet kernel); any hit: true on the first hit
@@ -733,7 +740,7 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
       uint32_t mask = 0;
       // culling against the best hit is widened like the far distance: a box entered at the
       // best hit's distance may hold a tie with a lower id (the entry is not rounded down)
-      const auto tb = hn::Set(d8, tbest * kSlabWiden);
+      const auto tb = hn::Set(d8, tbest * kSlabWiden + pad);
       for (size_t c = 0; c < 8; c += N) {
         if (c >= nd.numChildren) break;
         auto a0 = zero, a1 = zero, b0 = zero, b1 = zero, c0 = zero, c1 = zero;
@@ -804,7 +811,7 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
     bool popped = false;
     while (sp > 0) {
       const StackEntry e = stack[--sp];
-      if (e.tnear > tbest * kSlabWiden) continue;
+      if (e.tnear > tbest * kSlabWiden + pad) continue;
       cur = e.ref;
       curCount = e.count;
       popped = true;
