@@ -31,6 +31,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <memory>
 
 namespace tegel {
 namespace {
@@ -466,9 +467,11 @@ class RasterBackend final : public Backend {
     const size_t nTris = indices_.size();
     const size_t nChunks = std::max<size_t>(1, (nTris + kChunkTriangles - 1) / kChunkTriangles);
     chunks_.resize(nChunks);
-    if (triPool_.size() < nTris) {  // one slot per scene triangle (kept for later frames)
-      triPool_.resize(nTris);
-      rectPool_.resize(nTris);
+    if (poolSize_ < nTris) {  // one slot per scene triangle (kept for later frames), not
+      // zero-filled: each chunk writes its slice before reading it, on its own worker
+      triPool_.reset(new BinnedTri[nTris]);
+      rectPool_.reset(new uint64_t[nTris]);
+      poolSize_ = nTris;
     }
     int32_t sMinX = 0, sMaxX = 0, sMinY = 0, sMaxY = 0;
     for (const auto& [ox, oy] : pattern_.offsets) {
@@ -486,8 +489,8 @@ class RasterBackend final : public Backend {
     sched.parallelFor(nChunks, 1, [&](size_t cb, size_t ce) {
       for (size_t c = cb; c < ce; ++c) {
         ChunkBins& cbin = chunks_[c];
-        cbin.tris = triPool_.data() + c * kChunkTriangles;
-        cbin.rects = rectPool_.data() + c * kChunkTriangles;
+        cbin.tris = triPool_.get() + c * kChunkTriangles;
+        cbin.rects = rectPool_.get() + c * kChunkTriangles;
         cbin.cap = std::min(nTris, (c + 1) * kChunkTriangles) - c * kChunkTriangles;
         cbin.count = 0;
         cbin.extraTris.clear();
@@ -744,8 +747,9 @@ class RasterBackend final : public Backend {
   std::vector<float> colR_, colG_, colB_, ex_, ey_, ez_;
   TileGrid grid_;
   std::vector<ChunkBins> chunks_;
-  std::vector<BinnedTri> triPool_;  // ChunkBins slices
-  std::vector<uint64_t> rectPool_;
+  std::unique_ptr<BinnedTri[]> triPool_;  // ChunkBins slices
+  std::unique_ptr<uint64_t[]> rectPool_;
+  size_t poolSize_ = 0;
   std::vector<size_t> binStart_;
   std::vector<uint32_t> cursor_;
   std::vector<BinnedTri> bins_;
