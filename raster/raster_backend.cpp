@@ -28,6 +28,10 @@
 #include "raster/raster_internal.h"
 
 #include <algorithm>
+#include <cstring>
+#if defined(__SSE__)
+#include <immintrin.h>
+#endif
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -85,8 +89,26 @@ struct TileScratch {
   std::vector<uint32_t> covered;
   SampleBuffer samples;
   std::vector<uint32_t> samplePixel;
+  std::vector<float> rowRgb, rowDepth;  // one framebuffer row of the tile, before streaming
 };
 thread_local TileScratch tlsScratch;
+
+// Copies n floats into the framebuffer with non-temporal stores where the destination is
+// 16-byte aligned: every pixel of the frame is written exactly once and read only after the
+// frame (image output), so fetching the lines first (read-for-ownership) would double the
+// memory traffic of a 1080p frame's 32 MB of colour and depth. renderTile ends with an
+// sfence so the stores are visible before the tile is reported done.
+inline void streamCopy(float* dst, const float* src, size_t n) {
+#if defined(__SSE__)
+  if ((reinterpret_cast<uintptr_t>(dst) & 15) == 0) {
+    size_t i = 0;
+    for (; i + 4 <= n; i += 4) _mm_stream_ps(dst + i, _mm_loadu_ps(src + i));
+    for (; i < n; ++i) dst[i] = src[i];
+    return;
+  }
+#endif
+  std::memcpy(dst, src, n * sizeof(float));
+}
 
 // A chunk's kept triangles, in triangle order: the first `cap` records in the chunk's own
 // slice of the shared pools (one slot per triangle of the chunk: one large allocation, in
@@ -370,6 +392,11 @@ class RasterBackend final : public Backend {
     }
     // write the tile: box filter over the samples, background where a sample saw nothing
     const float invS = 1.0f / float(nS);
+    bool streamed = false;
+    if (s.rowRgb.size() < size_t(3) * tw) {
+      s.rowRgb.resize(size_t(3) * tw);
+      s.rowDepth.resize(size_t(tw));
+    }
     for (int y = tile.y0; y < tile.y1; ++y) {
       const int lj = y - tile.y0;
       const size_t rowAt = size_t(lj / kBlock) * bxN * kBlockPixels + (lj % kBlock) * kBlock;
@@ -386,20 +413,24 @@ class RasterBackend final : public Backend {
         continue;
       }
       if (!cfg_.depthOnly && !multi && !debug) {  // background / +inf set by resolveLayer
+        // the row is assembled in scratch and streamed out (see streamCopy)
+        float* o = s.rowRgb.data();
+        float* d = s.rowDepth.data();
         for (int kb = 0; kb * kBlock < tw; ++kb) {
           const size_t at = rowAt + size_t(kb) * kBlockPixels;
           const float *r = s.colR.data() + at, *g = s.colG.data() + at, *b = s.colB.data() + at;
           const float* vd = s.viewDepth.data() + at;
-          float* o = rgb + 3 * kb * kBlock;
-          float* d = dep + kb * kBlock;
           const int n = std::min(kBlock, tw - kb * kBlock);
           for (int i = 0; i < n; ++i) {
-            o[3 * i + 0] = r[i];
-            o[3 * i + 1] = g[i];
-            o[3 * i + 2] = b[i];
-            d[i] = vd[i];
+            o[3 * (kb * kBlock + i) + 0] = r[i];
+            o[3 * (kb * kBlock + i) + 1] = g[i];
+            o[3 * (kb * kBlock + i) + 2] = b[i];
+            d[kb * kBlock + i] = vd[i];
           }
         }
+        streamCopy(rgb, o, size_t(3) * tw);
+        streamCopy(dep, d, size_t(tw));
+        streamed = true;
         continue;
       }
       for (int li = 0; li < tw; ++li) {
@@ -422,6 +453,9 @@ class RasterBackend final : public Backend {
         if (debug) fb.cost[size_t(y) * fb.width + tile.x0 + li] = s.coverage[at];
       }
     }
+#if defined(__SSE__)
+    if (streamed) _mm_sfence();
+#endif
   }
 
  private:
