@@ -16,6 +16,11 @@ namespace tegel {
 
 struct RasterConfig {
   bool depthOnly = false;  // visibility only: writes fb.depth (view depth), colour untouched
+  // The resolve stage gathers a tile's triangle records ahead of shading and prefetches
+  // their vertex records when the scene's records (16 B per triangle, 32 B per vertex) are
+  // at least this large: beyond the caches that hides the misses, within them it is extra
+  // work. Results are the same either way (tests force it on and off).
+  size_t gatherAheadBytes = size_t(8) << 20;
 };
 
 std::unique_ptr<Backend> createRasterBackend();

@@ -124,6 +124,9 @@ struct ResolveJob {
   // shading batch by the caller), view depth of every visible sample, +inf elsewhere
   float *outR = nullptr, *outG = nullptr, *outB = nullptr, *depth = nullptr;
   float background[3] = {0, 0, 0};
+  // gather every sample's triangle record for the tile first and prefetch its vertex
+  // records (pays off where the records do not fit the caches; see resolveTile)
+  bool gatherAhead = false;
   // shading batch (capacity: tile samples + 16)
   float *sPx, *sPy, *sPz, *sNx, *sNy, *sNz, *sEx, *sEy, *sEz;
   uint32_t* sMaterial = nullptr;

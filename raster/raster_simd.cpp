@@ -24,6 +24,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <vector>
 
 #ifndef TEGEL_RASTER_SETUP_ONCE
 #define TEGEL_RASTER_SETUP_ONCE
@@ -345,6 +346,41 @@ void ResolveTileImpl(ResolveJob& job) {
   const int32_t* info = reinterpret_cast<const int32_t*>(job.triInfo);
   const float* attr = job.attr;
   size_t n = 0, visible = 0;
+  // Pass 1 (gatherAhead: meshes whose records exceed the caches): the triangle records of
+  // every visible sample in non-uniform chunks, gathered for the whole tile first
+  // (independent loads: the misses of a million-triangle mesh overlap instead of each
+  // chunk waiting for its own id -> record -> vertex chain), and the vertex records they
+  // name prefetched (one per run of equal ids). Pass 2 reads the records from this scratch.
+  const size_t np = size_t(job.blocksX) * job.blocksY * kBlockPixels;
+  thread_local std::vector<int32_t> recBuf;
+  if (job.gatherAhead && recBuf.size() < 4 * np) recBuf.resize(4 * np);
+  int32_t* rec0 = recBuf.data();
+  int32_t* rec1 = rec0 + np;
+  int32_t* rec2 = rec1 + np;
+  int32_t* recM = rec2 + np;
+  for (size_t off = 0; job.gatherAhead && off < np; off += N) {
+    const auto idv = hn::LoadU(du, job.id + off);
+    const auto validU = hn::Ne(idv, none);
+    if (hn::AllFalse(du, validU)) continue;
+    const auto validI = hn::RebindMask(di, validU);
+    const auto tri = hn::IfThenElseZero(validI, hn::BitCast(di, idv));
+    const int32_t tri0 = int32_t(job.id[off + size_t(hn::FindFirstTrue(du, validU))]);
+    if (hn::AllTrue(di, hn::Or(hn::Not(validI), hn::Eq(tri, hn::Set(di, tri0))))) continue;  // uniform: pass 2
+    const auto base = hn::ShiftLeft<2>(tri);
+    hn::StoreU(hn::GatherIndex(di, info, base), di, rec0 + off);
+    hn::StoreU(hn::GatherIndex(di, info, hn::Add(base, hn::Set(di, 1))), di, rec1 + off);
+    hn::StoreU(hn::GatherIndex(di, info, hn::Add(base, hn::Set(di, 2))), di, rec2 + off);
+    hn::StoreU(hn::GatherIndex(di, info, hn::Add(base, hn::Set(di, 3))), di, recM + off);
+    uint32_t prev = kNoTriangle;
+    for (size_t k = off; k < off + N; ++k) {
+      const uint32_t t = job.id[k];
+      if (t == kNoTriangle || t == prev) continue;
+      prev = t;
+      __builtin_prefetch(attr + size_t(rec0[k]) * kAttrStride);
+      __builtin_prefetch(attr + size_t(rec1[k]) * kAttrStride);
+      __builtin_prefetch(attr + size_t(rec2[k]) * kAttrStride);
+    }
+  }
   for (int kby = 0; kby < job.blocksY; ++kby) {
     for (int kbx = 0; kbx < job.blocksX; ++kbx) {
       const size_t blk = size_t(kby * job.blocksX + kbx) * kBlockPixels;
@@ -376,11 +412,21 @@ void ResolveTileImpl(ResolveJob& job) {
         // vertex records of 8 floats (position; normal, or Gouraud colour): half a line each
         const int32_t* t0 = info + 4 * size_t(tri0);
         const int32_t s0 = t0[0] * kAttrStride, s1 = t0[1] * kAttrStride, s2 = t0[2] * kAttrStride;
-        const auto base = hn::ShiftLeft<2>(tri);
-        const auto i0 = uniform ? hn::Set(di, s0) : hn::ShiftLeft<3>(hn::GatherIndex(di, info, base));
-        const auto i1 = uniform ? hn::Set(di, s1) : hn::ShiftLeft<3>(hn::GatherIndex(di, info, hn::Add(base, hn::Set(di, 1))));
-        const auto i2 = uniform ? hn::Set(di, s2) : hn::ShiftLeft<3>(hn::GatherIndex(di, info, hn::Add(base, hn::Set(di, 2))));
-        const auto matModel = uniform ? hn::Set(di, t0[3]) : hn::GatherIndex(di, info, hn::Add(base, hn::Set(di, 3)));
+        hn::Vec<decltype(di)> i0, i1, i2, matModel;
+        if (uniform) {
+          i0 = hn::Set(di, s0); i1 = hn::Set(di, s1); i2 = hn::Set(di, s2); matModel = hn::Set(di, t0[3]);
+        } else if (job.gatherAhead) {
+          i0 = hn::ShiftLeft<3>(hn::LoadU(di, rec0 + off));
+          i1 = hn::ShiftLeft<3>(hn::LoadU(di, rec1 + off));
+          i2 = hn::ShiftLeft<3>(hn::LoadU(di, rec2 + off));
+          matModel = hn::LoadU(di, recM + off);
+        } else {
+          const auto base = hn::ShiftLeft<2>(tri);
+          i0 = hn::ShiftLeft<3>(hn::GatherIndex(di, info, base));
+          i1 = hn::ShiftLeft<3>(hn::GatherIndex(di, info, hn::Add(base, hn::Set(di, 1))));
+          i2 = hn::ShiftLeft<3>(hn::GatherIndex(di, info, hn::Add(base, hn::Set(di, 2))));
+          matModel = hn::GatherIndex(di, info, hn::Add(base, hn::Set(di, 3)));
+        }
         auto fetch = [&](const float* a, const hn::Vec<decltype(di)>& iv, int32_t is) {
           return uniform ? hn::Set(df, a[is]) : hn::GatherIndex(df, a, iv);
         };

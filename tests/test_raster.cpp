@@ -411,6 +411,17 @@ TEST(RasterDeterminism, ThreadsTilesHizBitIdentical) {
     }
     const Rendered c = renderScene(load(), [&](RenderOptions& o) { base(o); o.hiz = false; });
     EXPECT_TRUE(sameImage(a.fb, c.fb)) << "hiz off, spp " << spp;
+    // the resolve stage's gather-ahead pass (used for meshes beyond the caches) forced on
+    RasterConfig ahead;
+    ahead.gatherAheadBytes = 0;
+    const Rendered g = renderScene(load(), [&](RenderOptions& o) { base(o); }, createRasterBackend(ahead));
+    EXPECT_TRUE(sameImage(a.fb, g.fb)) << "gather ahead, spp " << spp;
+    for (const ShadingModel m : {ShadingModel::Flat, ShadingModel::Gouraud}) {
+      auto shade = [&](RenderOptions& o) { base(o); o.shading = m; o.shadingForced = true; };
+      const Rendered x = renderScene(load(), shade);
+      const Rendered y = renderScene(load(), shade, createRasterBackend(ahead));
+      EXPECT_TRUE(sameImage(x.fb, y.fb)) << "gather ahead, model " << int(m) << ", spp " << spp;
+    }
   }
 }
 
