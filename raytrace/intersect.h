@@ -38,13 +38,14 @@ constexpr float kSlabWiden = 1.0f + 2.0f * (3.0f * 0x1p-24f) / (1.0f - 3.0f * 0x
 // in-plane rays in Sponza picking a neighbour whose computed t was 8-100 ulps low (t =
 // 0.0037, |o| ~ 16). Slack: 4u times the largest distance from the origin to the scene
 // bounds over the largest direction component, over 100x the errors seen there.
+constexpr float kCullSlackScale = 4.0f * 0x1p-24f * 1.0001f;
 inline float cullSlack(const float o[3], const float d[3], const float lo[3], const float hi[3]) {
   float r = 0.0f, dm = 0.0f;
   for (int a = 0; a < 3; ++a) {
     r = std::max(r, std::max(std::fabs(lo[a] - o[a]), std::fabs(hi[a] - o[a])));
     dm = std::max(dm, std::fabs(d[a]));
   }
-  const float s = 4.0f * 0x1p-24f * 1.0001f * r / dm;
+  const float s = kCullSlackScale * r / dm;
   return s < kRayInf ? s : 0.0f;  // no finite bound (empty bounds, zero direction): none
 }
 // Direction components below this are replaced by +-kMinDir in the slab reciprocal.

@@ -92,9 +92,16 @@ struct PacketTraverser {
     const DI di;
     constexpr size_t N = hn::MaxLanes(df);
     const auto one = hn::Set(df, 1.0f), minDir = hn::Set(df, kMinDir);
-    for (int i = 0; i < kPacketSize; ++i) {
-      const float o[3] = {rp.o[0][i], rp.o[1][i], rp.o[2][i]}, d[3] = {rp.d[0][i], rp.d[1][i], rp.d[2][i]};
-      tpad[i] = (active >> i) & 1 ? cullSlack(o, d, b.boundsLo(), b.boundsHi()) : 0.0f;
+    for (size_t c = 0; c < size_t(kPacketSize); c += N) {  // cullSlack() per lane, vectorised
+      auto r = hn::Zero(df), dm = hn::Zero(df);
+      for (int a = 0; a < 3; ++a) {
+        const auto o = hn::Load(df, &rp.o[a][c]);
+        r = hn::Max(r, hn::Max(hn::Abs(hn::Sub(hn::Set(df, b.boundsLo()[a]), o)),
+                               hn::Abs(hn::Sub(hn::Set(df, b.boundsHi()[a]), o))));
+        dm = hn::Max(dm, hn::Abs(hn::Load(df, &rp.d[a][c])));
+      }
+      const auto sl = hn::Div(hn::Mul(hn::Set(df, kCullSlackScale), r), dm);
+      hn::Store(hn::IfThenElseZero(hn::And(laneMask(active, c), sl < hn::Set(df, kRayInf)), sl), df, &tpad[c]);
     }
     for (size_t c = 0; c < size_t(kPacketSize); c += N) {
       const auto on = laneMask(active, c);
