@@ -40,6 +40,41 @@ HWY_INLINE void prefetchEntry(const Bvh8& bvh, uint32_t ref, uint32_t count) {
   for (uint32_t off = 0; off < bytes; off += 64) __builtin_prefetch(p + off);
 }
 
+// Closest-hit descent: of the children of nd in `mask` (at least one), the nearest by entry
+// distance becomes (cur, curCount) and the others are pushed far to near (and prefetched),
+// so that the stack pops them near to far.
+HWY_INLINE void descendNearest(const Bvh8& bvh, const Bvh8Node& nd, uint32_t mask, const float* tnear,
+                               StackEntry* stack, int& sp, uint32_t& cur, uint32_t& curCount) {
+  const int ch0 = std::countr_zero(mask);
+  mask &= mask - 1;
+  if (mask == 0) {  // one child hit: descend
+    cur = nd.child[ch0];
+    curCount = nd.count[ch0];
+    return;
+  }
+  // insertion sort of the hit children by entry distance, descending
+  StackEntry hitc[8];
+  hitc[0] = {nd.child[ch0], nd.count[ch0], tnear[ch0]};
+  int nh = 1;
+  for (; mask; mask &= mask - 1) {
+    const int ch = std::countr_zero(mask);
+    const StackEntry x{nd.child[ch], nd.count[ch], tnear[ch]};
+    int j = nh - 1;
+    while (j >= 0 && hitc[j].tnear < x.tnear) {
+      hitc[j + 1] = hitc[j];
+      --j;
+    }
+    hitc[j + 1] = x;
+    ++nh;
+  }
+  for (int i = 0; i < nh - 1; ++i) {
+    prefetchEntry(bvh, hitc[i].ref, hitc[i].count);
+    stack[sp++] = hitc[i];
+  }
+  cur = hitc[nh - 1].ref;
+  curCount = hitc[nh - 1].count;
+}
+
 // Slab interval of one axis. A direction component of exactly +-0 leaves the ray in the
 // slab for all t or for none, by whether the origin lies in [lo, hi]; the reciprocal trick
 // alone gets that wrong when the origin lies exactly on lo or hi ((lo - o) * inv = 0 makes
@@ -420,33 +455,7 @@ struct PacketTraverser {
             }
         }
         if (!kAnyHit && mask) {
-          const int ch0 = std::countr_zero(mask);
-          mask &= mask - 1;
-          if (mask == 0) {
-            cur = nd.child[ch0];
-            curCount = nd.count[ch0];
-            continue;
-          }
-          StackEntry hitc[8];
-          hitc[0] = {nd.child[ch0], nd.count[ch0], tnear[ch0]};
-          int nh = 1;
-          for (; mask; mask &= mask - 1) {
-            const int ch = std::countr_zero(mask);
-            const StackEntry x{nd.child[ch], nd.count[ch], tnear[ch]};
-            int j = nh - 1;
-            while (j >= 0 && hitc[j].tnear < x.tnear) {
-              hitc[j + 1] = hitc[j];
-              --j;
-            }
-            hitc[j + 1] = x;
-            ++nh;
-          }
-          for (int i = 0; i < nh - 1; ++i) {
-            prefetchEntry(bvh, hitc[i].ref, hitc[i].count);
-            stack[sp++] = hitc[i];
-          }
-          cur = hitc[nh - 1].ref;
-          curCount = hitc[nh - 1].count;
+          descendNearest(bvh, nd, mask, tnear, stack, sp, cur, curCount);
           continue;
         }
       }
@@ -782,35 +791,7 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
         if (found) break;
         if (next) continue;
       } else if (mask) {
-        const int ch0 = std::countr_zero(mask);
-        mask &= mask - 1;
-        if (mask == 0) {  // one child hit: descend
-          cur = nd.child[ch0];
-          curCount = nd.count[ch0];
-          continue;
-        }
-        // near-to-far: sort the hit children by entry distance (descending), push all but
-        // the nearest, descend into the nearest
-        StackEntry hitc[8];
-        hitc[0] = {nd.child[ch0], nd.count[ch0], tnear[ch0]};
-        int nh = 1;
-        for (; mask; mask &= mask - 1) {
-          const int ch = std::countr_zero(mask);
-          const StackEntry x{nd.child[ch], nd.count[ch], tnear[ch]};
-          int j = nh - 1;
-          while (j >= 0 && hitc[j].tnear < x.tnear) {
-            hitc[j + 1] = hitc[j];
-            --j;
-          }
-          hitc[j + 1] = x;
-          ++nh;
-        }
-        for (int i = 0; i < nh - 1; ++i) {
-          prefetchEntry(bvh, hitc[i].ref, hitc[i].count);
-          stack[sp++] = hitc[i];
-        }
-        cur = hitc[nh - 1].ref;
-        curCount = hitc[nh - 1].count;
+        descendNearest(bvh, nd, mask, tnear, stack, sp, cur, curCount);
         continue;
       }
     }
