@@ -747,6 +747,17 @@ class RasterBackend final : public Backend {
     }
     if (rj.count == 0) return;
     sb.count = rj.count;
+    if (rj.count == size_t(bxN) * byN * kBlockPixels) {
+      // every sample of the layer went to the kernel, appended in sample order: the batch
+      // index is the sample index, so the kernel writes the colours in place (no scatter;
+      // the count is a multiple of 64, so whole SIMD groups stay inside the buffers)
+      SampleBatch batch = sb.batch();
+      batch.outR = s.colR.data();
+      batch.outG = s.colG.data();
+      batch.outB = s.colB.data();
+      shadeBatch(setup_, batch, effectMask_);
+      return;
+    }
     shadeBatch(setup_, sb.batch(), effectMask_);
     for (size_t k = 0; k < rj.count; ++k) {
       const uint32_t at = s.samplePixel[k];
