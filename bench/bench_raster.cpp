@@ -4,6 +4,7 @@
 // Scene load and backend prepare happen once per benchmark (outside the timed loop); only
 // frames are timed. Counters: ms/frame and Mtriangles/s (scene triangles per second).
 // Names: scene/raster/shading/threads. TEGEL_BENCH_DUMP=dir writes one PNG per benchmark.
+#include "bench/icosphere_scene.h"
 #include "core/image_io.h"
 #include "core/render.h"
 #include "core/shading.h"
@@ -19,16 +20,7 @@
 namespace tegel {
 namespace {
 
-// The comparison mesh: a unit icosphere of 1,310,720 triangles seen from 3 units away,
-// one point light, Blinn-Phong (the same numbers as bench/peers/llvmpipe_compare.cpp).
-const char* kIcosphereScene = R"({ "version": 1,
-  "camera": { "eye": [0, 0, 3], "target": [0, 0, 0], "up": [0, 1, 0], "fov_y": 45 },
-  "image": { "width": 1920, "height": 1080, "background": [0.05, 0.05, 0.08] },
-  "render": { "shading": "phong", "specular": "blinn", "max_depth": 0, "cull_backfaces": true },
-  "ambient": 0.1,
-  "lights": [ { "type": "point", "position": [2, 3, 4], "intensity": 1.0, "shadows": false } ],
-  "materials": { "m": { "diffuse": [0.8, 0.5, 0.3], "specular": 0.5, "shininess": 32 } },
-  "objects": [ { "type": "icosphere", "center": [0, 0, 0], "radius": 1, "subdivisions": 8, "material": "m" } ] })";
+using bench::kIcosphereScene;  // the mesh of the llvmpipe comparison (bench/icosphere_scene.h)
 
 const Scene& sceneNamed(const std::string& name) {
   static std::map<std::string, std::unique_ptr<Scene>> cache;

@@ -86,23 +86,7 @@ void traceSingle(benchmark::State& state, const std::string& name, bool shadow) 
   auto& rays = cache[name + (shadow ? "/s" : "/p")];
   if (rays.empty())
     rays = shadow ? RayWorkload::flatten(w.shadow, w.shadowActive) : RayWorkload::flatten(w.primary, w.primaryActive);
-  for (auto _ : state) {
-    arena().execute([&] {
-      tbb::parallel_for(tbb::blocked_range<size_t>(0, rays.size(), 4096), [&](const tbb::blocked_range<size_t>& r) {
-        TraversalCounters tc;
-        constexpr size_t kChunk = 64;
-        Hit1 hits[kChunk];
-        uint8_t occ[kChunk];
-        for (size_t i = r.begin(); i < r.end(); i += kChunk) {
-          const size_t n = std::min(kChunk, r.end() - i);
-          if (shadow) occludedRays(w.bvh, &rays[i], occ, n, tc);
-          else intersectRays(w.bvh, &rays[i], hits, n, tc);
-        }
-        benchmark::DoNotOptimize(hits);
-        benchmark::DoNotOptimize(occ);
-      });
-    });
-  }
+  for (auto _ : state) arena().execute([&] { RayWorkload::traceSingle(w.bvh, rays, shadow); });
   state.counters["Mrays/s"] = benchmark::Counter(double(rays.size()) * 1e-6, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["rays"] = double(rays.size());
 }

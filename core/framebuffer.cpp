@@ -14,15 +14,7 @@ void Framebuffer::resize(int w, int h) {
   cost.assign(size_t(w) * h, 0u);
 }
 
-void Framebuffer::clear(const Vec3& bg) {
-  for (size_t i = 0; i < size_t(width) * height; ++i) {
-    rgb[3 * i + 0] = float(bg.x);
-    rgb[3 * i + 1] = float(bg.y);
-    rgb[3 * i + 2] = float(bg.z);
-  }
-  std::fill(depth.begin(), depth.end(), std::numeric_limits<float>::infinity());
-  std::fill(cost.begin(), cost.end(), 0u);
-}
+void Framebuffer::clear(const Vec3& bg) { clearRect(bg, 0, 0, width, height); }
 
 void Framebuffer::clearRect(const Vec3& bg, int x0, int y0, int x1, int y1, uint32_t keep) {
   const float r = float(bg.x), g = float(bg.y), b = float(bg.z);

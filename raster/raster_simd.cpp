@@ -325,6 +325,15 @@ void RasterTileImpl(TileRasterJob& job) {
   }
 }
 
+// The coherent case of a resolve chunk: every visible sample sees the same triangle
+// (large triangles, floors), so scalar loads and broadcasts replace gathers. tri0: the
+// first visible sample's triangle. validU: lanes with a triangle; tri: their ids (0 elsewhere).
+template <class DI, class DU, class MU, class VI>
+HWY_INLINE bool uniformChunk(DI di, DU du, MU validU, VI tri, const uint32_t* ids, int32_t& tri0) {
+  tri0 = int32_t(ids[size_t(hn::FindFirstTrue(du, validU))]);
+  return hn::AllTrue(di, hn::Or(hn::Not(hn::RebindMask(di, validU)), hn::Eq(tri, hn::Set(di, tri0))));
+}
+
 void ResolveTileImpl(ResolveJob& job) {
   const hn::ScalableTag<float> df;
   const hn::RebindToSigned<decltype(df)> di;
@@ -362,10 +371,9 @@ void ResolveTileImpl(ResolveJob& job) {
     const auto idv = hn::LoadU(du, job.id + off);
     const auto validU = hn::Ne(idv, none);
     if (hn::AllFalse(du, validU)) continue;
-    const auto validI = hn::RebindMask(di, validU);
-    const auto tri = hn::IfThenElseZero(validI, hn::BitCast(di, idv));
-    const int32_t tri0 = int32_t(job.id[off + size_t(hn::FindFirstTrue(du, validU))]);
-    if (hn::AllTrue(di, hn::Or(hn::Not(validI), hn::Eq(tri, hn::Set(di, tri0))))) continue;  // uniform: pass 2
+    const auto tri = hn::IfThenElseZero(hn::RebindMask(di, validU), hn::BitCast(di, idv));
+    int32_t tri0;
+    if (uniformChunk(di, du, validU, tri, job.id + off, tri0)) continue;  // pass 2 broadcasts
     const auto base = hn::ShiftLeft<2>(tri);
     hn::StoreU(hn::GatherIndex(di, info, base), di, rec0 + off);
     hn::StoreU(hn::GatherIndex(di, info, hn::Add(base, hn::Set(di, 1))), di, rec1 + off);
@@ -404,10 +412,8 @@ void ResolveTileImpl(ResolveJob& job) {
         const auto validI = hn::RebindMask(di, validU);
         visible += hn::CountTrue(du, validU);
         const auto tri = hn::IfThenElseZero(validI, hn::BitCast(di, idv));
-        // coherent case: every visible sample of the group sees the same triangle (large
-        // triangles, floors): scalar loads and broadcasts instead of gathers
-        const int32_t tri0 = int32_t(job.id[off + size_t(hn::FindFirstTrue(du, validU))]);
-        const bool uniform = hn::AllTrue(di, hn::Or(hn::Not(validI), hn::Eq(tri, hn::Set(di, tri0))));
+        int32_t tri0;
+        const bool uniform = uniformChunk(di, du, validU, tri, job.id + off, tri0);
         // triangle record (3 vertex indices, material << 2 | model): one line per triangle;
         // vertex records of 8 floats (position; normal, or Gouraud colour): half a line each
         const int32_t* t0 = info + 4 * size_t(tri0);

@@ -4,6 +4,8 @@
 #include "raytrace/ray_offset.h"
 
 #include <algorithm>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 #include <cmath>
 #include <limits>
 
@@ -136,6 +138,20 @@ std::vector<Ray1> RayWorkload::flatten(const std::vector<RayPacket>& packets,
       out.push_back(r);
     }
   return out;
+}
+
+void RayWorkload::traceSingle(const Bvh8& bvh, const std::vector<Ray1>& rays, bool shadow) {
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, rays.size(), 4096), [&](const tbb::blocked_range<size_t>& r) {
+    TraversalCounters tc;
+    constexpr size_t kChunk = 64;
+    Hit1 hits[kChunk];
+    uint8_t occ[kChunk];
+    for (size_t i = r.begin(); i < r.end(); i += kChunk) {
+      const size_t n = std::min(kChunk, r.end() - i);
+      if (shadow) occludedRays(bvh, &rays[i], occ, n, tc);
+      else intersectRays(bvh, &rays[i], hits, n, tc);
+    }
+  });
 }
 
 }  // namespace tegel

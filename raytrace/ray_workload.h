@@ -32,6 +32,10 @@ struct RayWorkload {
   static RayWorkload make(const Scene& scene, int width, int height, int sahBins, int threads);
   // The same rays one by one (for single-ray throughput).
   static std::vector<Ray1> flatten(const std::vector<RayPacket>& packets, const std::vector<uint32_t>& active);
+  // Traces single rays once (closest hit, or any hit for shadow rays), in parallel over
+  // chunks of 64 in the caller's task arena, discarding the results: the timing loop of the
+  // single-ray benchmarks.
+  static void traceSingle(const Bvh8& bvh, const std::vector<Ray1>& rays, bool shadow);
 };
 
 }  // namespace tegel

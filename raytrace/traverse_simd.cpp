@@ -79,6 +79,31 @@ HWY_INLINE void descendNearest(const Bvh8& bvh, const Bvh8Node& nd, uint32_t mas
 // slab for all t or for none, by whether the origin lies in [lo, hi]; the reciprocal trick
 // alone gets that wrong when the origin lies exactly on lo or hi ((lo - o) * inv = 0 makes
 // t = 0 the exit), so those lanes are replaced (hard case H2: rays inside node face planes).
+// Edge functions of a sheared triangle (Woop, Benthin and Wald 2013) in W lanes; lanes of
+// `active` where one of them comes out exactly 0 are recomputed in double, lane by lane, as
+// intersectTriangle does, so every width gives the scalar test's values.
+template <class D, class V, class M>
+HWY_INLINE void edgeFunctions(D d, V ax, V ay, V bx, V by, V cx, V cy, M active, V& u, V& v, V& w) {
+  constexpr size_t N = hn::MaxLanes(d);
+  const auto zero = hn::Zero(d);
+  u = hn::Sub(hn::Mul(cx, by), hn::Mul(cy, bx));
+  v = hn::Sub(hn::Mul(ax, cy), hn::Mul(ay, cx));
+  w = hn::Sub(hn::Mul(bx, ay), hn::Mul(by, ax));
+  const auto anyZero = hn::And(active, hn::Or(hn::Or(u == zero, v == zero), w == zero));
+  if (HWY_UNLIKELY(!hn::AllFalse(d, anyZero))) {
+    alignas(64) float a[6][N], uvw[3][N];
+    hn::Store(ax, d, a[0]); hn::Store(ay, d, a[1]); hn::Store(bx, d, a[2]);
+    hn::Store(by, d, a[3]); hn::Store(cx, d, a[4]); hn::Store(cy, d, a[5]);
+    hn::Store(u, d, uvw[0]); hn::Store(v, d, uvw[1]); hn::Store(w, d, uvw[2]);
+    for (size_t l = 0; l < N; ++l)
+      if (uvw[0][l] == 0.0f || uvw[1][l] == 0.0f || uvw[2][l] == 0.0f)
+        edgeFunctionsDouble(a[0][l], a[1][l], a[2][l], a[3][l], a[4][l], a[5][l], uvw[0][l], uvw[1][l], uvw[2][l]);
+    u = hn::Load(d, uvw[0]);
+    v = hn::Load(d, uvw[1]);
+    w = hn::Load(d, uvw[2]);
+  }
+}
+
 template <bool kZero, class D, class V, class M>
 HWY_INLINE void slabAxis(D d, V lo, V hi, V o, V inv, M zeroDir, V& tmin, V& tmax) {
   const V t0 = hn::Mul(hn::Sub(lo, o), inv), t1 = hn::Mul(hn::Sub(hi, o), inv);
@@ -231,25 +256,8 @@ struct PacketTraverser {
       const auto by = hn::Sub(hn::Sub(v1y, oy), hn::Mul(vsy, bz0));
       const auto cx = hn::Sub(hn::Sub(v2x, ox), hn::Mul(vsx, cz0));
       const auto cy = hn::Sub(hn::Sub(v2y, oy), hn::Mul(vsy, cz0));
-      // edge functions
-      auto u = hn::Sub(hn::Mul(cx, by), hn::Mul(cy, bx));
-      auto v = hn::Sub(hn::Mul(ax, cy), hn::Mul(ay, cx));
-      auto w = hn::Sub(hn::Mul(bx, ay), hn::Mul(by, ax));
-      const auto anyZero = hn::Or(hn::Or(u == zero, v == zero), w == zero);
-      if (HWY_UNLIKELY(!hn::AllFalse(df, anyZero))) {
-        // exact-zero fallback in double, lane by lane (as intersectTriangle does)
-        alignas(64) float a[6][N], uvw[3][N];
-        hn::Store(ax, df, a[0]); hn::Store(ay, df, a[1]); hn::Store(bx, df, a[2]);
-        hn::Store(by, df, a[3]); hn::Store(cx, df, a[4]); hn::Store(cy, df, a[5]);
-        hn::Store(u, df, uvw[0]); hn::Store(v, df, uvw[1]); hn::Store(w, df, uvw[2]);
-        for (size_t l = 0; l < N; ++l)
-          if (uvw[0][l] == 0.0f || uvw[1][l] == 0.0f || uvw[2][l] == 0.0f)
-            edgeFunctionsDouble(a[0][l], a[1][l], a[2][l], a[3][l], a[4][l], a[5][l], uvw[0][l],
-                                uvw[1][l], uvw[2][l]);
-        u = hn::Load(df, uvw[0]);
-        v = hn::Load(df, uvw[1]);
-        w = hn::Load(df, uvw[2]);
-      }
+      hn::Vec<DF> u, v, w;
+      edgeFunctions(df, ax, ay, bx, by, cx, cy, hn::FirstN(df, N), u, v, w);
       const auto neg = hn::Or(hn::Or(u < zero, v < zero), w < zero);
       const auto pos = hn::Or(hn::Or(u > zero, v > zero), w > zero);
       const auto det = hn::Add(hn::Add(u, v), w);
@@ -689,24 +697,9 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
       const auto by = hn::Sub(hn::Sub(v1y, roy), hn::Mul(rsy, bz0));
       const auto cx = hn::Sub(hn::Sub(v2x, rox), hn::Mul(rsx, cz0));
       const auto cy = hn::Sub(hn::Sub(v2y, roy), hn::Mul(rsy, cz0));
-      auto u = hn::Sub(hn::Mul(cx, by), hn::Mul(cy, bx));
-      auto v = hn::Sub(hn::Mul(ax, cy), hn::Mul(ay, cx));
-      auto w = hn::Sub(hn::Mul(bx, ay), hn::Mul(by, ax));
       const auto tri = hn::RebindMask(d8, triI);
-      const auto anyZero = hn::And(tri, hn::Or(hn::Or(u == zero, v == zero), w == zero));
-      if (HWY_UNLIKELY(!hn::AllFalse(d8, anyZero))) {
-        alignas(32) float a6[6][N], uvw[3][N];
-        hn::Store(ax, d8, a6[0]); hn::Store(ay, d8, a6[1]); hn::Store(bx, d8, a6[2]);
-        hn::Store(by, d8, a6[3]); hn::Store(cx, d8, a6[4]); hn::Store(cy, d8, a6[5]);
-        hn::Store(u, d8, uvw[0]); hn::Store(v, d8, uvw[1]); hn::Store(w, d8, uvw[2]);
-        for (size_t l = 0; l < N; ++l)
-          if (uvw[0][l] == 0.0f || uvw[1][l] == 0.0f || uvw[2][l] == 0.0f)
-            edgeFunctionsDouble(a6[0][l], a6[1][l], a6[2][l], a6[3][l], a6[4][l], a6[5][l], uvw[0][l],
-                                uvw[1][l], uvw[2][l]);
-        u = hn::Load(d8, uvw[0]);
-        v = hn::Load(d8, uvw[1]);
-        w = hn::Load(d8, uvw[2]);
-      }
+      hn::Vec<D8> u, v, w;
+      edgeFunctions(d8, ax, ay, bx, by, cx, cy, tri, u, v, w);
       const auto neg = hn::Or(hn::Or(u < zero, v < zero), w < zero);
       const auto pos = hn::Or(hn::Or(u > zero, v > zero), w > zero);
       const auto det = hn::Add(hn::Add(u, v), w);

@@ -246,20 +246,7 @@ int main(int argc, char** argv) {
       });
     };
     auto tegelSingle = [&](bool shadow) {
-      const auto& rays = shadow ? shadow1 : primary1;
-      arena.execute([&] {
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, rays.size(), 4096), [&](const tbb::blocked_range<size_t>& r) {
-          TraversalCounters tc;
-          constexpr size_t kChunk = 64;
-          Hit1 hits[kChunk];
-          uint8_t occ[kChunk];
-          for (size_t i = r.begin(); i < r.end(); i += kChunk) {
-            const size_t n = std::min(kChunk, r.end() - i);
-            if (shadow) occludedRays(w.bvh, &rays[i], occ, n, tc);
-            else intersectRays(w.bvh, &rays[i], hits, n, tc);
-          }
-        });
-      });
+      arena.execute([&] { RayWorkload::traceSingle(w.bvh, shadow ? shadow1 : primary1, shadow); });
     };
     for (bool shadow : {false, true}) {
       const double nr = double(shadow ? w.shadowRays : w.primaryRays);

@@ -22,6 +22,7 @@
 #include <GL/gl.h>
 #include <GL/glext.h>
 
+#include "bench/icosphere_scene.h"
 #include "core/camera.h"
 #include "core/image_io.h"
 #include "core/image_metrics.h"
@@ -41,14 +42,7 @@ namespace {
 using namespace tegel;
 using Clock = std::chrono::steady_clock;
 
-const char* kIcosphereScene = R"({ "version": 1,
-  "camera": { "eye": [0, 0, 3], "target": [0, 0, 0], "up": [0, 1, 0], "fov_y": 45 },
-  "image": { "width": 1920, "height": 1080, "background": [0.05, 0.05, 0.08] },
-  "render": { "shading": "phong", "specular": "blinn", "max_depth": 0, "cull_backfaces": true },
-  "ambient": 0.1,
-  "lights": [ { "type": "point", "position": [2, 3, 4], "intensity": 1.0, "shadows": false } ],
-  "materials": { "m": { "diffuse": [0.8, 0.5, 0.3], "specular": 0.5, "shininess": 32 } },
-  "objects": [ { "type": "icosphere", "center": [0, 0, 0], "radius": 1, "subdivisions": 8, "material": "m" } ] })";
+using tegel::bench::kIcosphereScene;  // bench/icosphere_scene.h, also bench_raster's
 
 constexpr int kW = 1920, kH = 1080;
 

@@ -317,6 +317,17 @@ TEST(H12HierarchicalZ, SponzaBitIdenticalWithAndWithoutHiz) {
               (unsigned long long)rejected, (unsigned long long)tested);
 }
 
+
+// Pixel (x, y) of a W-wide image and its 8 neighbours all satisfy ok(index): away from
+// silhouettes, where two renderers may legitimately disagree on which surface a pixel sees.
+template <class Ok>
+bool interiorPixel(int W, int x, int y, const Ok& ok) {
+  for (int dy = -1; dy <= 1; ++dy)
+    for (int dx = -1; dx <= 1; ++dx)
+      if (!ok(size_t(y + dy) * W + x + dx)) return false;
+  return true;
+}
+
 TEST(H13PerspectiveCorrect, PhongQuadAt80DegreesMatchesRayTracer) {
   // a 2-triangle quad in the y = 0 plane, seen at 80 degrees incidence, with strongly
   // varying vertex normals; Lambert only (ambient 0, directional light), so the colour is
@@ -343,13 +354,10 @@ TEST(H13PerspectiveCorrect, PhongQuadAt80DegreesMatchesRayTracer) {
     size_t judged = 0;
     for (int y = 1; y < H - 1; ++y)
       for (int x = 1; x < W - 1; ++x) {
-        bool interior = true;
-        for (int dy = -1; dy <= 1; ++dy)
-          for (int dx = -1; dx <= 1; ++dx) {
-            const size_t j = size_t(y + dy) * W + x + dx;
-            interior = interior && std::isfinite(ras.fb.depth[j]) && std::isfinite(ray.fb.depth[j]);
-          }
-        if (!interior) continue;
+        if (!interiorPixel(W, x, y, [&](size_t j) {
+              return std::isfinite(ras.fb.depth[j]) && std::isfinite(ray.fb.depth[j]);
+            }))
+          continue;
         ++judged;
         const size_t i = size_t(y) * W + x;
         maxColour = std::max(maxColour, double(std::fabs(ras.fb.rgb[3 * i] - ray.fb.rgb[3 * i])));
@@ -447,13 +455,10 @@ TEST(H13PerspectiveCorrect, UvAsGouraudColoursAt80DegreesMatchExactValues) {
     size_t judged = 0;
     for (int y = 1; y < H - 1; ++y)
       for (int x = 1; x < W - 1; ++x) {
-        bool interior = true;
-        for (int dy = -1; dy <= 1; ++dy)
-          for (int dx = -1; dx <= 1; ++dx) {
-            const size_t j = size_t(y + dy) * W + x + dx;
-            interior = interior && std::isfinite(ras.fb.depth[j]) && std::isfinite(ray.fb.depth[j]) && !std::isnan(exact[j][0]);
-          }
-        if (!interior) continue;
+        if (!interiorPixel(W, x, y, [&](size_t j) {
+              return std::isfinite(ras.fb.depth[j]) && std::isfinite(ray.fb.depth[j]) && !std::isnan(exact[j][0]);
+            }))
+          continue;
         ++judged;
         const size_t i = size_t(y) * W + x;
         for (int k = 0; k < 2; ++k) {
