@@ -255,8 +255,8 @@ struct Builder {
   // operations in binning (all axes at once) and partitioning (one axis).
   static F4 binCoord(F4 c, F4 lo, F4 scale, F4 top) { return min(max((c - lo) * scale, F4::splat(0.0f)), top); }
 
-  void binRange(uint32_t begin, uint32_t end, F4 lo, F4 scale, Bins& out) const {
-    const F4 top = F4::splat(float(bins - 1));
+  void binRange(uint32_t begin, uint32_t end, int nb, F4 lo, F4 scale, Bins& out) const {
+    const F4 top = F4::splat(float(nb - 1));
     for (uint32_t i = begin; i < end; ++i) {
       alignas(16) int32_t b[4];
       const Box4& pb = box[i];
@@ -280,12 +280,15 @@ struct Builder {
     }
     if (depth >= kMaxBinaryDepth && n > uint32_t(kMaxLeafPrims)) return medianSplit(nodeIndex, begin, end, depth);
 
-    // bins over the (doubled) centroid bounds; (1 - 2^-20) keeps the largest inside
+    // bins over the (doubled) centroid bounds; (1 - 2^-20) keeps the largest inside.
+    // Small ranges get fewer bins, 4 + n / 20 (Embree's BinMapping): most nodes are small,
+    // and their bin clearing and sweep cost more than the binning itself
+    const int nb = std::min(bins, int(4.0f + 0.05f * float(n)));
     float scale[3];
     bool flat = true;
     for (int a = 0; a < 3; ++a) {
       const float ext = cb.hi[a] - cb.lo[a];
-      scale[a] = ext > 0 ? float(bins) * (1.0f - 1.0f / 1048576.0f) / ext : 0.0f;
+      scale[a] = ext > 0 ? float(nb) * (1.0f - 1.0f / 1048576.0f) / ext : 0.0f;
       flat &= !(ext > 0);
     }
     const F4 lo4 = cb.lo, scale4 = F4::set(scale[0], scale[1], scale[2]);
@@ -297,32 +300,32 @@ struct Builder {
       thread_local std::unique_ptr<Bins> scratch;
       if (!scratch) scratch = std::make_unique<Bins>();
       Bins& bn = *scratch;
-      bn.clear(bins);
+      bn.clear(nb);
       if (n >= kParallelBinning) {
         auto merged = tbb::parallel_reduce(
             tbb::blocked_range<uint32_t>(begin, end, 16384), std::shared_ptr<Bins>(),
             [&](const tbb::blocked_range<uint32_t>& r, std::shared_ptr<Bins> acc) {
               if (!acc) {
                 acc = std::make_shared<Bins>();
-                acc->clear(bins);
+                acc->clear(nb);
               }
-              binRange(r.begin(), r.end(), lo4, scale4, *acc);
+              binRange(r.begin(), r.end(), nb, lo4, scale4, *acc);
               return acc;
             },
             [&](std::shared_ptr<Bins> a, const std::shared_ptr<Bins>& b) {
               if (!a) return b;
               if (!b) return a;
               for (int ax = 0; ax < 3; ++ax)
-                for (int i = 0; i < bins; ++i) {
+                for (int i = 0; i < nb; ++i) {
                   a->b[ax][i].box.grow(b->b[ax][i].box);
                   a->b[ax][i].count += b->b[ax][i].count;
                 }
               return a;
             });
         for (int ax = 0; ax < 3; ++ax)
-          for (int i = 0; i < bins; ++i) bn.b[ax][i] = merged->b[ax][i];
+          for (int i = 0; i < nb; ++i) bn.b[ax][i] = merged->b[ax][i];
       } else {
-        binRange(begin, end, lo4, scale4, bn);
+        binRange(begin, end, nb, lo4, scale4, bn);
       }
       // sweep: cost of splitting between bin i-1 and bin i
       float rightCost[kMaxBins];
@@ -333,14 +336,14 @@ struct Builder {
         uint32_t cnt = 0;
         // (an empty right side gives NaN here: only read for splits that leave the left
         // side all n, which are skipped)
-        for (int i = bins - 1; i >= 1; --i) {
+        for (int i = nb - 1; i >= 1; --i) {
           acc.grow(b[i].box);
           cnt += b[i].count;
           rightCost[i] = acc.areaNonEmpty() * float(cnt);
         }
         acc = Box4::empty();
         cnt = 0;
-        for (int i = 1; i < bins; ++i) {
+        for (int i = 1; i < nb; ++i) {
           acc.grow(b[i - 1].box);
           cnt += b[i - 1].count;
           if (cnt == 0 || cnt == n) continue;
@@ -353,7 +356,7 @@ struct Builder {
         }
       }
       if (bestAxis >= 0)
-        for (int i = 0; i < bins; ++i) (i < bestSplit ? leftBox : rightBox).grow(bn.b[bestAxis][i].box);
+        for (int i = 0; i < nb; ++i) (i < bestSplit ? leftBox : rightBox).grow(bn.b[bestAxis][i].box);
     }
 
     const float area = node.box.area();
@@ -532,6 +535,7 @@ void Bvh8::build(const BvhInput& in, int bins, int threads) {
   b.idx.resize(n);
   b.nodes.resize(size_t(2) * n);  // default-initialised: untouched until used
 
+  Clock::time_point tA, tB;
   tbb::task_arena arena(threads <= 0 ? tbb::task_arena::automatic : threads);
   arena.execute([&] {
     // primitive boxes and centroids, and their bounds
@@ -569,7 +573,9 @@ void Bvh8::build(const BvhInput& in, int bins, int threads) {
           return x;
         });
     b.nodes[0].box = Aabb(all.box);
+    tA = Clock::now();
     b.build(0, 0, n, all.cb, 0);
+    tB = Clock::now();
 
   });
   for (int a = 0; a < 3; ++a) {
@@ -581,6 +587,7 @@ void Bvh8::build(const BvhInput& in, int bins, int threads) {
   nodes_.reserve(b.nextNode.load() / 4 + 1);
   Collapser c{b.nodes.data(), nodes_, stats_, b.nodes[0].box.area()};
   c.collapse(0, 1);
+  const auto tC = Clock::now();
   // primitives in leaf order and the per-leaf SoA blocks (see bvh.h), one pass over the
   // leaves: every leaf is a child slot of exactly one wide node, and the leaves tile
   // [0, n), so every element is written (the arrays are not zero-filled first)
@@ -626,9 +633,15 @@ void Bvh8::build(const BvhInput& in, int bins, int threads) {
       }
     });
   });
+  const auto tD = Clock::now();
+  const auto secs = [](Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); };
+  stats_.setupSeconds = secs(t0, tA);
+  stats_.binarySeconds = secs(tA, tB);
+  stats_.collapseSeconds = secs(tB, tC);
+  stats_.leafSeconds = secs(tC, tD);
   stats_.nodes = nodes_.size();
   stats_.avgLeafSize = stats_.leaves ? double(n) / double(stats_.leaves) : 0;
-  stats_.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+  stats_.seconds = secs(t0, Clock::now());
 }
 
 }  // namespace tegel

@@ -86,6 +86,9 @@ constexpr int kTraversalStack = 7 * (kMaxBinaryDepth + 32) + 8;
 
 struct BvhBuildStats {
   double seconds = 0;
+  // phases of `seconds`: primitive boxes and bounds, binary SAH build (parallel), collapse
+  // into wide nodes (serial), leaf-ordered primitives and leaf blocks (parallel)
+  double setupSeconds = 0, binarySeconds = 0, collapseSeconds = 0, leafSeconds = 0;
   size_t primitives = 0;
   size_t binaryNodes = 0;
   size_t nodes = 0;    // wide inner nodes

@@ -120,11 +120,14 @@ int main(int argc, char** argv) {
       rtcCommitScene(es);
     };
     double tBuildT = 1e30, tBuildE = 1e30;
+    BvhBuildStats fastest;  // phases of tegel's fastest build
     for (int i = 0; i < reps; ++i) {
-      tBuildT = std::min(tBuildT, bestOf(1, [&] {
-        Bvh8 b;
-        b.build(w.input, 16, kThreads);
-      }));
+      Bvh8 b;
+      const double t = bestOf(1, [&] { b.build(w.input, 16, kThreads); });
+      if (t < tBuildT) {
+        tBuildT = t;
+        fastest = b.stats();
+      }
       tBuildE = std::min(tBuildE, bestOf(1, buildEmbree));
     }
     rows.push_back({"bvh build", double(nTri) / tBuildT * 1e-6, double(nTri) / tBuildE * 1e-6, "Mt/s"});
@@ -178,8 +181,11 @@ int main(int argc, char** argv) {
                   double(sc[0].triangles) / np, double(pc[1].nodes) / ns, double(pc[1].triangles) / ns,
                   double(sc[1].nodes) / ns, double(sc[1].triangles) / ns);
       const auto& st = w.bvh.stats();
-      std::printf("tegel bvh: %zu wide nodes, %zu leaves (%.2f prims/leaf), SAH cost %.1f, depth %d\n", st.nodes,
+      std::printf("tegel bvh: %zu wide nodes, %zu leaves (%.2f prims/leaf), SAH cost %.2f, depth %d\n", st.nodes,
                   st.leaves, st.avgLeafSize, st.sahCost, st.maxDepth);
+      std::printf("tegel fastest build %.2f ms (wall): setup %.2f, binary SAH %.2f, collapse %.2f, leaves %.2f\n",
+                  fastest.seconds * 1e3, fastest.setupSeconds * 1e3, fastest.binarySeconds * 1e3,
+                  fastest.collapseSeconds * 1e3, fastest.leafSeconds * 1e3);
     }
 
     // --- packets of 16
