@@ -105,6 +105,120 @@ namespace tegel::raster {
 namespace HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
+// Setup of up to kSetupBatch binned triangles at once, triangle-parallel in double lanes
+// (as Masked Occlusion Culling sets up 16 triangles per SIMD pass): every value equals the
+// scalar setupTriangle's bit for bit. Integer terms are exact in double (|E| < 2^51, see
+// raster_internal.h), the depth plane repeats the scalar double operations in the same
+// order, and floorDiv by 256 is an arithmetic shift. ok[i] == 0 where setupTriangle
+// returns false.
+constexpr size_t kSetupBatch = 16;
+struct SetupBatch {
+  alignas(64) int64_t a[3][kSetupBatch], b[3][kSetupBatch], c[3][kSetupBatch];
+  alignas(64) int32_t pxMin[kSetupBatch], pxMax[kSetupBatch], pyMin[kSetupBatch], pyMax[kSetupBatch];
+  alignas(64) int32_t ok[kSetupBatch], small[kSetupBatch];
+  alignas(64) float qa[kSetupBatch], qb[kSetupBatch], qc[kSetupBatch], qMin[kSetupBatch], qMax[kSetupBatch];
+  alignas(64) uint32_t tri[kSetupBatch];
+};
+
+HWY_INLINE void setupBatch(const TileRasterJob& job, const BinnedTri* tris, size_t count, SetupBatch& sb) {
+  static_assert(sizeof(BinnedTri) == 10 * sizeof(int32_t), "BinnedTri: 10 words");
+  const hn::ScalableTag<double> dd;
+  const hn::Rebind<int32_t, decltype(dd)> d32;
+  const hn::Rebind<float, decltype(dd)> df32;
+  const hn::RebindToSigned<decltype(dd)> d64;
+  const size_t N = hn::Lanes(dd);
+  const int32_t* words = reinterpret_cast<const int32_t*>(tris);
+  const float* fwords = reinterpret_cast<const float*>(tris);
+  const auto inv = hn::Set(dd, 1.0 / kSubPixel);
+  const auto ox = hn::Set(d32, kHalfPixel + job.sampleX - kSubPixel + 1);
+  const auto oxHi = hn::Set(d32, kHalfPixel + job.sampleX);
+  const auto oy = hn::Set(d32, kHalfPixel + job.sampleY - kSubPixel + 1);
+  const auto oyHi = hn::Set(d32, kHalfPixel + job.sampleY);
+  const auto zero32 = hn::Zero(d32), one32 = hn::Set(d32, 1);
+  const auto sampleDx = hn::Set(dd, job.sampleX / double(kSubPixel));
+  const auto sampleDy = hn::Set(dd, job.sampleY / double(kSubPixel));
+  const auto half = hn::Set(dd, 0.5);
+  const auto smallEdge = hn::Set(d32, int32_t(kSmallEdge));
+  const auto lane = hn::Mul(hn::Iota(d32, 0), hn::Set(d32, 10));
+  for (size_t i = 0; i < count; i += N) {
+    const auto idx = hn::Add(lane, hn::Set(d32, int32_t(10 * i)));
+    // lanes past count re-read entry 0 (valid memory); their results are never used
+    const auto live = hn::Lt(hn::Iota(d32, 0), hn::Set(d32, int32_t(count - i)));
+    const auto at = hn::IfThenElseZero(live, idx);
+    auto x0 = hn::GatherIndex(d32, words, at), x1 = hn::GatherIndex(d32, words + 1, at),
+         x2 = hn::GatherIndex(d32, words + 2, at);
+    auto y0 = hn::GatherIndex(d32, words + 3, at), y1 = hn::GatherIndex(d32, words + 4, at),
+         y2 = hn::GatherIndex(d32, words + 5, at);
+    auto q0 = hn::GatherIndex(df32, fwords + 6, at), q1 = hn::GatherIndex(df32, fwords + 7, at),
+         q2 = hn::GatherIndex(df32, fwords + 8, at);
+    const auto tri = hn::GatherIndex(d32, words + 9, at);
+    // area2 (exact in double), orientation: swap vertices 1 and 2 where negative
+    const auto area2 = hn::Sub(hn::Mul(hn::PromoteTo(dd, hn::Sub(x1, x0)), hn::PromoteTo(dd, hn::Sub(y2, y0))),
+                               hn::Mul(hn::PromoteTo(dd, hn::Sub(x2, x0)), hn::PromoteTo(dd, hn::Sub(y1, y0))));
+    // masks in 32-bit lanes: the float demotion of an integer-valued area keeps its sign and
+    // whether it is zero
+    const auto area2f = hn::DemoteTo(df32, area2);
+    const auto negF = hn::Lt(area2f, hn::Zero(df32));
+    const auto neg = hn::RebindMask(d32, negF);
+    {
+      const auto tx = x1, ty = y1;
+      x1 = hn::IfThenElse(neg, x2, x1); x2 = hn::IfThenElse(neg, tx, x2);
+      y1 = hn::IfThenElse(neg, y2, y1); y2 = hn::IfThenElse(neg, ty, y2);
+      const auto tq = q1;
+      q1 = hn::IfThenElse(negF, q2, q1); q2 = hn::IfThenElse(negF, tq, q2);
+    }
+    const auto xmin = hn::Min(x0, hn::Min(x1, x2)), xmax = hn::Max(x0, hn::Max(x1, x2));
+    const auto ymin = hn::Min(y0, hn::Min(y1, y2)), ymax = hn::Max(y0, hn::Max(y1, y2));
+    const auto pxMin = hn::ShiftRight<kSubBits>(hn::Sub(xmin, ox));
+    const auto pxMax = hn::ShiftRight<kSubBits>(hn::Sub(xmax, oxHi));
+    const auto pyMin = hn::ShiftRight<kSubBits>(hn::Sub(ymin, oy));
+    const auto pyMax = hn::ShiftRight<kSubBits>(hn::Sub(ymax, oyHi));
+    const auto nonzero = hn::RebindMask(d32, hn::Ne(area2f, hn::Zero(df32)));
+    const auto ok = hn::AndNot(hn::Or(hn::Gt(pxMin, pxMax), hn::Gt(pyMin, pyMax)), nonzero);
+    hn::Store(hn::IfThenElseZero(ok, one32), d32, sb.ok + i);
+    hn::Store(pxMin, d32, sb.pxMin + i);
+    hn::Store(pxMax, d32, sb.pxMax + i);
+    hn::Store(pyMin, d32, sb.pyMin + i);
+    hn::Store(pyMax, d32, sb.pyMax + i);
+    hn::Store(tri, d32, reinterpret_cast<int32_t*>(sb.tri) + i);
+    // edges (1,2), (2,0), (0,1)
+    const decltype(x0) xs[3] = {x0, x1, x2}, ys[3] = {y0, y1, y2};
+    auto extent = zero32;
+    for (int k = 0; k < 3; ++k) {
+      const int a = (k + 1) % 3, b = (k + 2) % 3;
+      const auto A = hn::Sub(ys[a], ys[b]), B = hn::Sub(xs[b], xs[a]);
+      const auto topLeft = hn::Or(hn::Gt(A, zero32), hn::And(hn::Eq(A, zero32), hn::Gt(B, zero32)));
+      const auto bias = hn::PromoteTo(dd, hn::IfThenZeroElse(topLeft, one32));
+      const auto Ad = hn::PromoteTo(dd, A), Bd = hn::PromoteTo(dd, B);
+      const auto c = hn::Sub(hn::Neg(hn::Add(hn::Mul(Ad, hn::PromoteTo(dd, xs[a])), hn::Mul(Bd, hn::PromoteTo(dd, ys[a])))), bias);
+      hn::Store(hn::PromoteTo(d64, A), d64, sb.a[k] + i);
+      hn::Store(hn::PromoteTo(d64, B), d64, sb.b[k] + i);
+      hn::Store(hn::ConvertTo(d64, c), d64, sb.c[k] + i);
+      extent = hn::Max(extent, hn::Add(hn::Abs(A), hn::Abs(B)));
+    }
+    hn::Store(hn::IfThenZeroElse(hn::Gt(extent, smallEdge), one32), d32, sb.small + i);
+    // depth plane, the scalar operations in the same order
+    const auto xd0 = hn::Mul(hn::PromoteTo(dd, x0), inv), yd0 = hn::Mul(hn::PromoteTo(dd, y0), inv);
+    const auto d1x = hn::Mul(hn::PromoteTo(dd, hn::Sub(x1, x0)), inv), d1y = hn::Mul(hn::PromoteTo(dd, hn::Sub(y1, y0)), inv);
+    const auto d2x = hn::Mul(hn::PromoteTo(dd, hn::Sub(x2, x0)), inv), d2y = hn::Mul(hn::PromoteTo(dd, hn::Sub(y2, y0)), inv);
+    const auto det = hn::Sub(hn::Mul(d1x, d2y), hn::Mul(d2x, d1y));
+    const auto qd0 = hn::PromoteTo(dd, q0);
+    const auto dq1 = hn::Sub(hn::PromoteTo(dd, q1), qd0), dq2 = hn::Sub(hn::PromoteTo(dd, q2), qd0);
+    // zero-area lanes divide by zero; they are not ok and never read
+    const auto detSafe = hn::IfThenElse(hn::Eq(det, hn::Zero(dd)), hn::Set(dd, 1.0), det);
+    const auto qa = hn::Div(hn::Sub(hn::Mul(dq1, d2y), hn::Mul(dq2, d1y)), detSafe);
+    const auto qb = hn::Div(hn::Sub(hn::Mul(dq2, d1x), hn::Mul(dq1, d2x)), detSafe);
+    const auto sx = hn::Add(hn::Add(hn::PromoteTo(dd, pxMin), half), sampleDx);
+    const auto sy = hn::Add(hn::Add(hn::PromoteTo(dd, pyMin), half), sampleDy);
+    const auto qc = hn::Add(hn::Add(qd0, hn::Mul(qa, hn::Sub(sx, xd0))), hn::Mul(qb, hn::Sub(sy, yd0)));
+    hn::Store(hn::DemoteTo(df32, qa), df32, sb.qa + i);
+    hn::Store(hn::DemoteTo(df32, qb), df32, sb.qb + i);
+    hn::Store(hn::DemoteTo(df32, qc), df32, sb.qc + i);
+    hn::Store(hn::Min(q0, hn::Min(q1, q2)), df32, sb.qMin + i);
+    hn::Store(hn::Max(q0, hn::Max(q1, q2)), df32, sb.qMax + i);
+  }
+}
+
 void RasterTileImpl(TileRasterJob& job) {
   const hn::ScalableTag<int32_t> di;
   const hn::ScalableTag<float> df;
@@ -121,9 +235,24 @@ void RasterTileImpl(TileRasterJob& job) {
   const auto seven = hn::Set(di, 7);
   // Iota once: Highway 1.0.3 builds it through the stack (a store-forwarding stall per use)
   const auto iota = hn::Iota(di, 0);
+  SetupBatch sb;
   for (size_t ei = 0; ei < job.count; ++ei) {
+    const size_t bi = ei % kSetupBatch;
+    if (bi == 0) {
+      // the bin streams from memory (written by binning, long evicted): fetch the next
+      // batch's records while this one is rasterized
+      const char* next = reinterpret_cast<const char*>(job.tris + std::min(ei + kSetupBatch, job.count));
+      const char* end = reinterpret_cast<const char*>(job.tris + std::min(ei + 2 * kSetupBatch, job.count));
+      for (const char* p = next; p < end; p += 64) __builtin_prefetch(p);
+      setupBatch(job, job.tris + ei, std::min(kSetupBatch, job.count - ei), sb);
+    }
+    if (!sb.ok[bi]) continue;
     TriSetup s;
-    if (!setupTriangle(job, job.tris[ei], s)) continue;
+    for (int k = 0; k < 3; ++k) { s.a[k] = sb.a[k][bi]; s.b[k] = sb.b[k][bi]; s.c[k] = sb.c[k][bi]; }
+    s.small = sb.small[bi] != 0;
+    s.pxMin = sb.pxMin[bi]; s.pxMax = sb.pxMax[bi]; s.pyMin = sb.pyMin[bi]; s.pyMax = sb.pyMax[bi];
+    s.qa = sb.qa[bi]; s.qb = sb.qb[bi]; s.qc = sb.qc[bi]; s.qMin = sb.qMin[bi]; s.qMax = sb.qMax[bi];
+    s.tri = sb.tri[bi];
     const int px0 = std::max(s.pxMin, job.x0), px1 = std::min(s.pxMax, job.x1 - 1);
     const int py0 = std::max(s.pyMin, job.y0), py1 = std::min(s.pyMax, job.y1 - 1);
     if (px0 > px1 || py0 > py1) continue;
@@ -177,7 +306,7 @@ void RasterTileImpl(TileRasterJob& job) {
         uint32_t* ids = job.id ? job.id + size_t(blk) * kBlockPixels : nullptr;
         uint32_t* cov = job.coverage ? job.coverage + size_t(blk) * kBlockPixels : nullptr;
         const auto dxBase = hn::Set(di, bx - s.pxMin), dyBase = hn::Set(di, by - s.pyMin);
-        bool blockWrote = false;
+        auto anyPass = hn::FirstN(df, 0);
         // only the chunks (groups of W samples, row-major) that meet the triangle's rows
         const int rowLo = std::max(py0, by) - by, rowHi = std::min(py1, by + kBlock - 1) - by;
         const size_t cLo = size_t(rowLo * kBlock) / N, cHi = size_t(rowHi * kBlock + kBlock - 1) / N;
@@ -235,7 +364,6 @@ void RasterTileImpl(TileRasterJob& job) {
             }
           }
           const auto covered = hn::Gt(acc, hn::Set(di, -1));
-          if (hn::AllFalse(di, covered)) continue;
           const auto coveredF = hn::RebindMask(df, covered);
           job.fragments += hn::CountTrue(di, covered);
           if (cov) {
@@ -249,12 +377,12 @@ void RasterTileImpl(TileRasterJob& job) {
           q = hn::Min(vqMax, hn::Max(vqMin, q));
           const auto old = hn::LoadU(df, dep + c * N);
           const auto pass = hn::And(coveredF, hn::Gt(q, old));
-          if (hn::AllFalse(df, pass)) continue;
+          // no branch per chunk: tiny triangles make these data-dependent and unpredictable
           hn::BlendedStore(q, pass, df, dep + c * N);
           if (ids) hn::BlendedStore(vtri, hn::RebindMask(du, pass), du, ids + c * N);
-          blockWrote = true;
+          anyPass = hn::Or(anyPass, pass);
         }
-        if (blockWrote) {
+        if (!hn::AllFalse(df, anyPass)) {
           wrote = true;
           auto m = hn::LoadU(df, dep);
           for (size_t c = 1; c < chunks; ++c) m = hn::Min(m, hn::LoadU(df, dep + c * N));
