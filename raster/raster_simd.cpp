@@ -274,67 +274,75 @@ void RasterTileImpl(TileRasterJob& job) {
       const float mag = std::abs(s.qc) + std::abs(ta) + std::abs(tb);
       return std::min(s.qMax, s.qc + ta + tb + 1e-5f * mag);
     };
-    if (kbx0 == kbx1 && kby0 == kby1 && s.pxMax - s.pxMin < kBlock && s.pyMax - s.pyMin < kBlock) {
-      // tiny triangle (sample bounding box inside one block, the common case of dense
-      // meshes): no block classification and no branch per edge; all three edges per chunk
-      // in int32 lanes. Bounds: |A|, |B| < 9 * 256 and every sample of the block lies
-      // within 17 pixels of every vertex, so |E| < 2 * 2304 * 17 * 256 < 2^25.
-      const int blk = kby0 * job.blocksX + kbx0;
-      const int bx = job.x0 + kbx0 * kBlock, by = job.y0 + kby0 * kBlock;
-      if (job.hiz && blockBound(bx, by) <= job.blockFar[blk]) {
-        ++job.blocksHizRejected;
-        ++job.trianglesHizRejected;
-        continue;
-      }
-      ++job.blocksTested;
-      const int64_t sx = int64_t(bx) * kSubPixel + kHalfPixel + job.sampleX;
-      const int64_t sy = int64_t(by) * kSubPixel + kHalfPixel + job.sampleY;
-      const auto e0 = hn::Set(di, int32_t(s.a[0] * sx + s.b[0] * sy + s.c[0]));
-      const auto e1 = hn::Set(di, int32_t(s.a[1] * sx + s.b[1] * sy + s.c[1]));
-      const auto e2 = hn::Set(di, int32_t(s.a[2] * sx + s.b[2] * sy + s.c[2]));
-      const auto a0 = hn::Set(di, int32_t(s.a[0] * kSubPixel)), b0 = hn::Set(di, int32_t(s.b[0] * kSubPixel));
-      const auto a1 = hn::Set(di, int32_t(s.a[1] * kSubPixel)), b1 = hn::Set(di, int32_t(s.b[1] * kSubPixel));
-      const auto a2 = hn::Set(di, int32_t(s.a[2] * kSubPixel)), b2 = hn::Set(di, int32_t(s.b[2] * kSubPixel));
-      const int limX = job.x1 - bx, limY = job.y1 - by;
-      const bool clipTile = limX < kBlock || limY < kBlock;
-      float* dep = job.depth + size_t(blk) * kBlockPixels;
-      uint32_t* ids = job.id ? job.id + size_t(blk) * kBlockPixels : nullptr;
-      uint32_t* cov = job.coverage ? job.coverage + size_t(blk) * kBlockPixels : nullptr;
-      const auto dxBase = hn::Set(di, bx - s.pxMin), dyBase = hn::Set(di, by - s.pyMin);
-      const int rowLo = py0 - by, rowHi = py1 - by;
-      const size_t cLo = size_t(rowLo * kBlock) / N, cHi = size_t(rowHi * kBlock + kBlock - 1) / N;
-      auto anyPass = hn::FirstN(df, 0);
-      for (size_t c = cLo; c <= cHi; ++c) {
-        const auto p = hn::Add(iota, hn::Set(di, int32_t(c * N)));
-        const auto iv = hn::And(p, seven), jv = hn::ShiftRight<3>(p);
-        auto acc = hn::Or(hn::Add(e0, hn::Add(hn::Mul(iv, a0), hn::Mul(jv, b0))),
-                          hn::Add(e1, hn::Add(hn::Mul(iv, a1), hn::Mul(jv, b1))));
-        acc = hn::Or(acc, hn::Add(e2, hn::Add(hn::Mul(iv, a2), hn::Mul(jv, b2))));
-        if (clipTile)
-          acc = hn::Or(acc, hn::Or(hn::Sub(hn::Set(di, limX - 1), iv), hn::Sub(hn::Set(di, limY - 1), jv)));
-        const auto covered = hn::Gt(acc, hn::Set(di, -1));
-        job.fragments += hn::CountTrue(di, covered);
-        if (cov) {
-          const auto cv = hn::LoadU(du, cov + c * N);
-          hn::StoreU(hn::Add(cv, hn::IfThenElseZero(hn::RebindMask(du, covered), hn::Set(du, 1u))), du, cov + c * N);
+    if (s.pxMax - s.pxMin < kBlock && s.pyMax - s.pyMin < kBlock) {
+      // tiny triangle (sample bounding box under 8x8 pixels, so it meets at most 2x2 blocks:
+      // the common case of dense meshes): no block classification and no branch per edge;
+      // all three edges per chunk in int32 lanes. Bounds: |A|, |B| < 9 * 256 and every
+      // sample of a block meeting the box lies within 17 pixels of every vertex, so
+      // |E| < 2 * 2304 * 17 * 256 < 2^25.
+      bool visited = false;
+      for (int kby = kby0; kby <= kby1; ++kby) {
+        for (int kbx = kbx0; kbx <= kbx1; ++kbx) {
+          const int blk = kby * job.blocksX + kbx;
+          const int bx = job.x0 + kbx * kBlock, by = job.y0 + kby * kBlock;
+          if (job.hiz && blockBound(bx, by) <= job.blockFar[blk]) {
+            ++job.blocksHizRejected;
+            continue;
+          }
+          visited = true;
+          ++job.blocksTested;
+          const int64_t sx = int64_t(bx) * kSubPixel + kHalfPixel + job.sampleX;
+          const int64_t sy = int64_t(by) * kSubPixel + kHalfPixel + job.sampleY;
+          const auto e0 = hn::Set(di, int32_t(s.a[0] * sx + s.b[0] * sy + s.c[0]));
+          const auto e1 = hn::Set(di, int32_t(s.a[1] * sx + s.b[1] * sy + s.c[1]));
+          const auto e2 = hn::Set(di, int32_t(s.a[2] * sx + s.b[2] * sy + s.c[2]));
+          const auto a0 = hn::Set(di, int32_t(s.a[0] * kSubPixel)), b0 = hn::Set(di, int32_t(s.b[0] * kSubPixel));
+          const auto a1 = hn::Set(di, int32_t(s.a[1] * kSubPixel)), b1 = hn::Set(di, int32_t(s.b[1] * kSubPixel));
+          const auto a2 = hn::Set(di, int32_t(s.a[2] * kSubPixel)), b2 = hn::Set(di, int32_t(s.b[2] * kSubPixel));
+          const int limX = job.x1 - bx, limY = job.y1 - by;
+          const bool clipTile = limX < kBlock || limY < kBlock;
+          float* dep = job.depth + size_t(blk) * kBlockPixels;
+          uint32_t* ids = job.id ? job.id + size_t(blk) * kBlockPixels : nullptr;
+          uint32_t* cov = job.coverage ? job.coverage + size_t(blk) * kBlockPixels : nullptr;
+          const auto dxBase = hn::Set(di, bx - s.pxMin), dyBase = hn::Set(di, by - s.pyMin);
+          const int rowLo = std::max(py0, by) - by, rowHi = std::min(py1, by + kBlock - 1) - by;
+          const size_t cLo = size_t(rowLo * kBlock) / N, cHi = size_t(rowHi * kBlock + kBlock - 1) / N;
+          auto anyPass = hn::FirstN(df, 0);
+          for (size_t c = cLo; c <= cHi; ++c) {
+            const auto p = hn::Add(iota, hn::Set(di, int32_t(c * N)));
+            const auto iv = hn::And(p, seven), jv = hn::ShiftRight<3>(p);
+            auto acc = hn::Or(hn::Add(e0, hn::Add(hn::Mul(iv, a0), hn::Mul(jv, b0))),
+                              hn::Add(e1, hn::Add(hn::Mul(iv, a1), hn::Mul(jv, b1))));
+            acc = hn::Or(acc, hn::Add(e2, hn::Add(hn::Mul(iv, a2), hn::Mul(jv, b2))));
+            if (clipTile)
+              acc = hn::Or(acc, hn::Or(hn::Sub(hn::Set(di, limX - 1), iv), hn::Sub(hn::Set(di, limY - 1), jv)));
+            const auto covered = hn::Gt(acc, hn::Set(di, -1));
+            job.fragments += hn::CountTrue(di, covered);
+            if (cov) {
+              const auto cv = hn::LoadU(du, cov + c * N);
+              hn::StoreU(hn::Add(cv, hn::IfThenElseZero(hn::RebindMask(du, covered), hn::Set(du, 1u))), du, cov + c * N);
+            }
+            const auto dx = hn::ConvertTo(df, hn::Add(dxBase, iv));
+            const auto dy = hn::ConvertTo(df, hn::Add(dyBase, jv));
+            auto q = hn::Add(vqc, hn::Add(hn::Mul(vqa, dx), hn::Mul(vqb, dy)));
+            q = hn::Min(vqMax, hn::Max(vqMin, q));
+            const auto pass = hn::And(hn::RebindMask(df, covered), hn::Gt(q, hn::LoadU(df, dep + c * N)));
+            hn::BlendedStore(q, pass, df, dep + c * N);
+            if (ids) hn::BlendedStore(vtri, hn::RebindMask(du, pass), du, ids + c * N);
+            anyPass = hn::Or(anyPass, pass);
+          }
+          if (!hn::AllFalse(df, anyPass)) {
+            auto m = hn::LoadU(df, dep);
+            for (size_t c = 1; c < chunks; ++c) m = hn::Min(m, hn::LoadU(df, dep + c * N));
+            job.blockFar[blk] = hn::GetLane(hn::MinOfLanes(df, m));
+            wrote = true;
+          }
         }
-        const auto dx = hn::ConvertTo(df, hn::Add(dxBase, iv));
-        const auto dy = hn::ConvertTo(df, hn::Add(dyBase, jv));
-        auto q = hn::Add(vqc, hn::Add(hn::Mul(vqa, dx), hn::Mul(vqb, dy)));
-        q = hn::Min(vqMax, hn::Max(vqMin, q));
-        const auto pass = hn::And(hn::RebindMask(df, covered), hn::Gt(q, hn::LoadU(df, dep + c * N)));
-        hn::BlendedStore(q, pass, df, dep + c * N);
-        if (ids) hn::BlendedStore(vtri, hn::RebindMask(du, pass), du, ids + c * N);
-        anyPass = hn::Or(anyPass, pass);
       }
-      if (!hn::AllFalse(df, anyPass)) {
-        auto m = hn::LoadU(df, dep);
-        for (size_t c = 1; c < chunks; ++c) m = hn::Min(m, hn::LoadU(df, dep + c * N));
-        job.blockFar[blk] = hn::GetLane(hn::MinOfLanes(df, m));
-        if ((++writers & 15) == 0) {
-          tileFar = job.blockFar[0];
-          for (int b = 1; b < nb; ++b) tileFar = std::min(tileFar, job.blockFar[b]);
-        }
+      if (!visited) ++job.trianglesHizRejected;
+      if (wrote && (++writers & 15) == 0) {
+        tileFar = job.blockFar[0];
+        for (int b = 1; b < nb; ++b) tileFar = std::min(tileFar, job.blockFar[b]);
       }
       continue;
     }
