@@ -655,6 +655,17 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
   uint32_t best = kNoHit;
   uint64_t visits = 0, tris = 0, spheres = 0;
   const float pad = cullSlack(ray.o, ray.d, bvh.boundsLo(), bvh.boundsHi());
+  // Rays without zero direction components take the near and far plane of each axis by the
+  // direction's sign (Embree's nearX/farX): for a valid box (lo <= hi) the near distance is
+  // bit for bit min((lo - o) inv, (hi - o) inv), and the far one is computed as
+  // (far - o) * fl(inv * kSlabWiden): the same four roundings and widening factor as
+  // fl(fl((far - o) * inv) * kSlabWiden), so it bounds the exact far distance as
+  // conservatively (Ize 2013), with one multiplication less on the node's critical path.
+  const float invS[3] = {slabInv(ray.d[0]), slabInv(ray.d[1]), slabInv(ray.d[2])};
+  const auto iwx = hn::Set(d8, invS[0] * kSlabWiden), iwy = hn::Set(d8, invS[1] * kSlabWiden),
+             iwz = hn::Set(d8, invS[2] * kSlabWiden);
+  const int nearOff[3] = {ray.d[0] >= 0.0f ? 0 : 8, ray.d[1] >= 0.0f ? 16 : 24, ray.d[2] >= 0.0f ? 32 : 40};
+  const int farOff[3] = {ray.d[0] >= 0.0f ? 8 : 0, ray.d[1] >= 0.0f ? 24 : 16, ray.d[2] >= 0.0f ? 40 : 32};
 
   // Intersects a leaf, all its triangles at once (8 lanes of the leaf's SoA block, the same
   // operations per ray/triangle pair as the packet kernel); any hit: true on the first hit
@@ -752,12 +763,25 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
       const auto tb = hn::Set(d8, tbest * kSlabWiden + pad);
       for (size_t c = 0; c < 8; c += N) {
         if (c >= nd.numChildren) break;
-        auto a0 = zero, a1 = zero, b0 = zero, b1 = zero, c0 = zero, c1 = zero;
-        slabAxis<kZero>(d8, hn::Load(d8, nd.loX + c), hn::Load(d8, nd.hiX + c), ox, ix, zx, a0, a1);
-        slabAxis<kZero>(d8, hn::Load(d8, nd.loY + c), hn::Load(d8, nd.hiY + c), oy, iy, zy, b0, b1);
-        slabAxis<kZero>(d8, hn::Load(d8, nd.loZ + c), hn::Load(d8, nd.hiZ + c), oz, iz, zz, c0, c1);
-        const auto tn = hn::Max(hn::Max(a0, b0), hn::Max(c0, zero));
-        const auto tf = hn::Min(hn::Mul(hn::Min(hn::Min(a1, b1), c1), widen), tb);
+        hn::Vec<D8> tn, tf;
+        if constexpr (kZero) {
+          auto a0 = zero, a1 = zero, b0 = zero, b1 = zero, c0 = zero, c1 = zero;
+          slabAxis<kZero>(d8, hn::Load(d8, nd.loX + c), hn::Load(d8, nd.hiX + c), ox, ix, zx, a0, a1);
+          slabAxis<kZero>(d8, hn::Load(d8, nd.loY + c), hn::Load(d8, nd.hiY + c), oy, iy, zy, b0, b1);
+          slabAxis<kZero>(d8, hn::Load(d8, nd.loZ + c), hn::Load(d8, nd.hiZ + c), oz, iz, zz, c0, c1);
+          tn = hn::Max(hn::Max(a0, b0), hn::Max(c0, zero));
+          tf = hn::Min(hn::Mul(hn::Min(hn::Min(a1, b1), c1), widen), tb);
+        } else {
+          const float* base = reinterpret_cast<const float*>(&nd) + c;  // Bvh8Node: loX hiX loY hiY loZ hiZ
+          const auto nx = hn::Mul(hn::Sub(hn::Load(d8, base + nearOff[0]), ox), ix);
+          const auto ny = hn::Mul(hn::Sub(hn::Load(d8, base + nearOff[1]), oy), iy);
+          const auto nz = hn::Mul(hn::Sub(hn::Load(d8, base + nearOff[2]), oz), iz);
+          const auto fx = hn::Mul(hn::Sub(hn::Load(d8, base + farOff[0]), ox), iwx);
+          const auto fy = hn::Mul(hn::Sub(hn::Load(d8, base + farOff[1]), oy), iwy);
+          const auto fz = hn::Mul(hn::Sub(hn::Load(d8, base + farOff[2]), oz), iwz);
+          tn = hn::Max(hn::Max(nx, ny), hn::Max(nz, zero));
+          tf = hn::Min(hn::Min(fx, fy), hn::Min(fz, tb));
+        }
         const auto m = hn::And(tn <= tf, hn::FirstN(d8, nd.numChildren - c));
         hn::Store(tn, d8, tnear + c);
         alignas(8) uint8_t bits[8] = {0};
