@@ -416,18 +416,7 @@ class RasterBackend final : public Backend {
         // the row is assembled in scratch and streamed out (see streamCopy)
         float* o = s.rowRgb.data();
         float* d = s.rowDepth.data();
-        for (int kb = 0; kb * kBlock < tw; ++kb) {
-          const size_t at = rowAt + size_t(kb) * kBlockPixels;
-          const float *r = s.colR.data() + at, *g = s.colG.data() + at, *b = s.colB.data() + at;
-          const float* vd = s.viewDepth.data() + at;
-          const int n = std::min(kBlock, tw - kb * kBlock);
-          for (int i = 0; i < n; ++i) {
-            o[3 * (kb * kBlock + i) + 0] = r[i];
-            o[3 * (kb * kBlock + i) + 1] = g[i];
-            o[3 * (kb * kBlock + i) + 2] = b[i];
-            d[kb * kBlock + i] = vd[i];
-          }
-        }
+        interleaveRow(s.colR.data(), s.colG.data(), s.colB.data(), s.viewDepth.data(), rowAt, tw, o, d);
         streamCopy(rgb, o, size_t(3) * tw);
         streamCopy(dep, d, size_t(tw));
         streamed = true;

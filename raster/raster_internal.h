@@ -136,6 +136,12 @@ struct ResolveJob {
 };
 void resolveTile(ResolveJob& job);
 
+// One tile row out of the block-layout colour (r, g, b) and depth planes: rgbOut gets
+// 3 * tw interleaved floats, depthOut tw floats; rowAt is the row's first sample in the
+// first block column (SIMD).
+void interleaveRow(const float* r, const float* g, const float* b, const float* depth, size_t rowAt, int tw,
+                   float* rgbOut, float* depthOut);
+
 // Vertex stage inputs/outputs (struct-of-arrays, camera-relative float positions).
 struct VertexStageJob {
   const float *px = nullptr, *py = nullptr, *pz = nullptr;  // p - eye (double, then float)

@@ -681,6 +681,33 @@ void ResolveTileImpl(ResolveJob& job) {
   job.visible = visible;
 }
 
+// One tile row out of block layout: colour interleaved (r, g, b per pixel) and depth, for
+// the tile's tw pixels; the row starts at sample rowAt of each block column (see
+// renderTile). Block rows are 8 contiguous samples: 8- or 4-lane loads and one
+// interleaving store per colour triple.
+void InterleaveRowImpl(const float* r, const float* g, const float* b, const float* depth, size_t rowAt,
+                       int tw, float* rgbOut, float* depthOut) {
+  const hn::CappedTag<float, kBlock> d;
+  const size_t N = hn::Lanes(d);
+  for (int kb = 0; kb * kBlock < tw; ++kb) {
+    const size_t at = rowAt + size_t(kb) * kBlockPixels;
+    const int n = std::min(kBlock, tw - kb * kBlock);
+    float* o = rgbOut + 3 * size_t(kb) * kBlock;
+    float* od = depthOut + size_t(kb) * kBlock;
+    int i = 0;
+    for (; i + int(N) <= n; i += int(N)) {
+      hn::StoreInterleaved3(hn::LoadU(d, r + at + i), hn::LoadU(d, g + at + i), hn::LoadU(d, b + at + i), d, o + 3 * i);
+      hn::StoreU(hn::LoadU(d, depth + at + i), d, od + i);
+    }
+    for (; i < n; ++i) {
+      o[3 * i + 0] = r[at + i];
+      o[3 * i + 1] = g[at + i];
+      o[3 * i + 2] = b[at + i];
+      od[i] = depth[at + i];
+    }
+  }
+}
+
 }  // namespace HWY_NAMESPACE
 }  // namespace tegel::raster
 HWY_AFTER_NAMESPACE();
@@ -690,9 +717,14 @@ namespace tegel::raster {
 
 HWY_EXPORT(RasterTileImpl);
 HWY_EXPORT(ResolveTileImpl);
+HWY_EXPORT(InterleaveRowImpl);
 
 void rasterTile(TileRasterJob& job) { HWY_DYNAMIC_DISPATCH(RasterTileImpl)(job); }
 void resolveTile(ResolveJob& job) { HWY_DYNAMIC_DISPATCH(ResolveTileImpl)(job); }
+void interleaveRow(const float* r, const float* g, const float* b, const float* depth, size_t rowAt, int tw,
+                   float* rgbOut, float* depthOut) {
+  HWY_DYNAMIC_DISPATCH(InterleaveRowImpl)(r, g, b, depth, rowAt, tw, rgbOut, depthOut);
+}
 
 void rasterTileScalar(TileRasterJob& job) {
   for (size_t ei = 0; ei < job.count; ++ei) {
