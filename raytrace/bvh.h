@@ -67,8 +67,10 @@ struct PrimRef {
 };
 
 // Wide node: 8 children, boxes as SoA. An unused slot has an empty box (lo = +inf,
-// hi = -inf); traversal masks slots >= numChildren, because the reciprocal slab test does
-// not reject such a box by itself (its slabs come out as (-inf, +inf)). count[i] == 0:
+// hi = -inf). The single-ray test with near/far planes picked by the direction signs
+// relies on it (such a box enters at +inf and leaves at -inf); the tests that take the
+// per-axis min/max of both planes (packets, rays with a zero direction component) mask
+// slots >= numChildren, because for them such a box's slabs come out as (-inf, +inf). count[i] == 0:
 // child[i] is an inner node index; otherwise child[i] is the first PrimRef of a leaf of
 // count[i] primitives (and its SoA block is leafBlock(child[i])).
 struct alignas(64) Bvh8Node {

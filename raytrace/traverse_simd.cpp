@@ -782,7 +782,9 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
           tn = hn::Max(hn::Max(nx, ny), hn::Max(nz, zero));
           tf = hn::Min(hn::Min(fx, fy), hn::Min(fz, tb));
         }
-        const auto m = hn::And(tn <= tf, hn::FirstN(d8, nd.numChildren - c));
+        // the sign-picked test rejects unused slots by their empty box (near +inf, far -inf,
+        // see Bvh8Node); the per-axis min/max of slabAxis() does not, so it masks them
+        const auto m = kZero ? hn::And(tn <= tf, hn::FirstN(d8, nd.numChildren - c)) : (tn <= tf);
         hn::Store(tn, d8, tnear + c);
         alignas(8) uint8_t bits[8] = {0};
         hn::StoreMaskBits(d8, m, bits);
