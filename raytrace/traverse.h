@@ -19,8 +19,9 @@
 // The watertight test needs one shear axis per packet: a packet whose rays disagree on the
 // dominant axis (rare: a line across the image) is traced ray by ray, which gives the same
 // result bit for bit.
-// Single rays: one 8-lane slab test per node over the SoA child boxes, the nearest hit child
-// next without a stack round trip, the others pushed far to near (and prefetched).
+// Single rays: one 8-lane slab test per node over the SoA child boxes (near and far planes
+// picked by the direction signs, see traceSingle()), the nearest hit child next without a
+// stack round trip, the others pushed far to near (and prefetched).
 // Results never depend on the path: distances are computed by the same operations
 // (raytrace/intersect.h), ties go to the lower primitive id, and node culling is
 // conservative (tnear <= tbest * kSlabWiden + cullSlack(), not <: the slack covers the
