@@ -75,7 +75,8 @@ void Renderer::renderFrame(const Camera& camera, Framebuffer& fb, RenderStats& s
     std::erase_if(grid.tiles, [&](const Tile& t) {
       return t.x1 <= opt_.cropX || t.x0 >= cx1 || t.y1 <= opt_.cropY || t.y0 >= cy1;
     });
-  std::vector<Counters> perTile(size_t(grid.cols) * grid.rows);
+  perTile_.assign(size_t(grid.cols) * grid.rows, Counters{});
+  std::vector<Counters>& perTile = perTile_;
   const Vec3 bg = scene_.image.background;
   const uint32_t keep = backend_->unclearedChannels();
   stats.tiles = sched_.run(

@@ -42,6 +42,8 @@ class Renderer {
   std::unique_ptr<Backend> backend_;
   Scheduler sched_;
   RenderStats base_;  // prepare-time stats (effects, extras, prepare seconds)
+  std::vector<Counters> perTile_;  // per-frame tile counters, kept: a 1080p frame's 300 KB
+                                   // would otherwise be mapped and page-faulted every frame
 };
 
 }  // namespace tegel
