@@ -879,17 +879,25 @@ constexpr int kMinPacketRays = 4;
 
 // The common dominant axis of the active lanes, or -1 when they disagree or some ray has a
 // direction component of exactly +-0 (rare; the single-ray slab test handles those).
+// Branch-free over all lanes (dominantAxis()'s comparisons per lane, then one check over
+// the active lanes): the per-lane loop with early exits cost 5-10% of a packet's time.
 int packetAxis(const RayPacket& rp, uint32_t active) {
-  int kz = -1;
-  for (uint32_t m = active; m; m &= m - 1) {
-    const int i = std::countr_zero(m);
-    const float d[3] = {rp.d[0][i], rp.d[1][i], rp.d[2][i]};
-    if (d[0] == 0.0f || d[1] == 0.0f || d[2] == 0.0f) return -1;
-    const int k = dominantAxis(d);
-    if (kz < 0) kz = k;
-    else if (kz != k) return -1;
+  uint32_t zero[kPacketSize], axis[kPacketSize];
+  for (int i = 0; i < kPacketSize; ++i) {
+    const float ax = std::fabs(rp.d[0][i]), ay = std::fabs(rp.d[1][i]), az = std::fabs(rp.d[2][i]);
+    zero[i] = uint32_t(rp.d[0][i] == 0.0f) | uint32_t(rp.d[1][i] == 0.0f) | uint32_t(rp.d[2][i] == 0.0f);
+    const uint32_t isX = uint32_t(ax >= ay) & uint32_t(ax >= az);
+    const uint32_t isY = uint32_t(ay >= az);
+    axis[i] = isX ? 0u : (isY ? 1u : 2u);
   }
-  return kz;
+  uint32_t anyZero = 0, seen = 0;  // seen: bit k set when some active lane has axis k
+  for (int i = 0; i < kPacketSize; ++i) {
+    const uint32_t on = (active >> i) & 1u;
+    anyZero |= zero[i] & on;
+    seen |= (on << axis[i]);
+  }
+  if (anyZero || std::popcount(seen) != 1) return -1;
+  return std::countr_zero(seen);
 }
 
 // A ray with a NaN/Inf origin or direction (or NaN tmax) misses everything; it is dropped
@@ -900,14 +908,27 @@ bool finiteRay(const float o[3], const float d[3], float tmax) {
          std::isfinite(d[1]) && std::isfinite(d[2]) && !std::isnan(tmax);
 }
 
+// finiteRay() of every lane by the floats' bits (exponent all ones: inf or NaN; tmax: NaN
+// only), branch-free over all lanes, then masked by `active`.
+HWY_INLINE uint32_t nonFiniteBits(uint32_t b) { return uint32_t((b & 0x7f800000u) == 0x7f800000u); }
+
 uint32_t finiteLanes(const RayPacket& rp, uint32_t active) {
-  for (uint32_t m = active; m; m &= m - 1) {
-    const int i = std::countr_zero(m);
-    const float o[3] = {rp.o[0][i], rp.o[1][i], rp.o[2][i]};
-    const float d[3] = {rp.d[0][i], rp.d[1][i], rp.d[2][i]};
-    if (!finiteRay(o, d, rp.tmax[i])) active &= ~(1u << i);
+  uint32_t bad[kPacketSize];
+  for (int i = 0; i < kPacketSize; ++i) {
+    uint32_t t;
+    std::memcpy(&t, &rp.tmax[i], sizeof(t));
+    bad[i] = uint32_t((t & 0x7fffffffu) > 0x7f800000u);
   }
-  return active;
+  for (int a = 0; a < 3; ++a)
+    for (int i = 0; i < kPacketSize; ++i) {
+      uint32_t o, d;
+      std::memcpy(&o, &rp.o[a][i], sizeof(o));
+      std::memcpy(&d, &rp.d[a][i], sizeof(d));
+      bad[i] |= nonFiniteBits(o) | nonFiniteBits(d);
+    }
+  uint32_t m = 0;
+  for (int i = 0; i < kPacketSize; ++i) m |= bad[i] << i;
+  return active & ~m;
 }
 
 bool allFinite(const Ray1* rays, size_t n) {
