@@ -3,6 +3,7 @@
 // llvmpipe comparison in bench/peers/), for each shading model and depth-only.
 // Scene load and backend prepare happen once per benchmark (outside the timed loop); only
 // frames are timed. Counters: ms/frame and Mtriangles/s (scene triangles per second).
+// scene/raster_front/...: the front end alone (beginFrame: vertex stage and binning).
 // Names: scene/raster/shading/threads. TEGEL_BENCH_DUMP=dir writes one PNG per benchmark.
 #include "bench/icosphere_scene.h"
 #include "core/image_io.h"
@@ -76,6 +77,42 @@ void benchRaster(benchmark::State& state, const std::string& scene, int mode) {
   }
 }
 
+// The front end alone (vertex stage, Gouraud vertex shading, culling, clipping, binning:
+// Backend::beginFrame), timed without the tiles, so A/B runs of front-end changes are not
+// drowned in tile-stage noise. mode as above (3: depth-only, no vertex shading).
+void benchFrontEnd(benchmark::State& state, const std::string& scene, int mode) {
+  const Scene& sc = sceneNamed(scene);
+  RenderOptions opt = optionsFromScene(sc);
+  opt.backend = BackendKind::Raster;
+  opt.width = 1920;
+  opt.height = 1080;
+  opt.threads = int(state.range(0));
+  opt.spp = 1;
+  opt.shading = mode == 0 ? ShadingModel::Flat : mode == 1 ? ShadingModel::Gouraud : ShadingModel::Phong;
+  opt.shadingForced = true;
+  RasterConfig cfg;
+  cfg.depthOnly = mode == 3;
+  auto backend = createRasterBackend(cfg);
+  Scheduler sched(opt.threads);
+  RenderStats stats;
+  EffectSet effects = analyzeEffects(sc, opt.maxDepth, opt.spp);
+  backend->prepare(sc, opt, effects, stats);
+  const CameraFrame cam = CameraFrame::make(sc.camera, opt.width, opt.height);
+  backend->beginFrame(cam, sched, stats);  // warm-up (allocations, first-touch)
+  for (auto _ : state) {
+    RenderStats frame;
+    backend->beginFrame(cam, sched, frame);
+    benchmark::DoNotOptimize(frame.counters.trianglesIn);
+    stats = frame;
+  }
+  state.counters["ms_per_frame"] = benchmark::Counter(double(state.iterations()) * 1e-3,
+                                                      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["tris_binned"] = stats.extra["raster"].value("bin_entries", 0.0);
+  state.counters["vertex_ms"] = 1e3 * stats.extra["raster"].value("vertex_seconds", 0.0);
+  state.counters["bin_ms"] = 1e3 * stats.extra["raster"].value("binning_seconds", 0.0);
+  state.SetLabel(currentSimdTarget());
+}
+
 // TEGEL_BENCH_ITERS=n fixes the iteration count (for instruction counts with perf stat).
 void registerAll() {
   const char* modes[] = {"flat", "gouraud", "phong", "depth"};
@@ -90,6 +127,14 @@ void registerAll() {
                     ->UseRealTime()
                     ->Unit(benchmark::kMillisecond);
       if (iters) b->Iterations(std::max(1, std::atoi(iters)));
+      auto* f = benchmark::RegisterBenchmark((std::string(scene) + "/raster_front/" + modes[m]).c_str(),
+                                             [scene = std::string(scene), m](benchmark::State& st) { benchFrontEnd(st, scene, m); })
+                    ->Arg(1)
+                    ->Arg(2)
+                    ->ArgName("threads")
+                    ->UseRealTime()
+                    ->Unit(benchmark::kMillisecond);
+      if (iters) f->Iterations(std::max(1, std::atoi(iters)));
     }
 }
 

@@ -7,8 +7,8 @@
 //   material and shading model. Zero vertex normals fall back to a face normal (Phong:
 //   the triangle's own face normal; Gouraud: the face normal of the first triangle that
 //   uses the vertex).
-// beginFrame(): vertex stage (p - eye in double, then float; SIMD projection and snapping,
-//   in parallel over vertex blocks), Gouraud vertex colours (shadeBatch once per vertex),
+// beginFrame(): vertex stage (one SIMD pass over the world positions: p - eye in double,
+//   then float, projection, snapping, clip flags; in parallel over vertex blocks), Gouraud vertex colours (shadeBatch once per vertex),
 //   then culling, clipping and binning in fixed chunks of triangles in parallel; chunk bins
 //   are concatenated in chunk order, so every tile lists its triangles in scene order
 //   whatever the thread count and timing.
@@ -25,6 +25,7 @@
 #include "core/geometry.h"
 #include "core/shading.h"
 #include "raster/clip.h"
+#include "raster/frontend.h"
 #include "raster/raster_internal.h"
 
 #include <algorithm>
@@ -92,6 +93,16 @@ struct TileScratch {
   std::vector<float> rowRgb, rowDepth;  // one framebuffer row of the tile, before streaming
 };
 thread_local TileScratch tlsScratch;
+
+// Per-thread output of the binning stage's triangle filter (one chunk at a time).
+struct FilterScratch {
+  std::vector<uint32_t> tri, kind, rectX, rectY;
+  void resize(size_t n) {
+    if (tri.size() >= n) return;
+    for (auto* v : {&tri, &kind, &rectX, &rectY}) v->resize(n);
+  }
+};
+thread_local FilterScratch tlsFilter;
 
 // Copies n floats into the framebuffer with non-temporal stores where the destination is
 // 16-byte aligned: every pixel of the frame is written exactly once and read only after the
@@ -259,13 +270,15 @@ class RasterBackend final : public Backend {
       nearW_ = std::max(1e-6, 1e-5 * (std::isfinite(dist) ? dist : 0.0));
       stats.extra["raster"]["near_plane"] = nearW_;
     }
-    // vertex stage: camera-relative positions (double subtraction, then float)
-    pcx_.resize(nVerts_ + kMaxLanes, 0.f);
-    pcy_.resize(nVerts_ + kMaxLanes, 0.f);
-    pcz_.resize(nVerts_ + kMaxLanes, 0.f);
+    // vertex stage: world positions read once (camera-relative in double, then float,
+    // projected, snapped, flagged) into verts_ and, for the resolve stage, attr_
     verts_.resize(nVerts_);
-    VertexStageJob vj;
+    VertexJob vj;
+    vj.wx = wx_.data();
+    vj.wy = wy_.data();
+    vj.wz = wz_.data();
     for (int k = 0; k < 3; ++k) {
+      vj.eye[k] = cam.eye[k];
       vj.right[k] = float(cam.right[k]);
       vj.up[k] = float(cam.up[k]);
       vj.forward[k] = float(cam.forward[k]);
@@ -275,27 +288,15 @@ class RasterBackend final : public Backend {
     vj.kx = float(0.5 * cam.width / (cam.tanHalfY * cam.aspect));
     vj.ky = float(0.5 * cam.height / cam.tanHalfY);
     vj.nearW = float(nearW_);
-    vj.px = pcx_.data();
-    vj.py = pcy_.data();
-    vj.pz = pcz_.data();
     vj.out = verts_.data();
+    vj.attr = cfg_.depthOnly ? nullptr : attr_.data();  // depth-only: no resolve stage
     kx_ = 0.5 * cam.width / (cam.tanHalfY * cam.aspect);
     ky_ = 0.5 * cam.height / cam.tanHalfY;
-    const Vec3 eye = cam.eye;
     sched.parallelFor(nVerts_, kVertexGrain, [&](size_t b, size_t e) {
-      for (size_t i = b; i < e; ++i) {
-        pcx_[i] = float(wx_[i] - eye.x);
-        pcy_[i] = float(wy_[i] - eye.y);
-        pcz_[i] = float(wz_[i] - eye.z);
-        float* a = &attr_[i * kAttrStride];
-        a[0] = pcx_[i];
-        a[1] = pcy_[i];
-        a[2] = pcz_[i];
-      }
-      VertexStageJob j = vj;
+      VertexJob j = vj;
       j.begin = b;
       j.end = e;
-      vertexStage(j);
+      vertexStageWorld(j);
     });
     const auto t1 = Clock::now();
     if (!cfg_.depthOnly) shadeVertices(sched);
@@ -450,16 +451,22 @@ class RasterBackend final : public Backend {
  private:
   static constexpr uint32_t kModelPhongFace = 3;  // Phong on a triangle with a zero vertex normal
 
+
   // Gouraud: the lighting model once per vertex of every Gouraud mesh (camera-relative).
   void shadeVertices(Scheduler& sched) {
     if (gouraudRanges_.empty()) return;
-    for (auto* v : {&colR_, &colG_, &colB_, &ex_, &ey_, &ez_}) v->resize(nVerts_ + kMaxLanes, 0.f);
+    for (auto* v : {&pcx_, &pcy_, &pcz_, &colR_, &colG_, &colB_, &ex_, &ey_, &ez_})
+      v->resize(nVerts_ + kMaxLanes, 0.f);
+    const Vec3 eye = cam_.eye;
     for (const auto& [b0, e0] : gouraudRanges_) {
       const size_t n = e0 - b0;
       sched.parallelFor((n + 1023) / 1024, 1, [&, b0 = b0](size_t cb, size_t ce) {
         for (size_t c = cb; c < ce; ++c) {
           const size_t b = b0 + c * 1024, e = std::min<size_t>(e0, b + 1024);
           for (size_t i = b; i < e; ++i) {
+            pcx_[i] = cameraRelative(wx_[i], eye.x);
+            pcy_[i] = cameraRelative(wy_[i], eye.y);
+            pcz_[i] = cameraRelative(wz_[i], eye.z);
             ex_[i] = -pcx_[i];
             ey_[i] = -pcy_[i];
             ez_[i] = -pcz_[i];
@@ -545,36 +552,47 @@ class RasterBackend final : public Backend {
           for (uint64_t ty = ty0; ty <= ty1; ++ty)
             for (uint64_t tx = tx0; tx <= tx1; ++tx) ++cbin.tileCount[ty * grid_.cols + tx];
         };
-        for (size_t t = t0; t < t1; ++t) {
-          ++cbin.counters.trianglesIn;
+        // SIMD filter: culled triangles counted, survivors and clip candidates listed
+        FilterScratch& fs = tlsFilter;
+        fs.resize(kChunkTriangles + kMaxFilterLanes);
+        TriFilterJob fj;
+        fj.indices = nTris ? indices_[0].data() : nullptr;
+        fj.verts = verts_.data();
+        fj.begin = t0;
+        fj.end = t1;
+        fj.cullBackfaces = cull;
+        fj.width = W;
+        fj.height = H;
+        fj.sMinX = sMinX; fj.sMaxX = sMaxX; fj.sMinY = sMinY; fj.sMaxY = sMaxY;
+        fj.tri = fs.tri.data(); fj.kind = fs.kind.data();
+        fj.rectX = fs.rectX.data(); fj.rectY = fs.rectY.data();
+        filterTriangles(fj);
+        cbin.counters.trianglesIn += t1 - t0;
+        cbin.counters.trianglesDegenerate += fj.degenerate;
+        cbin.counters.trianglesCulledBackface += fj.backface;
+        cbin.counters.trianglesCulledFrustum += fj.frustum;
+        cbin.missed += fj.missed;
+        for (size_t k = 0; k < fj.count; ++k) {
+          const uint32_t t = fs.tri[k];
           const auto& idx = indices_[t];
           const VertexOut& a = verts_[idx[0]];
           const VertexOut& b = verts_[idx[1]];
           const VertexOut& d = verts_[idx[2]];
-          const uint32_t f = a.flags | b.flags | d.flags;
-          if (f) {
-            if (f & kInvalid) {
-              ++cbin.counters.trianglesDegenerate;
-              continue;
-            }
-            clipAndEmit(uint32_t(t), cbin, cull, emit);
-            continue;
-          }
-          const int64_t area2 = int64_t(b.x - a.x) * (d.y - a.y) - int64_t(d.x - a.x) * (b.y - a.y);
-          if (area2 == 0) {
-            ++cbin.counters.trianglesDegenerate;
-            continue;
-          }
-          // counter-clockwise in the world (front) is clockwise in y-down raster space
-          if (cull && area2 > 0) {
-            ++cbin.counters.trianglesCulledBackface;
+          if (fs.kind[k] == kClip) {
+            if ((a.flags | b.flags | d.flags) & kInvalid) ++cbin.counters.trianglesDegenerate;
+            else clipAndEmit(t, cbin, cull, emit);
             continue;
           }
           // stored with the inside positive (front faces swap their second and third vertex)
-          if (area2 < 0)
-            emit({{a.x, d.x, b.x}, {a.y, d.y, b.y}, {a.q, d.q, b.q}, uint32_t(t)});
-          else
-            emit({{a.x, b.x, d.x}, {a.y, b.y, d.y}, {a.q, b.q, d.q}, uint32_t(t)});
+          const BinnedTri bt = fs.kind[k] == kKeepSwap
+                                   ? BinnedTri{{a.x, d.x, b.x}, {a.y, d.y, b.y}, {a.q, d.q, b.q}, t}
+                                   : BinnedTri{{a.x, b.x, d.x}, {a.y, b.y, d.y}, {a.q, b.q, d.q}, t};
+          const uint32_t rx = fs.rectX[k], ry = fs.rectY[k];
+          const uint64_t tx0 = tileOf(int(rx & 0xffff)), tx1 = tileOf(int(rx >> 16));
+          const uint64_t ty0 = tileOf(int(ry & 0xffff)), ty1 = tileOf(int(ry >> 16));
+          cbin.push(bt, tx0 | ty0 << 16 | tx1 << 32 | ty1 << 48);
+          for (uint64_t ty = ty0; ty <= ty1; ++ty)
+            for (uint64_t tx = tx0; tx <= tx1; ++tx) ++cbin.tileCount[ty * grid_.cols + tx];
         }
       }
     });
@@ -636,7 +654,9 @@ class RasterBackend final : public Backend {
     uint32_t flags[3];
     for (int k = 0; k < 3; ++k) {
       const uint32_t i = idx[k];
-      const double px = pcx_[i], py = pcy_[i], pz = pcz_[i];
+      // the vertex stage's camera-relative float position
+      const double px = cameraRelative(wx_[i], cam_.eye.x), py = cameraRelative(wy_[i], cam_.eye.y),
+                   pz = cameraRelative(wz_[i], cam_.eye.z);
       const double vx = px * cam_.right.x + py * cam_.right.y + pz * cam_.right.z;
       const double vy = px * cam_.up.x + py * cam_.up.y + pz * cam_.up.z;
       const double w = px * cam_.forward.x + py * cam_.forward.y + pz * cam_.forward.z;
@@ -780,7 +800,7 @@ class RasterBackend final : public Backend {
   CameraFrame cam_;
   double kx_ = 1, ky_ = 1;
   ShadingSetup setup_;
-  std::vector<float> pcx_, pcy_, pcz_;
+  std::vector<float> pcx_, pcy_, pcz_;  // camera-relative positions of Gouraud vertices
   std::vector<VertexOut> verts_;
   std::vector<float> colR_, colG_, colB_, ex_, ey_, ez_;
   TileGrid grid_;
