@@ -640,8 +640,8 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
   const PrimRef* prims = bvh.prims().data();
   const uint32_t nTri = bvh.triangleCount();
   const Shear sh = makeShear(ray.d);
-  const auto ix = hn::Set(d8, slabInv(ray.d[0])), iy = hn::Set(d8, slabInv(ray.d[1])),
-             iz = hn::Set(d8, slabInv(ray.d[2]));
+  const float invS[3] = {slabInv(ray.d[0]), slabInv(ray.d[1]), slabInv(ray.d[2])};
+  const auto ix = hn::Set(d8, invS[0]), iy = hn::Set(d8, invS[1]), iz = hn::Set(d8, invS[2]);
   const auto ox = hn::Set(d8, ray.o[0]), oy = hn::Set(d8, ray.o[1]), oz = hn::Set(d8, ray.o[2]);
   const auto zero = hn::Zero(d8);
   const auto widen = hn::Set(d8, kSlabWiden);
@@ -661,7 +661,6 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
   // (far - o) * fl(inv * kSlabWiden): the same four roundings and widening factor as
   // fl(fl((far - o) * inv) * kSlabWiden), so it bounds the exact far distance as
   // conservatively (Ize 2013), with one multiplication less on the node's critical path.
-  const float invS[3] = {slabInv(ray.d[0]), slabInv(ray.d[1]), slabInv(ray.d[2])};
   const auto iwx = hn::Set(d8, invS[0] * kSlabWiden), iwy = hn::Set(d8, invS[1] * kSlabWiden),
              iwz = hn::Set(d8, invS[2] * kSlabWiden);
   const int nearOff[3] = {ray.d[0] >= 0.0f ? 0 : 8, ray.d[1] >= 0.0f ? 16 : 24, ray.d[2] >= 0.0f ? 32 : 40};
