@@ -35,9 +35,9 @@ const Scene& sceneNamed(const std::string& name) {
   return *s;
 }
 
-// mode: 0 flat, 1 gouraud, 2 phong, 3 depth-only
-void benchRaster(benchmark::State& state, const std::string& scene, int mode) {
-  const Scene& sc = sceneNamed(scene);
+// The options of every raster benchmark: 1920x1080, spp 1, state.range(0) threads, the
+// shading model of `mode` forced (0 flat, 1 gouraud, 2 phong, 3 depth-only).
+RenderOptions benchOptions(const benchmark::State& state, const Scene& sc, int mode) {
   RenderOptions opt = optionsFromScene(sc);
   opt.backend = BackendKind::Raster;
   opt.width = 1920;
@@ -46,6 +46,13 @@ void benchRaster(benchmark::State& state, const std::string& scene, int mode) {
   opt.spp = 1;
   opt.shading = mode == 0 ? ShadingModel::Flat : mode == 1 ? ShadingModel::Gouraud : ShadingModel::Phong;
   opt.shadingForced = true;
+  return opt;
+}
+
+// mode: 0 flat, 1 gouraud, 2 phong, 3 depth-only
+void benchRaster(benchmark::State& state, const std::string& scene, int mode) {
+  const Scene& sc = sceneNamed(scene);
+  const RenderOptions opt = benchOptions(state, sc, mode);
   RasterConfig cfg;
   cfg.depthOnly = mode == 3;
   Renderer renderer(sc, opt, createRasterBackend(cfg));
@@ -82,14 +89,7 @@ void benchRaster(benchmark::State& state, const std::string& scene, int mode) {
 // drowned in tile-stage noise. mode as above (3: depth-only, no vertex shading).
 void benchFrontEnd(benchmark::State& state, const std::string& scene, int mode) {
   const Scene& sc = sceneNamed(scene);
-  RenderOptions opt = optionsFromScene(sc);
-  opt.backend = BackendKind::Raster;
-  opt.width = 1920;
-  opt.height = 1080;
-  opt.threads = int(state.range(0));
-  opt.spp = 1;
-  opt.shading = mode == 0 ? ShadingModel::Flat : mode == 1 ? ShadingModel::Gouraud : ShadingModel::Phong;
-  opt.shadingForced = true;
+  const RenderOptions opt = benchOptions(state, sc, mode);
   RasterConfig cfg;
   cfg.depthOnly = mode == 3;
   auto backend = createRasterBackend(cfg);

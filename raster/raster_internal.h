@@ -142,17 +142,6 @@ void resolveTile(ResolveJob& job);
 void interleaveRow(const float* r, const float* g, const float* b, const float* depth, size_t rowAt, int tw,
                    float* rgbOut, float* depthOut);
 
-// Vertex stage inputs/outputs (struct-of-arrays, camera-relative float positions).
-struct VertexStageJob {
-  const float *px = nullptr, *py = nullptr, *pz = nullptr;  // p - eye (double, then float)
-  size_t begin = 0, end = 0;
-  float right[3], up[3], forward[3];
-  float halfW = 0, halfH = 0, kx = 0, ky = 0;  // x = halfW + kx * vx / w; y = halfH - ky * vy / w
-  float nearW = 0;
-  VertexOut* out = nullptr;
-};
-void vertexStage(const VertexStageJob& job);
-
 // Floor division by a positive divisor.
 inline int64_t floorDiv(int64_t a, int64_t b) { return a >= 0 ? a / b : -((-a + b - 1) / b); }
 
