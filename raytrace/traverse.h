@@ -21,7 +21,9 @@
 // result bit for bit.
 // Single rays: one 8-lane slab test per node over the SoA child boxes (near and far planes
 // picked by the direction signs, see traceSingle()), the nearest hit child next without a
-// stack round trip, the others pushed far to near (and prefetched).
+// stack round trip, the others pushed far to near (and prefetched); any-hit rays of one batch
+// (occludedRays(), the lanes of a packet traced ray by ray) start with the leaf that occluded
+// the previous ray.
 // Results never depend on the path: distances are computed by the same operations
 // (raytrace/intersect.h), ties go to the lower primitive id, and node culling is
 // conservative (tnear <= tbest * kSlabWiden + cullSlack(), not <: the slack covers the
@@ -59,7 +61,10 @@ struct alignas(64) HitPacket {
 
 // Closest hits of n single rays.
 void intersectRays(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n, TraversalCounters& tc);
-// Any hit in (0, tmax) of n single rays: occluded[i] = 1 or 0.
+// Any hit in (0, tmax) of n single rays: occluded[i] = 1 or 0. Each ray first tests the
+// leaf that occluded the previous ray of the batch (coherent shadow rays of neighbouring
+// pixels often end in the same leaf), then, on a miss, traverses from the root; the work
+// counters depend on the batch's order, the answers do not.
 void occludedRays(const Bvh8& bvh, const Ray1* rays, uint8_t* occluded, size_t n,
                   TraversalCounters& tc);
 // Closest hits of the active lanes of a packet (inactive lanes: t = inf, prim = kNoHit).

@@ -23,6 +23,11 @@ namespace tegel {
 namespace HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
+// A leaf: first PrimRef and primitive count (0: none).
+struct LeafRef {
+  uint32_t first, count;
+};
+
 // One stack entry: a node or leaf reference and the smallest entry distance of any ray
 // into its box when it was pushed (popped entries beyond every ray's best hit are skipped).
 struct StackEntry {
@@ -628,7 +633,7 @@ HWY_INLINE float intersectTriangleKz(const float* o, const Shear& s, const float
 }
 
 template <bool kAnyHit, int KZ, bool kZero>
-bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters& tc) {
+bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters& tc, LeafRef* lastLeaf) {
   using D8 = hn::CappedTag<float, 8>;
   using DI8 = hn::RebindToSigned<D8>;
   const D8 d8;
@@ -739,6 +744,19 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
     return false;
   };
 
+  // Any hit in a batch of rays (occludedRays()): the leaf that occluded the batch's previous
+  // ray is tested first. Neighbouring shadow rays of a tile often end in the same leaf; the
+  // test is exact like any other (a hit found is a real hit in (0, tmax)), and a miss clears
+  // the entry and goes on with the full traversal from the root. The work counters depend
+  // only on the batch's rays and their order, never on threads or tiles.
+  if (kAnyHit && lastLeaf && lastLeaf->count > 0) {
+    if (leaf(lastLeaf->first, lastLeaf->count)) {
+      tc.triangles += tris;
+      tc.spheres += spheres;
+      return true;
+    }
+    lastLeaf->count = 0;
+  }
   // Depth first with a small stack: the nearest hit child is visited next without a stack
   // round trip, the others are pushed far to near; popped entries that start beyond the
   // (widened) best hit are skipped.
@@ -750,6 +768,7 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
     if (curCount > 0) {
       if (leaf(cur, curCount)) {
         found = true;
+        if (kAnyHit && lastLeaf) *lastLeaf = {cur, curCount};
         break;
       }
     } else {
@@ -797,6 +816,7 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
           const int ch = std::countr_zero(mask);
           if (nd.count[ch] > 0) {
             found = leaf(nd.child[ch], nd.count[ch]);
+            if (found && lastLeaf) *lastLeaf = {nd.child[ch], nd.count[ch]};
           } else if (!next) {
             cur = nd.child[ch];
             curCount = 0;
@@ -836,17 +856,18 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
 }
 
 template <bool kAnyHit>
-HWY_INLINE bool traceSingleAxis(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters& tc) {
+HWY_INLINE bool traceSingleAxis(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters& tc,
+                                LeafRef* lastLeaf = nullptr) {
   const int kz = dominantAxis(ray.d);
   // a direction component of exactly +-0 takes the slab variant that handles it
   if (HWY_UNLIKELY(ray.d[0] == 0.0f || ray.d[1] == 0.0f || ray.d[2] == 0.0f)) {
-    if (kz == 0) return traceSingle<kAnyHit, 0, true>(bvh, ray, hit, tc);
-    if (kz == 1) return traceSingle<kAnyHit, 1, true>(bvh, ray, hit, tc);
-    return traceSingle<kAnyHit, 2, true>(bvh, ray, hit, tc);
+    if (kz == 0) return traceSingle<kAnyHit, 0, true>(bvh, ray, hit, tc, lastLeaf);
+    if (kz == 1) return traceSingle<kAnyHit, 1, true>(bvh, ray, hit, tc, lastLeaf);
+    return traceSingle<kAnyHit, 2, true>(bvh, ray, hit, tc, lastLeaf);
   }
-  if (kz == 0) return traceSingle<kAnyHit, 0, false>(bvh, ray, hit, tc);
-  if (kz == 1) return traceSingle<kAnyHit, 1, false>(bvh, ray, hit, tc);
-  return traceSingle<kAnyHit, 2, false>(bvh, ray, hit, tc);
+  if (kz == 0) return traceSingle<kAnyHit, 0, false>(bvh, ray, hit, tc, lastLeaf);
+  if (kz == 1) return traceSingle<kAnyHit, 1, false>(bvh, ray, hit, tc, lastLeaf);
+  return traceSingle<kAnyHit, 2, false>(bvh, ray, hit, tc, lastLeaf);
 }
 
 void IntersectRaysImpl(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n,
@@ -857,7 +878,8 @@ void IntersectRaysImpl(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n,
 void OccludedRaysImpl(const Bvh8& bvh, const Ray1* rays, uint8_t* occluded, size_t n,
                       TraversalCounters& tc) {
   Hit1 unused;
-  for (size_t i = 0; i < n; ++i) occluded[i] = traceSingleAxis<true>(bvh, rays[i], unused, tc) ? 1 : 0;
+  LeafRef last{0, 0};
+  for (size_t i = 0; i < n; ++i) occluded[i] = traceSingleAxis<true>(bvh, rays[i], unused, tc, &last) ? 1 : 0;
 }
 
 }  // namespace HWY_NAMESPACE
@@ -1010,14 +1032,17 @@ uint32_t occludedPacket(const Bvh8& bvh, const RayPacket& rp, uint32_t active,
   if (bvh.empty() || active == 0) return 0;
   const int kz = packetAxis(rp, active);
   if (kz < 0 || std::popcount(active) < kMinPacketRays) {
+    // the lanes as one batch of single rays (which tests each ray first against the leaf
+    // that occluded the previous one)
+    Ray1 r[kPacketSize];
+    uint8_t occ[kPacketSize];
+    int n = 0;
+    for (uint32_t m = active; m; m &= m - 1) r[n++] = laneRay(rp, std::countr_zero(m));
+    HWY_DYNAMIC_DISPATCH(OccludedRaysImpl)(bvh, r, occ, size_t(n), tc);
     uint32_t out = 0;
-    for (uint32_t m = active; m; m &= m - 1) {
-      const int i = std::countr_zero(m);
-      const Ray1 r = laneRay(rp, i);
-      uint8_t occ = 0;
-      HWY_DYNAMIC_DISPATCH(OccludedRaysImpl)(bvh, &r, &occ, 1, tc);
-      if (occ) out |= 1u << i;
-    }
+    n = 0;
+    for (uint32_t m = active; m; m &= m - 1)
+      if (occ[n++]) out |= 1u << std::countr_zero(m);
     return out;
   }
   return HWY_DYNAMIC_DISPATCH(OccludedPacketImpl)(bvh, rp, active, kz, tc);
