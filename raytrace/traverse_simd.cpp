@@ -659,7 +659,9 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
   float tbest = ray.tmax;
   uint32_t best = kNoHit;
   uint64_t visits = 0, tris = 0, spheres = 0;
-  const float pad = cullSlack(ray.o, ray.d, bvh.boundsLo(), bvh.boundsHi());
+  // The slack only matters against a finite bound: an any-hit ray with tmax = inf (toward a
+  // directional light) culls nothing (inf * kSlabWiden + slack = inf), so it skips the setup.
+  const float pad = kAnyHit && ray.tmax == kRayInf ? 0.0f : cullSlack(ray.o, ray.d, bvh.boundsLo(), bvh.boundsHi());
   // Rays without zero direction components take the near and far plane of each axis by the
   // direction's sign (Embree's nearX/farX): for a valid box (lo <= hi) the near distance is
   // bit for bit min((lo - o) inv, (hi - o) inv), and the far one is computed as
