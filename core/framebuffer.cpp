@@ -1,9 +1,38 @@
 #include "framebuffer.h"
 
 #include <cmath>
+#include <cstring>
 #include <limits>
+#if defined(__SSE2__)
+#include <immintrin.h>
+#endif
 
 namespace tegel {
+namespace {
+
+// Fills n 32-bit words with `bits` using non-temporal stores where the row is long enough:
+// a cleared channel is read only after the frame (image output), so fetching its lines
+// first (read-for-ownership) would double the memory traffic. clearRect ends with sfence.
+void streamFill(void* dst, size_t n, uint32_t bits) {
+  auto* p = static_cast<uint32_t*>(dst);
+#if defined(__SSE2__)
+  size_t i = 0;
+  for (; i < n && (reinterpret_cast<uintptr_t>(p + i) & 15) != 0; ++i) p[i] = bits;
+  const __m128i v = _mm_set1_epi32(int(bits));
+  for (; i + 4 <= n; i += 4) _mm_stream_si128(reinterpret_cast<__m128i*>(p + i), v);
+  for (; i < n; ++i) p[i] = bits;
+#else
+  for (size_t i = 0; i < n; ++i) p[i] = bits;
+#endif
+}
+
+uint32_t floatBits(float f) {
+  uint32_t u;
+  std::memcpy(&u, &f, 4);
+  return u;
+}
+
+}  // namespace
 
 void Framebuffer::resize(int w, int h) {
   if (w == width && h == height && rgb.size() == size_t(3) * w * h) return;  // clear() resets
@@ -28,10 +57,12 @@ void Framebuffer::clearRect(const Vec3& bg, int x0, int y0, int x1, int y1, uint
       }
     }
     const size_t row = size_t(y) * width;
-    if (!(keep & 2))
-      std::fill(depth.begin() + row + x0, depth.begin() + row + x1, std::numeric_limits<float>::infinity());
-    if (!(keep & 4)) std::fill(cost.begin() + row + x0, cost.begin() + row + x1, 0u);
+    if (!(keep & 2)) streamFill(depth.data() + row + x0, size_t(x1 - x0), floatBits(std::numeric_limits<float>::infinity()));
+    if (!(keep & 4)) streamFill(cost.data() + row + x0, size_t(x1 - x0), 0u);
   }
+#if defined(__SSE2__)
+  _mm_sfence();
+#endif
 }
 
 std::pair<int, int> Framebuffer::firstInvalidPixel() const {
