@@ -76,14 +76,13 @@ void Renderer::renderFrame(const Camera& camera, Framebuffer& fb, RenderStats& s
       return t.x1 <= opt_.cropX || t.x0 >= cx1 || t.y1 <= opt_.cropY || t.y0 >= cy1;
     });
   perTile_.assign(size_t(grid.cols) * grid.rows, Counters{});
-  std::vector<Counters>& perTile = perTile_;
   const Vec3 bg = scene_.image.background;
   const uint32_t keep = backend_->unclearedChannels();
   stats.tiles = sched_.run(
       grid,
       [&](const Tile& t, int) {
         if (keep != 7) fb.clearRect(bg, t.x0, t.y0, t.x1, t.y1, keep);
-        backend_->renderTile(t, fb, perTile[t.index]);
+        backend_->renderTile(t, fb, perTile_[t.index]);
       },
       onTileDone);
   if (crop) {
@@ -98,7 +97,7 @@ void Renderer::renderFrame(const Camera& camera, Framebuffer& fb, RenderStats& s
       }
   }
   backend_->endFrame(stats);
-  for (const Counters& c : perTile) stats.counters += c;  // merged in tile order
+  for (const Counters& c : perTile_) stats.counters += c;  // merged in tile order
   if (opt_.validate) {
     const auto [bx, by] = fb.firstInvalidPixel();
     if (bx >= 0) {

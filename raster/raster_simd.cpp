@@ -227,7 +227,11 @@ void RasterTileImpl(TileRasterJob& job) {
   const size_t chunks = kBlockPixels / N;  // N in {1, 4, 8, 16}: divides 64
   const int nb = job.blocksX * job.blocksY;
   float tileFar = 0;
-  for (int b = 0; b < nb; ++b) tileFar = b == 0 ? job.blockFar[0] : std::min(tileFar, job.blockFar[b]);
+  const auto refreshTileFar = [&] {
+    tileFar = job.blockFar[0];
+    for (int b = 1; b < nb; ++b) tileFar = std::min(tileFar, job.blockFar[b]);
+  };
+  refreshTileFar();
   unsigned writers = 0;
 #if HWY_TARGET == HWY_SCALAR
   alignas(64) int32_t laneTmp[16];
@@ -274,6 +278,34 @@ void RasterTileImpl(TileRasterJob& job) {
       const float mag = std::abs(s.qc) + std::abs(ta) + std::abs(tb);
       return std::min(s.qMax, s.qc + ta + tb + 1e-5f * mag);
     };
+    // one SIMD group c of a block (samples c * N ...): counts the covered samples (and
+    // records them in the coverage debug), evaluates q = qc + (qa * dx + qb * dy) clamped
+    // to the vertices' range, depth-tests and stores; no branch (tiny triangles make the
+    // outcome data-dependent and unpredictable). Returns the samples written.
+    const auto depthGroup = [&](size_t c, auto iv, auto jv, auto covered, auto dxBase, auto dyBase, float* dep,
+                                uint32_t* ids, uint32_t* cov) {
+      job.fragments += hn::CountTrue(di, covered);
+      if (cov) {
+        const auto cv = hn::LoadU(du, cov + c * N);
+        hn::StoreU(hn::Add(cv, hn::IfThenElseZero(hn::RebindMask(du, covered), hn::Set(du, 1u))), du, cov + c * N);
+      }
+      const auto dx = hn::ConvertTo(df, hn::Add(dxBase, iv));
+      const auto dy = hn::ConvertTo(df, hn::Add(dyBase, jv));
+      auto q = hn::Add(vqc, hn::Add(hn::Mul(vqa, dx), hn::Mul(vqb, dy)));
+      q = hn::Min(vqMax, hn::Max(vqMin, q));
+      const auto pass = hn::And(hn::RebindMask(df, covered), hn::Gt(q, hn::LoadU(df, dep + c * N)));
+      hn::BlendedStore(q, pass, df, dep + c * N);
+      if (ids) hn::BlendedStore(vtri, hn::RebindMask(du, pass), du, ids + c * N);
+      return pass;
+    };
+    // after a block's groups: its farthest depth again where anything was written
+    const auto blockDone = [&](int blk, const float* dep, decltype(hn::FirstN(df, 0)) anyPass) {
+      if (hn::AllFalse(df, anyPass)) return;
+      auto m = hn::LoadU(df, dep);
+      for (size_t c = 1; c < chunks; ++c) m = hn::Min(m, hn::LoadU(df, dep + c * N));
+      job.blockFar[blk] = hn::GetLane(hn::MinOfLanes(df, m));
+      wrote = true;
+    };
     if (s.pxMax - s.pxMin < kBlock && s.pyMax - s.pyMin < kBlock) {
       // tiny triangle (sample bounding box under 8x8 pixels, so it meets at most 2x2 blocks:
       // the common case of dense meshes): no block classification and no branch per edge;
@@ -317,46 +349,23 @@ void RasterTileImpl(TileRasterJob& job) {
             if (clipTile)
               acc = hn::Or(acc, hn::Or(hn::Sub(hn::Set(di, limX - 1), iv), hn::Sub(hn::Set(di, limY - 1), jv)));
             const auto covered = hn::Gt(acc, hn::Set(di, -1));
-            job.fragments += hn::CountTrue(di, covered);
-            if (cov) {
-              const auto cv = hn::LoadU(du, cov + c * N);
-              hn::StoreU(hn::Add(cv, hn::IfThenElseZero(hn::RebindMask(du, covered), hn::Set(du, 1u))), du, cov + c * N);
-            }
-            const auto dx = hn::ConvertTo(df, hn::Add(dxBase, iv));
-            const auto dy = hn::ConvertTo(df, hn::Add(dyBase, jv));
-            auto q = hn::Add(vqc, hn::Add(hn::Mul(vqa, dx), hn::Mul(vqb, dy)));
-            q = hn::Min(vqMax, hn::Max(vqMin, q));
-            const auto pass = hn::And(hn::RebindMask(df, covered), hn::Gt(q, hn::LoadU(df, dep + c * N)));
-            hn::BlendedStore(q, pass, df, dep + c * N);
-            if (ids) hn::BlendedStore(vtri, hn::RebindMask(du, pass), du, ids + c * N);
-            anyPass = hn::Or(anyPass, pass);
+            anyPass = hn::Or(anyPass, depthGroup(c, iv, jv, covered, dxBase, dyBase, dep, ids, cov));
           }
-          if (!hn::AllFalse(df, anyPass)) {
-            auto m = hn::LoadU(df, dep);
-            for (size_t c = 1; c < chunks; ++c) m = hn::Min(m, hn::LoadU(df, dep + c * N));
-            job.blockFar[blk] = hn::GetLane(hn::MinOfLanes(df, m));
-            wrote = true;
-          }
+          blockDone(blk, dep, anyPass);
         }
       }
       if (!visited) ++job.trianglesHizRejected;
-      if (wrote && (++writers & 15) == 0) {
-        tileFar = job.blockFar[0];
-        for (int b = 1; b < nb; ++b) tileFar = std::min(tileFar, job.blockFar[b]);
-      }
+      if (wrote && (++writers & 15) == 0) refreshTileFar();
       continue;
     }
     for (int kby = kby0; kby <= kby1; ++kby) {
       for (int kbx = kbx0; kbx <= kbx1; ++kbx) {
         const int blk = kby * job.blocksX + kbx;
         const int bx = job.x0 + kbx * kBlock, by = job.y0 + kby * kBlock;
-        if (job.hiz) {
-          const float bound = blockBound(bx, by);
-          if (bound <= job.blockFar[blk]) {
-            ++job.blocksHizRejected;
-            anyHiz = true;
-            continue;
-          }
+        if (job.hiz && blockBound(bx, by) <= job.blockFar[blk]) {
+          ++job.blocksHizRejected;
+          anyHiz = true;
+          continue;
         }
         // edge values at the block's first sample, and their range over the block
         const int64_t sx = int64_t(bx) * kSubPixel + kHalfPixel + job.sampleX;
@@ -439,37 +448,13 @@ void RasterTileImpl(TileRasterJob& job) {
             }
           }
           const auto covered = hn::Gt(acc, hn::Set(di, -1));
-          const auto coveredF = hn::RebindMask(df, covered);
-          job.fragments += hn::CountTrue(di, covered);
-          if (cov) {
-            const auto cv = hn::LoadU(du, cov + c * N);
-            hn::StoreU(hn::Add(cv, hn::IfThenElseZero(hn::RebindMask(du, covered), hn::Set(du, 1u))), du, cov + c * N);
-          }
-          // depth: q = qc + (qa * dx + qb * dy), clamped to the vertices' range
-          const auto dx = hn::ConvertTo(df, hn::Add(dxBase, iv));
-          const auto dy = hn::ConvertTo(df, hn::Add(dyBase, jv));
-          auto q = hn::Add(vqc, hn::Add(hn::Mul(vqa, dx), hn::Mul(vqb, dy)));
-          q = hn::Min(vqMax, hn::Max(vqMin, q));
-          const auto old = hn::LoadU(df, dep + c * N);
-          const auto pass = hn::And(coveredF, hn::Gt(q, old));
-          // no branch per chunk: tiny triangles make these data-dependent and unpredictable
-          hn::BlendedStore(q, pass, df, dep + c * N);
-          if (ids) hn::BlendedStore(vtri, hn::RebindMask(du, pass), du, ids + c * N);
-          anyPass = hn::Or(anyPass, pass);
+          anyPass = hn::Or(anyPass, depthGroup(c, iv, jv, covered, dxBase, dyBase, dep, ids, cov));
         }
-        if (!hn::AllFalse(df, anyPass)) {
-          wrote = true;
-          auto m = hn::LoadU(df, dep);
-          for (size_t c = 1; c < chunks; ++c) m = hn::Min(m, hn::LoadU(df, dep + c * N));
-          job.blockFar[blk] = hn::GetLane(hn::MinOfLanes(df, m));
-        }
+        blockDone(blk, dep, anyPass);
       }
     }
     if (anyHiz && !anyVisited) ++job.trianglesHizRejected;
-    if (wrote && (++writers & 15) == 0) {  // refresh the tile's farthest depth now and then
-      tileFar = job.blockFar[0];
-      for (int b = 1; b < nb; ++b) tileFar = std::min(tileFar, job.blockFar[b]);
-    }
+    if (wrote && (++writers & 15) == 0) refreshTileFar();  // the tile's farthest depth, now and then
   }
 }
 
