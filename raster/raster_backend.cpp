@@ -84,6 +84,7 @@ SamplePattern makePattern(int spp) {
 // Per-thread scratch for one tile (reused; grows to the largest tile seen).
 struct TileScratch {
   std::vector<float> depth, blockFar;
+  std::vector<uint8_t> touched;
   std::vector<uint32_t> id, coverage;
   std::vector<float> accR, accG, accB, nearest, viewDepth, covered2;
   std::vector<float> colR, colG, colB;  // this layer's sample colours
@@ -324,6 +325,7 @@ class RasterBackend final : public Backend {
       s.samples.reserve(np + kMaxLanes);
     }
     if (s.blockFar.size() < nb) s.blockFar.resize(nb);
+    if (s.touched.size() < nb) s.touched.resize(nb);
     const bool debug = opt_.coverageDebug;
     const size_t nS = pattern_.offsets.size();
     const bool multi = nS > 1;
@@ -345,6 +347,7 @@ class RasterBackend final : public Backend {
       // the farthest value of a block)
       std::fill_n(s.depth.begin(), np, 0.f);
       std::fill_n(s.blockFar.begin(), nb, 0.f);
+      std::fill_n(s.touched.begin(), nb, uint8_t(0));
       if (tw % kBlock || th % kBlock)
         for (int by = 0; by < byN; ++by)
           for (int bx = 0; bx < bxN; ++bx) {
@@ -370,6 +373,7 @@ class RasterBackend final : public Backend {
       job.depth = s.depth.data();
       job.id = cfg_.depthOnly ? nullptr : s.id.data();
       job.blockFar = s.blockFar.data();
+      job.touched = s.touched.data();
       rasterTile(job);
       counters.trianglesHizRejected += job.trianglesHizRejected;
       counters.blocksHizRejected += job.blocksHizRejected;
@@ -405,12 +409,7 @@ class RasterBackend final : public Backend {
       float* dep = &fb.depth[size_t(y) * fb.width + tile.x0];
       // the common cases as straight loops over block rows (8 contiguous samples)
       if (cfg_.depthOnly && !multi && !debug) {
-        for (int kb = 0; kb * kBlock < tw; ++kb) {
-          const float* q = s.depth.data() + rowAt + size_t(kb) * kBlockPixels;
-          float* d = dep + kb * kBlock;
-          const int n = std::min(kBlock, tw - kb * kBlock);
-          for (int i = 0; i < n; ++i) d[i] = 1.0f / q[i];  // q = 0 (nothing): +inf
-        }
+        depthRow(s.depth.data(), rowAt, tw, dep);  // q = 0 (nothing): +inf
         continue;
       }
       if (!cfg_.depthOnly && !multi && !debug) {  // background / +inf set by resolveLayer

@@ -87,6 +87,8 @@ struct TileRasterJob {
   float* depth = nullptr;
   uint32_t* id = nullptr;
   float* blockFar = nullptr;  // per block: smallest q stored (farthest), conservative
+  uint8_t* touched = nullptr;  // per block: 1 once any sample was stored (caller clears to 0);
+                               // optional (null: no fast path for first writes)
   // outputs
   uint64_t trianglesHizRejected = 0, blocksHizRejected = 0, blocksTested = 0, fragments = 0;
 };
@@ -139,6 +141,8 @@ void resolveTile(ResolveJob& job);
 // One tile row out of the block-layout colour (r, g, b) and depth planes: rgbOut gets
 // 3 * tw interleaved floats, depthOut tw floats; rowAt is the row's first sample in the
 // first block column (SIMD).
+// View depth 1/q of one tile row of a depth-only layer (block layout, as interleaveRow).
+void depthRow(const float* q, size_t rowAt, int tw, float* depthOut);
 void interleaveRow(const float* r, const float* g, const float* b, const float* depth, size_t rowAt, int tw,
                    float* rgbOut, float* depthOut);
 

@@ -304,6 +304,7 @@ void RasterTileImpl(TileRasterJob& job) {
       auto m = hn::LoadU(df, dep);
       for (size_t c = 1; c < chunks; ++c) m = hn::Min(m, hn::LoadU(df, dep + c * N));
       job.blockFar[blk] = hn::GetLane(hn::MinOfLanes(df, m));
+      if (job.touched) job.touched[blk] = 1;
       wrote = true;
     };
     if (s.pxMax - s.pxMin < kBlock && s.pyMax - s.pyMin < kBlock) {
@@ -390,6 +391,27 @@ void RasterTileImpl(TileRasterJob& job) {
         uint32_t* ids = job.id ? job.id + size_t(blk) * kBlockPixels : nullptr;
         uint32_t* cov = job.coverage ? job.coverage + size_t(blk) * kBlockPixels : nullptr;
         const auto dxBase = hn::Set(di, bx - s.pxMin), dyBase = hn::Set(di, by - s.pyMin);
+        if (np == 0 && !clipTile && !cov && job.touched && !job.touched[blk] && s.qMin > 0) {
+          // first write to a block the triangle covers entirely (floors, large triangles):
+          // every stored q is 0 and every plane value at least qMin > 0, so every sample
+          // passes; the same stores as the general loop without loads, tests or masks
+          auto m = hn::Set(df, s.qMax);
+          for (size_t c = 0; c < chunks; ++c) {
+            const auto p = hn::Add(iota, hn::Set(di, int32_t(c * N)));
+            const auto dx = hn::ConvertTo(df, hn::Add(dxBase, hn::And(p, seven)));
+            const auto dy = hn::ConvertTo(df, hn::Add(dyBase, hn::ShiftRight<3>(p)));
+            auto q = hn::Add(vqc, hn::Add(hn::Mul(vqa, dx), hn::Mul(vqb, dy)));
+            q = hn::Min(vqMax, hn::Max(vqMin, q));
+            hn::StoreU(q, df, dep + c * N);
+            if (ids) hn::StoreU(vtri, du, ids + c * N);
+            m = hn::Min(m, q);
+          }
+          job.fragments += kBlockPixels;
+          job.blockFar[blk] = hn::GetLane(hn::MinOfLanes(df, m));
+          job.touched[blk] = 1;
+          wrote = true;
+          continue;
+        }
         auto anyPass = hn::FirstN(df, 0);
         // only the chunks (groups of W samples, row-major) that meet the triangle's rows
         const int rowLo = std::max(py0, by) - by, rowHi = std::min(py1, by + kBlock - 1) - by;
@@ -693,6 +715,22 @@ void InterleaveRowImpl(const float* r, const float* g, const float* b, const flo
   }
 }
 
+// One row of a depth-only tile out of the block layout: view depth 1/q (q = 0, nothing
+// drawn: +inf), 8 contiguous samples per block row, one division per lane.
+void DepthRowImpl(const float* q, size_t rowAt, int tw, float* depthOut) {
+  const hn::CappedTag<float, kBlock> d;
+  const size_t N = hn::Lanes(d);
+  const auto one = hn::Set(d, 1.0f);
+  for (int kb = 0; kb * kBlock < tw; ++kb) {
+    const float* src = q + rowAt + size_t(kb) * kBlockPixels;
+    float* od = depthOut + size_t(kb) * kBlock;
+    const int n = std::min(kBlock, tw - kb * kBlock);
+    int i = 0;
+    for (; i + int(N) <= n; i += int(N)) hn::StoreU(hn::Div(one, hn::LoadU(d, src + i)), d, od + i);
+    for (; i < n; ++i) od[i] = 1.0f / src[i];
+  }
+}
+
 }  // namespace HWY_NAMESPACE
 }  // namespace tegel::raster
 HWY_AFTER_NAMESPACE();
@@ -703,12 +741,17 @@ namespace tegel::raster {
 HWY_EXPORT(RasterTileImpl);
 HWY_EXPORT(ResolveTileImpl);
 HWY_EXPORT(InterleaveRowImpl);
+HWY_EXPORT(DepthRowImpl);
 
 void rasterTile(TileRasterJob& job) { HWY_DYNAMIC_DISPATCH(RasterTileImpl)(job); }
 void resolveTile(ResolveJob& job) { HWY_DYNAMIC_DISPATCH(ResolveTileImpl)(job); }
 void interleaveRow(const float* r, const float* g, const float* b, const float* depth, size_t rowAt, int tw,
                    float* rgbOut, float* depthOut) {
   HWY_DYNAMIC_DISPATCH(InterleaveRowImpl)(r, g, b, depth, rowAt, tw, rgbOut, depthOut);
+}
+
+void depthRow(const float* q, size_t rowAt, int tw, float* depthOut) {
+  HWY_DYNAMIC_DISPATCH(DepthRowImpl)(q, rowAt, tw, depthOut);
 }
 
 void rasterTileScalar(TileRasterJob& job) {

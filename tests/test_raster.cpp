@@ -16,6 +16,7 @@
 #include <cmath>
 #include <functional>
 #include <random>
+#include <tuple>
 
 namespace tegel {
 namespace {
@@ -183,7 +184,8 @@ TEST(RasterFillRule, FanCountsEveryPixelOnce) {
 
 // The SIMD block rasterizer against the one-pixel-at-a-time scalar reference, at every SIMD
 // width, on random triangles (small, large and huge) and tie cases on pixel centres: depth
-// and triangle ids match exactly.
+// and triangle ids match exactly; also without the coverage debug and with the per-block
+// first-write flags (the fast path for blocks a triangle covers entirely).
 TEST(RasterKernel, SimdMatchesScalarAtEveryWidth) {
   using namespace raster;
   std::mt19937 rng(7);
@@ -192,6 +194,18 @@ TEST(RasterKernel, SimdMatchesScalarAtEveryWidth) {
     std::uniform_real_distribution<double> u(-range, 64 + range);
     return int32_t(std::lround(u(rng) * kSubPixel));
   };
+  {  // first a triangle over the whole tile: first writes to whole blocks, partly hidden later
+    BinnedTri bt;
+    const double vx[3] = {-100, 300, -50}, vy[3] = {-100, -50, 300};
+    const float vq[3] = {1.0f, 1.3f, 1.15f};
+    for (int k = 0; k < 3; ++k) {
+      bt.x[k] = int32_t(vx[k] * kSubPixel);
+      bt.y[k] = int32_t(vy[k] * kSubPixel);
+      bt.q[k] = vq[k];
+    }
+    bt.tri = 400;
+    tris.push_back(bt);
+  }
   for (int t = 0; t < 400; ++t) {
     const double range = t < 200 ? 4 : (t < 350 ? 200 : 5000);  // small, large, huge (int64 path)
     BinnedTri bt;
@@ -209,11 +223,13 @@ TEST(RasterKernel, SimdMatchesScalarAtEveryWidth) {
     tris.push_back(bt);  // either orientation: the kernel orients
   }
   // a tile of 40 x 36 at (12, 8): partial blocks on the right and bottom
+  std::vector<uint8_t> touched;
+  size_t useCount = 0;  // the first useCount triangles
   auto run = [&](bool simd, bool hiz, int32_t sx, int32_t sy, std::vector<float>& depth,
-                 std::vector<uint32_t>& id, std::vector<uint32_t>& cov) {
+                 std::vector<uint32_t>& id, std::vector<uint32_t>& cov, bool fast = false) {
     TileRasterJob job;
     job.tris = tris.data();
-    job.count = tris.size();
+    job.count = useCount;
     job.x0 = 12; job.y0 = 8; job.x1 = 52; job.y1 = 44;
     job.blocksX = 5; job.blocksY = 5;
     job.sampleX = sx; job.sampleY = sy;
@@ -228,7 +244,9 @@ TEST(RasterKernel, SimdMatchesScalarAtEveryWidth) {
     job.depth = depth.data();
     job.id = id.data();
     job.blockFar = far.data();
-    job.coverage = cov.data();
+    job.coverage = fast ? nullptr : cov.data();
+    touched.assign(25, 0);
+    if (fast) job.touched = touched.data();
     if (simd) rasterTile(job); else rasterTileScalar(job);
     return job.fragments;
   };
@@ -236,25 +254,31 @@ TEST(RasterKernel, SimdMatchesScalarAtEveryWidth) {
   std::vector<uint32_t> i0, i1, c0, c1;
   const auto targets = simdTargets();
   ASSERT_FALSE(targets.empty());
-  for (const auto& [sx, sy] : std::vector<std::pair<int, int>>{{0, 0}, {-32, -96}, {96, -32}}) {
+  // all triangles, and the first 21 (the tile-wide triangle stays visible in places)
+  for (const auto& [sx, sy, n] : std::vector<std::tuple<int, int, size_t>>{
+           {0, 0, tris.size()}, {-32, -96, tris.size()}, {96, -32, tris.size()}, {0, 0, 21}, {96, -32, 21}}) {
+    useCount = n;
     const uint64_t f0 = run(false, false, sx, sy, d0, i0, c0);
     EXPECT_GT(f0, 1000u);
     for (const std::string& t : targets) {
       ASSERT_TRUE(forceSimdTarget(t));
-      for (const bool hiz : {false, true}) {
-        const uint64_t f1 = run(true, hiz, sx, sy, d1, i1, c1);
+      for (const int variant : {0, 1, 2, 3}) {
+        const bool hiz = variant & 1, fast = variant & 2;
+        const uint64_t f1 = run(true, hiz, sx, sy, d1, i1, c1, fast);
         if (!hiz) {
-          EXPECT_EQ(f0, f1) << t;
+          EXPECT_EQ(f0, f1) << t << " fast " << fast;
+        }
+        if (!hiz && !fast) {
           EXPECT_EQ(c0, c1) << t;
         }
-        EXPECT_EQ(d0, d1) << t << " hiz " << hiz;
+        EXPECT_EQ(d0, d1) << t << " hiz " << hiz << " fast " << fast;
         for (size_t k = 0; k < d0.size(); ++k)
           if (d0[k] != d1[k]) {
             ADD_FAILURE() << "first depth difference at " << k << ": " << d0[k] << " vs " << d1[k]
                           << " ids " << i0[k] << " " << i1[k];
             break;
           }
-        EXPECT_EQ(i0, i1) << t << " hiz " << hiz;
+        EXPECT_EQ(i0, i1) << t << " hiz " << hiz << " fast " << fast;
       }
     }
     forceSimdTarget("");
