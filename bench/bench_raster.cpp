@@ -13,6 +13,7 @@
 
 #include <benchmark/benchmark.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <map>
@@ -113,10 +114,15 @@ void benchFrontEnd(benchmark::State& state, const std::string& scene, int mode) 
   state.SetLabel(currentSimdTarget());
 }
 
-// TEGEL_BENCH_ITERS=n fixes the iteration count (for instruction counts with perf stat).
+// TEGEL_BENCH_ITERS=n fixes the iteration count (for instruction counts with perf stat);
+// TEGEL_BENCH_SIMD=target (AVX2, SSE4, ...) runs the kernels of that SIMD target.
 void registerAll() {
   const char* modes[] = {"flat", "gouraud", "phong", "depth"};
   const char* iters = std::getenv("TEGEL_BENCH_ITERS");
+  if (const char* simd = std::getenv("TEGEL_BENCH_SIMD"); simd && !forceSimdTarget(simd)) {
+    std::fprintf(stderr, "TEGEL_BENCH_SIMD: unknown or unsupported target %s\n", simd);
+    std::exit(2);
+  }
   for (const char* scene : {"icosphere8", "terrain", "bunny"})
     for (int m = 0; m < 4; ++m) {
       auto* b = benchmark::RegisterBenchmark((std::string(scene) + "/raster/" + modes[m]).c_str(),

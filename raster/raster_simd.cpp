@@ -239,6 +239,8 @@ void RasterTileImpl(TileRasterJob& job) {
   const auto seven = hn::Set(di, 7);
   // Iota once: Highway 1.0.3 builds it through the stack (a store-forwarding stall per use)
   const auto iota = hn::Iota(di, 0);
+  // a chunk of N >= 8 samples is N / 8 whole block rows: every chunk has the same columns
+  const bool rowChunks = N >= size_t(kBlock);
   SetupBatch sb;
   for (size_t ei = 0; ei < job.count; ++ei) {
     const size_t bi = ei % kSetupBatch;
@@ -282,20 +284,24 @@ void RasterTileImpl(TileRasterJob& job) {
     // records them in the coverage debug), evaluates q = qc + (qa * dx + qb * dy) clamped
     // to the vertices' range, depth-tests and stores; no branch (tiny triangles make the
     // outcome data-dependent and unpredictable). Returns the samples written.
-    const auto depthGroup = [&](size_t c, auto iv, auto jv, auto covered, auto dxBase, auto dyBase, float* dep,
+    // qaDx = qa * dx: per chunk, or once per block where every chunk has the same columns
+    const auto depthGroup = [&](size_t c, auto qaDx, auto jv, auto covered, auto dyBase, float* dep,
                                 uint32_t* ids, uint32_t* cov) {
       job.fragments += hn::CountTrue(di, covered);
       if (cov) {
         const auto cv = hn::LoadU(du, cov + c * N);
         hn::StoreU(hn::Add(cv, hn::IfThenElseZero(hn::RebindMask(du, covered), hn::Set(du, 1u))), du, cov + c * N);
       }
-      const auto dx = hn::ConvertTo(df, hn::Add(dxBase, iv));
       const auto dy = hn::ConvertTo(df, hn::Add(dyBase, jv));
-      auto q = hn::Add(vqc, hn::Add(hn::Mul(vqa, dx), hn::Mul(vqb, dy)));
+      auto q = hn::Add(vqc, hn::Add(qaDx, hn::Mul(vqb, dy)));
       q = hn::Min(vqMax, hn::Max(vqMin, q));
-      const auto pass = hn::And(hn::RebindMask(df, covered), hn::Gt(q, hn::LoadU(df, dep + c * N)));
-      hn::BlendedStore(q, pass, df, dep + c * N);
-      if (ids) hn::BlendedStore(vtri, hn::RebindMask(du, pass), du, ids + c * N);
+      // full-width stores of the merged values, not masked stores: the next triangle's loads
+      // of this block (and blockDone's) are then forwarded from the store buffer; a load
+      // that meets a pending masked store waits for it to reach the cache
+      const auto old = hn::LoadU(df, dep + c * N);
+      const auto pass = hn::And(hn::RebindMask(df, covered), hn::Gt(q, old));
+      hn::StoreU(hn::IfThenElse(pass, q, old), df, dep + c * N);
+      if (ids) hn::StoreU(hn::IfThenElse(hn::RebindMask(du, pass), vtri, hn::LoadU(du, ids + c * N)), du, ids + c * N);
       return pass;
     };
     // after a block's groups: its farthest depth again where anything was written
@@ -326,31 +332,40 @@ void RasterTileImpl(TileRasterJob& job) {
           ++job.blocksTested;
           const int64_t sx = int64_t(bx) * kSubPixel + kHalfPixel + job.sampleX;
           const int64_t sy = int64_t(by) * kSubPixel + kHalfPixel + job.sampleY;
-          const auto e0 = hn::Set(di, int32_t(s.a[0] * sx + s.b[0] * sy + s.c[0]));
-          const auto e1 = hn::Set(di, int32_t(s.a[1] * sx + s.b[1] * sy + s.c[1]));
-          const auto e2 = hn::Set(di, int32_t(s.a[2] * sx + s.b[2] * sy + s.c[2]));
-          const auto a0 = hn::Set(di, int32_t(s.a[0] * kSubPixel)), b0 = hn::Set(di, int32_t(s.b[0] * kSubPixel));
-          const auto a1 = hn::Set(di, int32_t(s.a[1] * kSubPixel)), b1 = hn::Set(di, int32_t(s.b[1] * kSubPixel));
-          const auto a2 = hn::Set(di, int32_t(s.a[2] * kSubPixel)), b2 = hn::Set(di, int32_t(s.b[2] * kSubPixel));
           const int limX = job.x1 - bx, limY = job.y1 - by;
           const bool clipTile = limX < kBlock || limY < kBlock;
           float* dep = job.depth + size_t(blk) * kBlockPixels;
           uint32_t* ids = job.id ? job.id + size_t(blk) * kBlockPixels : nullptr;
           uint32_t* cov = job.coverage ? job.coverage + size_t(blk) * kBlockPixels : nullptr;
           const auto dxBase = hn::Set(di, bx - s.pxMin), dyBase = hn::Set(di, by - s.pyMin);
-          const int rowLo = std::max(py0, by) - by, rowHi = std::min(py1, by + kBlock - 1) - by;
-          const size_t cLo = size_t(rowLo * kBlock) / N, cHi = size_t(rowHi * kBlock + kBlock - 1) / N;
+          // every chunk of the block, not only those meeting the triangle's rows: a fixed trip
+          // count (no mispredicted loop exit per block; bunny depth-only, 1 thread: 0.80x the
+          // time on AVX2, 0.97x on AVX-512). Edge values at chunk 0's samples; where a chunk
+          // is whole rows (N >= 8) the next chunk's are these plus N / 8 rows of B (exact
+          // integers), otherwise re-evaluated.
+          decltype(hn::Zero(di)) ev[3], step[3], ea[3], eb[3], eo[3];
+          const auto iv0 = hn::And(iota, seven), jv0 = hn::ShiftRight<3>(iota);
+          for (int k = 0; k < 3; ++k) {
+            eo[k] = hn::Set(di, int32_t(s.a[k] * sx + s.b[k] * sy + s.c[k]));
+            ea[k] = hn::Set(di, int32_t(s.a[k] * kSubPixel));
+            eb[k] = hn::Set(di, int32_t(s.b[k] * kSubPixel));
+            ev[k] = hn::Add(eo[k], hn::Add(hn::Mul(iv0, ea[k]), hn::Mul(jv0, eb[k])));
+            step[k] = hn::Set(di, int32_t(s.b[k] * kSubPixel * int64_t(rowChunks ? N / kBlock : 0)));
+          }
+          const auto qaDxBlock = hn::Mul(vqa, hn::ConvertTo(df, hn::Add(dxBase, iv0)));
           auto anyPass = hn::FirstN(df, 0);
-          for (size_t c = cLo; c <= cHi; ++c) {
+          for (size_t c = 0; c < chunks; ++c) {
             const auto p = hn::Add(iota, hn::Set(di, int32_t(c * N)));
             const auto iv = hn::And(p, seven), jv = hn::ShiftRight<3>(p);
-            auto acc = hn::Or(hn::Add(e0, hn::Add(hn::Mul(iv, a0), hn::Mul(jv, b0))),
-                              hn::Add(e1, hn::Add(hn::Mul(iv, a1), hn::Mul(jv, b1))));
-            acc = hn::Or(acc, hn::Add(e2, hn::Add(hn::Mul(iv, a2), hn::Mul(jv, b2))));
+            if (!rowChunks)
+              for (int k = 0; k < 3; ++k) ev[k] = hn::Add(eo[k], hn::Add(hn::Mul(iv, ea[k]), hn::Mul(jv, eb[k])));
+            auto acc = hn::Or(ev[0], hn::Or(ev[1], ev[2]));
             if (clipTile)
               acc = hn::Or(acc, hn::Or(hn::Sub(hn::Set(di, limX - 1), iv), hn::Sub(hn::Set(di, limY - 1), jv)));
             const auto covered = hn::Gt(acc, hn::Set(di, -1));
-            anyPass = hn::Or(anyPass, depthGroup(c, iv, jv, covered, dxBase, dyBase, dep, ids, cov));
+            const auto qaDx = rowChunks ? qaDxBlock : hn::Mul(vqa, hn::ConvertTo(df, hn::Add(dxBase, iv)));
+            anyPass = hn::Or(anyPass, depthGroup(c, qaDx, jv, covered, dyBase, dep, ids, cov));
+            for (int k = 0; k < 3; ++k) ev[k] = hn::Add(ev[k], step[k]);
           }
           blockDone(blk, dep, anyPass);
         }
@@ -416,6 +431,7 @@ void RasterTileImpl(TileRasterJob& job) {
         // only the chunks (groups of W samples, row-major) that meet the triangle's rows
         const int rowLo = std::max(py0, by) - by, rowHi = std::min(py1, by + kBlock - 1) - by;
         const size_t cLo = size_t(rowLo * kBlock) / N, cHi = size_t(rowHi * kBlock + kBlock - 1) / N;
+        const auto qaDxBlock = hn::Mul(vqa, hn::ConvertTo(df, hn::Add(dxBase, hn::And(iota, seven))));
         for (size_t c = cLo; c <= cHi; ++c) {
           const auto p = hn::Add(iota, hn::Set(di, int32_t(c * N)));
           const auto iv = hn::And(p, seven), jv = hn::ShiftRight<3>(p);
@@ -470,7 +486,8 @@ void RasterTileImpl(TileRasterJob& job) {
             }
           }
           const auto covered = hn::Gt(acc, hn::Set(di, -1));
-          anyPass = hn::Or(anyPass, depthGroup(c, iv, jv, covered, dxBase, dyBase, dep, ids, cov));
+          const auto qaDx = rowChunks ? qaDxBlock : hn::Mul(vqa, hn::ConvertTo(df, hn::Add(dxBase, iv)));
+          anyPass = hn::Or(anyPass, depthGroup(c, qaDx, jv, covered, dyBase, dep, ids, cov));
         }
         blockDone(blk, dep, anyPass);
       }

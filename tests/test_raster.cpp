@@ -183,7 +183,7 @@ TEST(RasterFillRule, FanCountsEveryPixelOnce) {
 }
 
 // The SIMD block rasterizer against the one-pixel-at-a-time scalar reference, at every SIMD
-// width, on random triangles (small, large and huge) and tie cases on pixel centres: depth
+// width, on random triangles (small, large, huge and tiny) and tie cases on pixel centres: depth
 // and triangle ids match exactly; also without the coverage debug and with the per-block
 // first-write flags (the fast path for blocks a triangle covers entirely).
 TEST(RasterKernel, SimdMatchesScalarAtEveryWidth) {
@@ -203,7 +203,7 @@ TEST(RasterKernel, SimdMatchesScalarAtEveryWidth) {
       bt.y[k] = int32_t(vy[k] * kSubPixel);
       bt.q[k] = vq[k];
     }
-    bt.tri = 400;
+    bt.tri = 1000;
     tris.push_back(bt);
   }
   for (int t = 0; t < 400; ++t) {
@@ -221,6 +221,18 @@ TEST(RasterKernel, SimdMatchesScalarAtEveryWidth) {
     }
     bt.tri = uint32_t(t);
     tris.push_back(bt);  // either orientation: the kernel orients
+  }
+  for (int t = 400; t < 700; ++t) {  // tiny triangles (sample box under 8x8: the int32 path)
+    BinnedTri bt;
+    std::uniform_real_distribution<double> centre(-4, 68), off(-3.5, 3.5);
+    const double cx = centre(rng), cy = centre(rng);
+    for (int k = 0; k < 3; ++k) {
+      bt.x[k] = int32_t(std::lround((cx + off(rng)) * kSubPixel));
+      bt.y[k] = int32_t(std::lround((cy + off(rng)) * kSubPixel));
+      bt.q[k] = std::uniform_real_distribution<float>(0.1f, 2.0f)(rng);
+    }
+    bt.tri = uint32_t(t);
+    tris.push_back(bt);
   }
   // a tile of 40 x 36 at (12, 8): partial blocks on the right and bottom
   std::vector<uint8_t> touched;
