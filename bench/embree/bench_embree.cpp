@@ -20,6 +20,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
@@ -74,14 +75,42 @@ void print(const std::string& scene, const std::vector<Row>& rows) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  const char* usage = "usage: bench_embree [scene ...] [--reps N] [--cpu]   (scenes from scenes/, default: bunny terrain)\n";
   std::vector<std::string> scenes;
   int reps = 5;
   for (int i = 1; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--reps") == 0 && i + 1 < argc) reps = std::max(1, std::atoi(argv[++i]));
-    else if (std::strcmp(argv[i], "--cpu") == 0) gCpuTime = true;
-    else scenes.emplace_back(argv[i]);
+    if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
+      std::fputs(usage, stdout);
+      return 0;
+    } else if (std::strcmp(argv[i], "--reps") == 0) {
+      char* end = nullptr;
+      const long n = i + 1 < argc ? std::strtol(argv[i + 1], &end, 10) : 0;
+      if (i + 1 >= argc || *end != '\0' || n < 1 || n > 1000) {
+        std::fprintf(stderr, "bench_embree: --reps needs an integer in [1, 1000]\n%s", usage);
+        return 2;
+      }
+      reps = int(n);
+      ++i;
+    } else if (std::strcmp(argv[i], "--cpu") == 0) {
+      gCpuTime = true;
+    } else if (argv[i][0] == '-') {
+      std::fprintf(stderr, "bench_embree: unknown option %s\n%s", argv[i], usage);
+      return 2;
+    } else {
+      scenes.emplace_back(argv[i]);
+    }
   }
   if (scenes.empty()) scenes = {"bunny", "terrain"};
+  // every scene loads before any timing starts: a bad name fails at once (exit 2)
+  std::vector<Scene> loaded;
+  for (const std::string& name : scenes) {
+    try {
+      loaded.push_back(loadScene(std::filesystem::path(TEGEL_SOURCE_DIR) / "scenes" / (name + ".json")));
+    } catch (const InputError& e) {
+      std::fprintf(stderr, "bench_embree: %s\n", e.what());
+      return 2;
+    }
+  }
   std::printf("tegel ray backend vs Embree %s, %dx%d, %d threads, best of %d, %s, tegel SIMD target %s\n",
               RTC_VERSION_STRING, kWidth, kHeight, kThreads, reps,
               gCpuTime ? "process CPU time / threads" : "wall time", currentSimdTarget().c_str());
@@ -93,8 +122,9 @@ int main(int argc, char** argv) {
   }
   tbb::task_arena arena(kThreads);
 
-  for (const std::string& name : scenes) {
-    const Scene scene = loadScene(std::filesystem::path(TEGEL_SOURCE_DIR) / "scenes" / (name + ".json"));
+  for (size_t si = 0; si < scenes.size(); ++si) {
+    const std::string& name = scenes[si];
+    const Scene& scene = loaded[si];
     const RayWorkload w = RayWorkload::make(scene, kWidth, kHeight, 16, kThreads);
     const size_t nTri = w.input.triangles();
     if (w.input.spheres() > 0)

@@ -34,6 +34,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -267,7 +268,25 @@ Result compare(const Scene& scene, bool depthOnly, int frames, int threads = 2, 
 }  // namespace
 
 int main(int argc, char** argv) {
-  const int frames = argc > 1 ? std::max(1, std::atoi(argv[1])) : 20;
+  const char* usage = "usage: bench_llvmpipe_compare [frames]   (frames per case, 1..1000, default 20)\n";
+  int frames = 20;
+  if (argc > 2) {
+    std::fprintf(stderr, "bench_llvmpipe_compare: too many arguments\n%s", usage);
+    return 2;
+  }
+  if (argc == 2) {
+    if (std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0) {
+      std::fputs(usage, stdout);
+      return 0;
+    }
+    char* end = nullptr;
+    const long n = std::strtol(argv[1], &end, 10);
+    if (*end != '\0' || n < 1 || n > 1000) {
+      std::fprintf(stderr, "bench_llvmpipe_compare: frames must be an integer in [1, 1000], not '%s'\n%s", argv[1], usage);
+      return 2;
+    }
+    frames = int(n);
+  }
   setenv("LP_NUM_THREADS", "2", 1);  // before the driver starts its rasterizer threads
   OSMesaContext ctx = OSMesaCreateContextExt(OSMESA_RGBA, 24, 0, 0, nullptr);
   if (!ctx) {
