@@ -172,18 +172,33 @@ int main(int argc, char** argv) {
         if (e.path().extension() == ".json") scenes.push_back(e.path());
       std::sort(scenes.begin(), scenes.end());
     } else {
-      for (const std::string& s : splitList(scenesArg))
+      for (const std::string& s : splitList(scenesArg)) {
         scenes.push_back(fs::exists(s) ? fs::path(s) : sceneDir / (s + ".json"));
+        if (!fs::exists(scenes.back())) {
+          std::cerr << "bench_frames: --tegel_scenes: no scene '" << s << "' (neither a file nor " << scenes.back().string() << ")\n";
+          return 2;
+        }
+      }
     }
     std::vector<int> threads;
     if (threadsArg.empty()) threads = {1, hardwareThreads()};
     else
-      for (const std::string& t : splitList(threadsArg)) threads.push_back(std::stoi(t));
+      for (const std::string& t : splitList(threadsArg)) {
+        char* end = nullptr;
+        const long n = std::strtol(t.c_str(), &end, 10);
+        if (t.empty() || *end != '\0' || n < 1 || n > 1024) {
+          std::cerr << "bench_frames: --tegel_threads expects a list of integers in [1, 1024], got '" << t << "'\n";
+          return 2;
+        }
+        threads.push_back(int(n));
+      }
     std::sort(threads.begin(), threads.end());
     threads.erase(std::unique(threads.begin(), threads.end()), threads.end());
     int width = 0, height = 0;
-    if (!sizeArg.empty() && std::sscanf(sizeArg.c_str(), "%dx%d", &width, &height) != 2) {
-      std::cerr << "bench_frames: --tegel_size expects WxH, got " << sizeArg << "\n";
+    char tail = 0;
+    if (!sizeArg.empty() && (std::sscanf(sizeArg.c_str(), "%dx%d%c", &width, &height, &tail) != 2 || width < 1 ||
+                             height < 1 || width > 16384 || height > 16384)) {
+      std::cerr << "bench_frames: --tegel_size expects WxH with 1 <= W, H <= 16384, got " << sizeArg << "\n";
       return 2;
     }
 
