@@ -11,6 +11,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 
 namespace tegel {
@@ -33,7 +34,13 @@ int runCompare(const CompareArgs& a) {
   if (std::find(kMetrics.begin(), kMetrics.end(), a.metric) == kMetrics.end())
     throw InputError("--metric: unknown value '" + a.metric + "' (flip, psnr, mre, max, diff2, all)");
   if (!(a.ppd > 0 && a.ppd < 1e4)) throw InputError("--ppd: must be in (0, 10000)");
-  if (!a.mapPath.empty()) checkOutputPath(a.mapPath);
+  if (!a.mapPath.empty()) {
+    checkOutputPath(a.mapPath);
+    std::error_code ec;
+    for (const std::string& img : a.images)
+      if (std::filesystem::equivalent(a.mapPath, img, ec))
+        throw InputError("--map: " + a.mapPath + " is the input image " + img + " (it would be overwritten)");
+  }
   const Image ref = readImage(a.images[0]);
   const Image test = readImage(a.images[1]);
   const std::string where = a.images[0] + " vs " + a.images[1];

@@ -1,5 +1,8 @@
 #include "options.h"
 
+#include <charconv>
+#include <cstdint>
+
 namespace tegel {
 
 void CliRenderFlags::add(CLI::App& cmd) {
@@ -67,13 +70,11 @@ RenderOptions CliRenderFlags::resolve(const Scene& scene) const {
     while (pos <= s.size() && v.size() < n + 1) {
       const size_t comma = s.find(',', pos);
       const std::string part = s.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos);
-      try {
-        size_t used = 0;
-        v.push_back(std::stoi(part, &used));
-        if (used != part.size()) throw std::invalid_argument(part);
-      } catch (const std::exception&) {
+      int x = 0;  // from_chars: no leading space or '+', out of int range is an error
+      const auto r = std::from_chars(part.data(), part.data() + part.size(), x);
+      if (r.ec != std::errc() || r.ptr != part.data() + part.size())
         throw InputError(std::string(flag) + ": '" + s + "' is not " + std::to_string(n) + " comma-separated integers");
-      }
+      v.push_back(x);
       if (comma == std::string::npos) break;
       pos = comma + 1;
     }
@@ -81,14 +82,23 @@ RenderOptions CliRenderFlags::resolve(const Scene& scene) const {
       throw InputError(std::string(flag) + ": '" + s + "' is not " + std::to_string(n) + " comma-separated integers");
     return v;
   };
+  // inside the image, in 64 bits: x + w of two large ints overflows int (and wrapped
+  // negative, passed validateOptions' check, rendering nothing)
+  auto checkInside = [&o](const std::string& flag, const std::string& given) {
+    if (o.cropX < 0 || o.cropY < 0 || int64_t(o.cropX) + o.cropW > o.width || int64_t(o.cropY) + o.cropH > o.height)
+      throw InputError(flag + ": " + given + " is not inside the " + std::to_string(o.width) + "x" +
+                       std::to_string(o.height) + " image");
+  };
   if (crop) {
     const auto v = parseInts(*crop, 4, "--crop");
     o.cropX = v[0]; o.cropY = v[1]; o.cropW = v[2]; o.cropH = v[3];
     if (o.cropW <= 0 || o.cropH <= 0) throw InputError("--crop: width and height must be > 0");
+    checkInside("--crop", *crop);
   }
   if (pixel) {
     const auto v = parseInts(*pixel, 2, "--pixel");
     o.cropX = v[0]; o.cropY = v[1]; o.cropW = 1; o.cropH = 1;
+    checkInside("--pixel", *pixel);
   }
   validateOptions(o, "command line");
   return o;

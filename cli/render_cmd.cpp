@@ -55,10 +55,19 @@ struct Job {
 };
 
 void checkFolder(const std::string& p, const std::string& flag) {
-  const std::filesystem::path path(p);
-  const std::filesystem::path dir = path.has_parent_path() ? path.parent_path() : std::filesystem::path(".");
+  try {
+    checkWritable(p);
+  } catch (const InputError& e) {
+    throw InputError(flag + ": " + e.what());
+  }
+}
+
+// An output that is one of the scene files would overwrite the input (--stats scene.json).
+void checkNotInput(const std::string& out, const std::vector<std::string>& scenes, const std::string& flag) {
   std::error_code ec;
-  if (!std::filesystem::is_directory(dir, ec)) throw InputError(flag + ": " + p + ": folder does not exist");
+  for (const std::string& s : scenes)
+    if (std::filesystem::equivalent(out, s, ec))
+      throw InputError(flag + ": " + out + " is the input scene file " + s + " (it would be overwritten)");
 }
 
 std::vector<Job> planJobs(const RenderArgs& a, HeatmapMode& heatmapMode, HeatmapOptions& heatmapOpt) {
@@ -116,10 +125,12 @@ std::vector<Job> planJobs(const RenderArgs& a, HeatmapMode& heatmapMode, Heatmap
     }
     if (!j.statsPath.empty()) {
       checkFolder(j.statsPath, "--stats");
+      checkNotInput(j.statsPath, a.scenes, "--stats");
       claim(j.statsPath, file + " (--stats)");
     }
     if (!j.tracePath.empty()) {
       checkFolder(j.tracePath, "--trace");
+      checkNotInput(j.tracePath, a.scenes, "--trace");
       claim(j.tracePath, file + " (--trace)");
     }
     for (const std::string& w : j.scene.warnings) std::cerr << "tegel render: warning: " << w << "\n";

@@ -1,13 +1,19 @@
 #include "image_io.h"
 
+#include "files.h"
+
 #include <OpenImageIO/imageio.h>
 
 #include <algorithm>
 #include <cmath>
+#include <new>
 #include <unistd.h>
 
 namespace tegel {
 namespace fs = std::filesystem;
+
+// Largest width or height readImage accepts: the renderer's own limit (DESIGN.md, 1..16384).
+constexpr int kMaxImageSide = 16384;
 
 float srgbEncode(float v) {
   v = std::clamp(v, 0.f, 1.f);
@@ -40,9 +46,7 @@ void checkOutputPath(const fs::path& p) {
   if (!isLinearFormat(p) && !is8bitFormat(p))
     throw InputError(p.string() + ": unknown image format '" + p.extension().string() +
                      "' (use .png, .jpg, .ppm, .exr, .tif, .pfm)");
-  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) throw InputError(p.string() + ": folder does not exist");
+  checkWritable(p);
 }
 
 // Writes pixels through OIIO into a temporary file next to `p`, then renames it.
@@ -70,8 +74,9 @@ static void writeRaw(const fs::path& p, int w, int h, OIIO::TypeDesc type, const
   std::error_code ec;
   fs::rename(tmp, p, ec);
   if (ec) {
+    const std::string why = ec.message();  // before remove() overwrites ec
     fs::remove(tmp, ec);
-    throw InputError(p.string() + ": cannot rename temporary file: " + ec.message());
+    throw InputError(p.string() + ": cannot rename temporary file: " + why);
   }
 }
 
@@ -104,10 +109,25 @@ Image readImage(const fs::path& p) {
   auto in = OIIO::ImageInput::open(p.string());
   if (!in) throw InputError(p.string() + ": cannot read image: " + OIIO::geterror());
   const OIIO::ImageSpec& spec = in->spec();
-  const int w = spec.width, h = spec.height, nc = spec.nchannels;
-  std::vector<float> buf(size_t(w) * h * nc);
-  if (!in->read_image(0, 0, 0, nc, OIIO::TypeDesc::FLOAT, buf.data()))
-    throw InputError(p.string() + ": cannot read pixels: " + in->geterror());
+  // The header's size is checked before the pixel buffer is allocated: a 100-byte file may
+  // claim 100000x100000 pixels (a 120 GB buffer). Colour comes from the first 3 channels.
+  if (spec.width < 1 || spec.height < 1 || spec.width > kMaxImageSide || spec.height > kMaxImageSide ||
+      spec.nchannels < 1)
+    throw InputError(p.string() + ": cannot read image: its header says " + std::to_string(spec.width) + "x" +
+                     std::to_string(spec.height) + " pixels, " + std::to_string(spec.nchannels) +
+                     " channels (at most " + std::to_string(kMaxImageSide) + " pixels a side)");
+  const int w = spec.width, h = spec.height, nc = std::min(spec.nchannels, 3);
+  std::vector<float> buf;
+  try {
+    buf.resize(size_t(w) * h * nc);
+  } catch (const std::bad_alloc&) {
+    throw InputError(p.string() + ": cannot read image: no memory for " + std::to_string(w) + "x" +
+                     std::to_string(h) + " pixels");
+  }
+  if (!in->read_image(0, 0, 0, nc, OIIO::TypeDesc::FLOAT, buf.data())) {
+    const std::string err = in->geterror();
+    throw InputError(p.string() + ": cannot read pixels: " + (err.empty() ? "truncated or corrupt file" : err));
+  }
   const bool encoded = spec.format.basetype == OIIO::TypeDesc::UINT8 ||
                        spec.format.basetype == OIIO::TypeDesc::UINT16;
   in->close();

@@ -31,7 +31,8 @@ void writeImage8(const std::filesystem::path& p, int width, int height, const st
 // Reads any OIIO format into linear RGB (8-bit formats are sRGB-decoded). Throws InputError.
 Image readImage(const std::filesystem::path& p);
 Image toImage(const Framebuffer& fb);
-// Validates an output path before rendering (extension known, folder exists): InputError.
+// Validates an output path before rendering (extension known, folder exists and writable,
+// not a folder: checkWritable in files.h): InputError.
 void checkOutputPath(const std::filesystem::path& p);
 
 }  // namespace tegel

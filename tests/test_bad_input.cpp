@@ -1,0 +1,224 @@
+// Bad input to the `tegel` program, end to end (the built binary, as a user runs it): each
+// case is one found by the bad-input audit, with the input that used to slip through. The
+// rule (DESIGN.md): a message naming the file, flag or JSON path, exit code 2, and no output
+// file (or temporary file) left behind; never an overwritten input.
+// GCC 12's -Wrestrict misfires inside libstdc++ on short `"literal" + std::string` chains
+// (GCC bugzilla 105329); the command lines here are built that way.
+#pragma GCC diagnostic ignored "-Wrestrict"
+
+#include "cli/options.h"
+#include "core/image_io.h"
+#include "core/scene.h"
+
+#include <gtest/gtest.h>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace tegel {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct ProcessResult {
+  int exitCode = -1;
+  std::string output;  // stdout and stderr together
+};
+
+// Runs the tegel binary with `args` (a shell word list); captures output and exit status.
+ProcessResult tegel(const std::string& args) {
+  const std::string cmd = std::string("'") + TEGEL_BINARY_DIR + "/tegel' " + args + " 2>&1";
+  ProcessResult r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
+  const int status = pclose(p);
+  r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+fs::path freshDir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("tegel_bad_input_" + name + "_" + std::to_string(::getpid()));
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
+
+std::string readAll(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::ostringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+std::vector<std::string> listDir(const fs::path& d) {
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(d)) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+// A 32x18 scene: one sphere, one light (renders in milliseconds on any backend).
+const char* kTinyScene = R"({ "version": 1,
+  "camera": { "eye": [0, 1, 4], "target": [0, 0.5, 0] },
+  "image": { "width": 32, "height": 18 },
+  "render": { "backend": "reference", "max_depth": 0 },
+  "lights": [ { "type": "point", "position": [2, 4, 3] } ],
+  "objects": [ { "type": "sphere", "center": [0, 0.5, 0], "radius": 0.5 } ] }
+)";
+
+fs::path writeScene(const fs::path& dir, const std::string& text = kTinyScene) {
+  const fs::path p = dir / "scene.json";
+  std::ofstream(p) << text;
+  return p;
+}
+
+// Used to fail only after the image was written (the stats or trace write failed at the
+// end, leaving the image behind), with "cannot rename temporary file: Success" (the error
+// code was read after fs::remove had reset it); -o or --heatmap naming a folder failed the
+// same way after the render.
+TEST(BadInput, OutputPathThatIsAFolderExitsTwoBeforeRendering) {
+  const fs::path dir = freshDir("folder");
+  const fs::path scene = writeScene(dir);
+  const fs::path out = dir / "out";
+  fs::create_directories(out);
+  fs::create_directories(out / "taken.png");
+  fs::create_directories(out / "taken.json");
+  const std::string png = q(out / "a.png");
+  for (const std::string& flags :
+       {"-o " + q(out / "taken.png"), "-o " + png + " --stats " + q(out / "taken.json"),
+        "-o " + png + " --trace " + q(out / "taken.json"), "-o " + png + " --heatmap " + q(out / "taken.png")}) {
+    const ProcessResult r = tegel("render " + q(scene) + " " + flags + " -q");
+    EXPECT_EQ(r.exitCode, 2) << flags << ": " << r.output;
+    EXPECT_NE(r.output.find("taken."), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("is a folder"), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find("Success"), std::string::npos) << r.output;
+    EXPECT_EQ(listDir(out), (std::vector<std::string>{"taken.json", "taken.png"})) << flags;
+  }
+  fs::remove_all(dir);
+}
+
+// A folder that exists but takes no new file (/proc; a read-only folder works the same way
+// for a normal user, but not for root): --stats used to fail after the image was written.
+TEST(BadInput, OutputFolderThatTakesNoFileExitsTwoBeforeRendering) {
+  const fs::path dir = freshDir("nofile");
+  const fs::path scene = writeScene(dir);
+  const ProcessResult r = tegel("render " + q(scene) + " -o " + q(dir / "a.png") + " --stats /proc/tegel_stats.json -q");
+  EXPECT_EQ(r.exitCode, 2) << r.output;
+  EXPECT_NE(r.output.find("--stats: /proc/tegel_stats.json: cannot create a file in /proc"), std::string::npos)
+      << r.output;
+  EXPECT_EQ(listDir(dir), std::vector<std::string>{"scene.json"});
+  fs::remove_all(dir);
+}
+
+// `--stats scene.json` (or --trace) used to overwrite the input scene with the statistics.
+TEST(BadInput, StatsOrTraceNamingTheSceneFileExitsTwoAndKeepsIt) {
+  const fs::path dir = freshDir("overwrite");
+  const fs::path scene = writeScene(dir);
+  for (const std::string flag : {"--stats", "--trace"}) {
+    // the same file spelled differently
+    const fs::path other = dir / ".." / dir.filename() / "scene.json";
+    const ProcessResult r = tegel("render " + q(scene) + " -o " + q(dir / "a.png") + " " + flag + " " + q(other) + " -q");
+    EXPECT_EQ(r.exitCode, 2) << flag << ": " << r.output;
+    EXPECT_NE(r.output.find(flag + ": "), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("is the input scene file"), std::string::npos) << r.output;
+    EXPECT_EQ(readAll(scene), kTinyScene) << flag;
+    EXPECT_EQ(listDir(dir), std::vector<std::string>{"scene.json"});
+  }
+  fs::remove_all(dir);
+}
+
+// x + w of two large ints overflowed int, wrapped negative and passed the inside-the-image
+// test: `--pixel 2147483647,2147483647` rendered an empty crop and exited 0. std::stoi also
+// took " 1" and "+1". (In-process: CliRenderFlags::resolve is what every command uses.)
+TEST(BadInput, CropOrPixelOutsideTheImageOrMalformedIsAnError) {
+  const Scene scene = loadSceneFromString(kTinyScene, "tiny.json");
+  auto errorOf = [&](const std::optional<std::string>& crop, const std::optional<std::string>& pixel) {
+    CliRenderFlags f;
+    f.crop = crop;
+    f.pixel = pixel;
+    try {
+      (void)f.resolve(scene);
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  struct Case {
+    std::optional<std::string> crop, pixel;
+    std::string message;
+  };
+  for (const Case& c : {Case{{}, "2147483647,2147483647", "--pixel: 2147483647,2147483647 is not inside the 32x18 image"},
+                        Case{"2147483647,0,1,1", {}, "--crop: 2147483647,0,1,1 is not inside the 32x18 image"},
+                        Case{"1,0,2147483647,1", {}, "--crop: 1,0,2147483647,1 is not inside the 32x18 image"},
+                        Case{"0,17,1,2", {}, "--crop: 0,17,1,2 is not inside the 32x18 image"},
+                        Case{" 1,2,3,4", {}, "--crop: ' 1,2,3,4' is not 4 comma-separated integers"},
+                        Case{"+1,2,3,4", {}, "--crop: '+1,2,3,4' is not 4 comma-separated integers"},
+                        Case{{}, "1,99999999999", "--pixel: '1,99999999999' is not 2 comma-separated integers"}})
+    EXPECT_EQ(errorOf(c.crop, c.pixel), c.message);
+  // the last pixel and a full-width crop are inside
+  EXPECT_EQ(errorOf({}, "31,17"), "(no error)");
+  EXPECT_EQ(errorOf("1,0,31,18", {}), "(no error)");
+}
+
+// A 100-byte image whose header claims 100000x100000 pixels made readImage allocate the
+// whole buffer first: std::bad_alloc, "internal error", exit 1 (or 120 GB where memory is
+// overcommitted). A truncated PPM gave "cannot read pixels: " with an empty reason.
+TEST(BadInput, CompareImageWithAbsurdHeaderOrTruncatedExitsTwo) {
+  const fs::path dir = freshDir("compare");
+  Image img;
+  img.width = 4;
+  img.height = 2;
+  img.rgb.assign(4 * 2 * 3, 0.5f);
+  writeImage(dir / "ref.png", img);
+  std::ofstream(dir / "huge.ppm", std::ios::binary) << "P6\n60000 60000\n255\n" << std::string(100, '\0');
+  std::ofstream(dir / "short.ppm", std::ios::binary) << "P6\n4 2\n255\n" << std::string(5, '\0');
+  ProcessResult r = tegel("compare " + q(dir / "ref.png") + " " + q(dir / "huge.ppm"));
+  EXPECT_EQ(r.exitCode, 2) << r.output;
+  EXPECT_NE(r.output.find("huge.ppm: cannot read image: its header says 60000x60000 pixels"), std::string::npos)
+      << r.output;
+  r = tegel("compare " + q(dir / "ref.png") + " " + q(dir / "short.ppm"));
+  EXPECT_EQ(r.exitCode, 2) << r.output;
+  EXPECT_NE(r.output.find("short.ppm: cannot read pixels: truncated or corrupt file"), std::string::npos) << r.output;
+  fs::remove_all(dir);
+}
+
+// `compare A B --map A` used to overwrite the reference image with the error map.
+TEST(BadInput, CompareMapNamingAnInputExitsTwoAndKeepsIt) {
+  const fs::path dir = freshDir("map");
+  Image img;
+  img.width = 4;
+  img.height = 2;
+  img.rgb.assign(4 * 2 * 3, 0.25f);
+  writeImage(dir / "ref.png", img);
+  writeImage(dir / "test.png", img);
+  const std::string before = readAll(dir / "ref.png");
+  ProcessResult r = tegel("compare " + q(dir / "ref.png") + " " + q(dir / "test.png") + " --map " +
+                          q(dir / "." / "ref.png"));
+  EXPECT_EQ(r.exitCode, 2) << r.output;
+  EXPECT_NE(r.output.find("--map: "), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("is the input image"), std::string::npos) << r.output;
+  EXPECT_EQ(readAll(dir / "ref.png"), before);
+  fs::create_directories(dir / "map.png");
+  r = tegel("compare " + q(dir / "ref.png") + " " + q(dir / "test.png") + " --map " + q(dir / "map.png"));
+  EXPECT_EQ(r.exitCode, 2) << r.output;
+  EXPECT_NE(r.output.find("is a folder"), std::string::npos) << r.output;
+  EXPECT_EQ(listDir(dir), (std::vector<std::string>{"map.png", "ref.png", "test.png"}));
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace tegel
