@@ -410,6 +410,7 @@ class RasterBackend final : public Backend {
       // the common cases as straight loops over block rows (8 contiguous samples)
       if (cfg_.depthOnly && !multi && !debug) {
         depthRow(s.depth.data(), rowAt, tw, dep);  // q = 0 (nothing): +inf
+        streamed = true;
         continue;
       }
       if (!cfg_.depthOnly && !multi && !debug) {  // background / +inf set by resolveLayer

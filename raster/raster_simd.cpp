@@ -743,6 +743,8 @@ void DepthRowImpl(const float* q, size_t rowAt, int tw, float* depthOut) {
     float* od = depthOut + size_t(kb) * kBlock;
     const int n = std::min(kBlock, tw - kb * kBlock);
     int i = 0;
+    if ((reinterpret_cast<uintptr_t>(od) & (sizeof(float) * N - 1)) == 0)
+      for (; i + int(N) <= n; i += int(N)) hn::Stream(hn::Div(one, hn::LoadU(d, src + i)), d, od + i);
     for (; i + int(N) <= n; i += int(N)) hn::StoreU(hn::Div(one, hn::LoadU(d, src + i)), d, od + i);
     for (; i < n; ++i) od[i] = 1.0f / src[i];
   }
