@@ -32,6 +32,12 @@ constexpr int kMaxLightCount = 32;     // = kMaxLights (core/shading.h): a 32-bi
 constexpr int kMaxSubdivisions = 8;    // 20 * 4^8 = 1.3M triangles per icosphere
 constexpr int kMaxTerrainSize = 2048;  // 2 * 2048^2 = 8.4M triangles
 constexpr int kMaxFrames = 1000000;
+// Colour components, intensities and ambient (and a light's colour x intensity) are at most
+// 1e6: the float lighting sums stay finite. A pixel sums at most 32 lights of 1e6 times a
+// diffuse and specular of 1e6 (6.5e13), and the reflected and refracted weights of a
+// bounce add up to at most 2, so 64 bounces give < 2^65 * 6.5e13 = 2.4e33 < 3.4e38 (float
+// max). An intensity of 1e39 (finite in double) used to give infinite pixels.
+constexpr double kMaxColor = 1e6;
 
 const char* typeName(const Json& j) { return j.type_name(); }
 
@@ -92,9 +98,18 @@ class Loader {
   }
   Vec3 color(const Json& j, const std::string& path) const {
     const Vec3 c = vec3(j, path);
-    for (int i = 0; i < 3; ++i)
+    for (int i = 0; i < 3; ++i) {
       if (c[i] < 0) fail(idx(path, size_t(i)), "colour components must be >= 0");
+      if (c[i] > kMaxColor) fail(idx(path, size_t(i)), "colour components must be at most 1e6, got " + j[i].dump());
+    }
     return c;
+  }
+  // A non-negative brightness (intensity, ambient, grey specular) up to kMaxColor.
+  double brightness(const Json& j, const std::string& path) const {
+    const double v = number(j, path);
+    if (v < 0) fail(path, "must be >= 0");
+    if (v > kMaxColor) fail(path, "must be at most 1e6, got " + j.dump());
+    return v;
   }
 
   // Member access on an object `o` at `path`.
@@ -147,10 +162,7 @@ void Loader::load(const Json& root) {
   loadCamera(require(root, "", "camera"), "camera");
   if (const Json* j = find(root, "image")) loadImage(*j, "image");
   if (const Json* j = find(root, "render")) loadRender(*j, "render");
-  if (const Json* j = find(root, "ambient")) {
-    scene_.ambient = number(*j, "ambient");
-    if (scene_.ambient < 0) fail("ambient", "must be >= 0");
-  }
+  if (const Json* j = find(root, "ambient")) scene_.ambient = brightness(*j, "ambient");
   if (const Json* j = find(root, "lights")) {
     array(*j, "lights");
     if (j->size() > size_t(kMaxLightCount))
@@ -224,11 +236,13 @@ void Loader::loadLight(const Json& j, const std::string& path) {
   } else {
     fail(key(path, "type"), "unknown light type '" + type + "' (point, directional)");
   }
-  const double intensity = optNumber(j, path, "intensity", 1.0);
-  if (intensity < 0) fail(key(path, "intensity"), "must be >= 0");
+  const Json* iv = find(j, "intensity");
+  const double intensity = iv ? brightness(*iv, key(path, "intensity")) : 1.0;
   Vec3 c(1, 1, 1);
   if (const Json* v = find(j, "color")) c = color(*v, key(path, "color"));
   l.color = c * intensity;
+  if (std::max({l.color.x, l.color.y, l.color.z}) > kMaxColor)
+    fail(key(path, "intensity"), "color x intensity must be at most 1e6 per component");
   if (const Json* v = find(j, "shadows")) l.shadows = boolean(*v, key(path, "shadows"));
   scene_.lights.push_back(l);
 }
@@ -259,9 +273,7 @@ void Loader::loadMaterial(const Json& j, const std::string& path, const std::str
   if (const Json* v = find(j, "specular")) {
     const std::string p = key(path, "specular");
     if (v->is_number()) {
-      const double s = number(*v, p);
-      if (s < 0) fail(p, "must be >= 0");
-      m.specular = Vec3(s);
+      m.specular = Vec3(brightness(*v, p));
     } else if (v->is_array()) {
       m.specular = color(*v, p);
     } else {
@@ -276,11 +288,7 @@ void Loader::loadMaterial(const Json& j, const std::string& path, const std::str
   if (m.transmit < 0 || m.transmit > 1) fail(key(path, "transmit"), "must be in [0, 1]");
   m.ior = optNumber(j, path, "ior", m.ior);
   if (!(m.ior > 0)) fail(key(path, "ior"), "must be > 0");
-  if (const Json* v = find(j, "ambient")) {
-    const double a = number(*v, key(path, "ambient"));
-    if (a < 0) fail(key(path, "ambient"), "must be >= 0");
-    m.ambient = a;
-  }
+  if (const Json* v = find(j, "ambient")) m.ambient = brightness(*v, key(path, "ambient"));
   if (const Json* v = find(j, "shading"))
     m.shading = parseShading(string(*v, key(path, "shading")), file_.string() + ": " + key(path, "shading"));
   scene_.materials.push_back(m);
@@ -368,6 +376,7 @@ Mesh Loader::loadTriangles(const Json& o, const std::string& path) {
     }
     m.indices.push_back(t);
   }
+  if (m.indices.empty()) fail(ip, "must hold at least one triangle (an empty mesh)");
   if (const Json* nj = find(o, "normals")) {
     const std::string np = key(path, "normals");
     array(*nj, np);
@@ -385,6 +394,64 @@ Mesh Loader::loadTriangles(const Json& o, const std::string& path) {
   return m;
 }
 
+// A PLY header declares its element counts; assimp reserves memory for them before reading
+// the data, so a 200-byte file declaring 2e9 vertices took 24 GB (or std::bad_alloc). The
+// counts must fit the file: an ASCII element takes at least 2 bytes per property ("0 "), a
+// binary one the sizes of its scalar properties (a list at least its count). Returns the
+// problem, or "" (also for files that are not PLY, and for headers assimp rejects itself).
+std::string plyHeaderProblem(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::string line;
+  if (!std::getline(f, line) || line.rfind("ply", 0) != 0) return "";
+  bool ascii = true;
+  struct Element {
+    std::string name;
+    uint64_t count = 0, minBytes = 0;
+  };
+  std::vector<Element> elements;
+  auto typeSize = [](const std::string& t) -> uint64_t {
+    if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+    if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+    if (t == "double" || t == "float64") return 8;
+    return 4;  // int, uint, float and their sized names
+  };
+  for (int lines = 0; std::getline(f, line) && lines < 10000; ++lines) {
+    std::istringstream ls(line);
+    std::string word;
+    ls >> word;
+    if (word == "end_header") break;
+    if (word == "format") {
+      ls >> word;
+      ascii = word == "ascii";
+    } else if (word == "element") {
+      Element e;
+      ls >> e.name >> e.count;
+      if (!ls) return "";  // malformed: assimp's own error
+      elements.push_back(e);
+    } else if (word == "property" && !elements.empty()) {
+      std::string type;
+      ls >> type;
+      if (type == "list") ls >> type;  // the count's type: an empty list stores only the count
+      elements.back().minBytes += ascii ? 2 : typeSize(type);
+    }
+  }
+  const std::streamoff dataStart = f.tellg();
+  std::error_code ec;
+  const uint64_t fileSize = fs::file_size(p, ec);
+  if (ec || dataStart < 0 || uint64_t(dataStart) > fileSize) return "";
+  const uint64_t size = fileSize - uint64_t(dataStart);  // bytes after the header
+  uint64_t need = 0;
+  for (const Element& e : elements) {
+    if (e.minBytes > 0 && e.count > size / e.minBytes)
+      return "its header declares " + std::to_string(e.count) + " '" + e.name + "' elements, more than its " +
+             std::to_string(size) + " bytes of data can hold";
+    need += e.count * e.minBytes;
+    if (need > size)
+      return "its header declares more elements than its " + std::to_string(size) + " bytes of data can hold";
+  }
+  return "";
+}
+
 Mesh Loader::loadMeshFile(const Json& o, const std::string& path) {
   const std::string fp = key(path, "file");
   const std::string name = string(require(o, path, "file"), fp);
@@ -392,6 +459,7 @@ Mesh Loader::loadMeshFile(const Json& o, const std::string& path) {
   std::error_code ec;
   if (!fs::exists(p, ec)) fail(fp, "mesh file not found: " + p.string());
   if (!fs::is_regular_file(p, ec)) fail(fp, "not a regular file: " + p.string());
+  if (const std::string why = plyHeaderProblem(p); !why.empty()) fail(fp, "cannot read mesh " + p.string() + ": " + why);
 
   Assimp::Importer importer;
   // Keep only triangles: points and lines are removed by SortByPType.
@@ -553,6 +621,33 @@ void Loader::loadAnimation(const Json& j, const std::string& path) {
   }
   std::stable_sort(a.keys.begin(), a.keys.end(),
                    [](const CameraKey& x, const CameraKey& y) { return x.frame < y.frame; });
+  // Every frame's camera must be valid like camera is (a key, or an interpolation between
+  // two keys, looking along camera.up or with eye = target used to render NaN pixels).
+  // The frames are walked with a moving key index, eye and target interpolated as in
+  // Scene::cameraAtFrame (which searches the keys for each frame: O(frames x keys)).
+  const std::vector<CameraKey>& ks = a.keys;
+  size_t seg = 0;
+  for (int f = 0; f < a.frames; ++f) {
+    while (seg + 1 < ks.size() && ks[seg + 1].frame < f) ++seg;
+    Vec3 eye = ks.front().eye, target = ks.front().target;
+    if (f >= ks.back().frame) {
+      eye = ks.back().eye;
+      target = ks.back().target;
+    } else if (f > ks.front().frame) {
+      const CameraKey &k0 = ks[seg], &k1 = ks[seg + 1];
+      const double span = k1.frame - k0.frame;
+      const double t = span > 0 ? (f - k0.frame) / span : 0.0;
+      eye = glm::mix(k0.eye, k1.eye, t);
+      target = glm::mix(k0.target, k1.target, t);
+    }
+    const Vec3 view = target - eye;
+    const double len = glm::length(view);
+    auto bad = [&](const char* what) { fail(kp, "frame " + std::to_string(f) + ": " + what); };
+    if (!std::isfinite(len)) bad("the distance from eye to target is not finite");
+    if (len == 0) bad("the camera's eye and target coincide");
+    if (glm::length(glm::cross(view / len, glm::normalize(scene_.camera.up))) < 1e-9)
+      bad("the view direction (target - eye) is parallel to camera.up");
+  }
 }
 
 // "[json.exception.parse_error.101] parse error at line 2, column 3: ..." -> "parse error at ..."

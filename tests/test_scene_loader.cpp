@@ -15,6 +15,7 @@
 #include <map>
 #include <fstream>
 #include <sstream>
+#include <tuple>
 
 namespace tegel {
 namespace {
@@ -770,6 +771,118 @@ TEST(SceneLoaderCli, BadScenesExit2NoImage) {
     ss << f.rdbuf();
     EXPECT_NE(ss.str().find(c.expect), std::string::npos) << ss.str();
     EXPECT_FALSE(fs::exists(out));
+  }
+}
+
+// ---------------------------------------------------------------------------------------
+// Bad input found by the audit of the tegel program (each used to load, then render
+// infinite or NaN pixels, or allocate what the file claimed)
+
+// An intensity of 1e39 is a finite double but overflows the float lighting: infinite pixels
+// (--validate: "internal error", exit 1). Colours, intensities and ambient are at most 1e6.
+TEST(SceneLoaderErrors, ColourAndIntensityAboveFloatRangeNamed) {
+  Json j = baseScene();
+  j["lights"][0]["intensity"] = 1e39;
+  expectError(j, "lights[0].intensity", "at most 1e6");
+  j = baseScene();
+  j["lights"][0]["intensity"] = 1e4;
+  j["lights"][0]["color"] = {1, 1e3, 1};  // each at most 1e6, the product 1e7 is not
+  expectError(j, "lights[0].intensity", "color x intensity must be at most 1e6");
+  j = baseScene();
+  j["ambient"] = 1e39;
+  expectError(j, "ambient", "at most 1e6");
+  j = baseScene();
+  j["image"] = {{"background", {0, 2e6, 0}}};
+  expectError(j, "image.background[1]", "at most 1e6");
+  j = baseScene();
+  j["materials"]["m"]["diffuse"] = {1e39, 0, 0};
+  expectError(j, "materials.m.diffuse[0]", "at most 1e6");
+  j = baseScene();
+  j["materials"]["m"]["specular"] = 1e39;
+  expectError(j, "materials.m.specular", "at most 1e6");
+  j = baseScene();
+  j["materials"]["m"]["ambient"] = 1e7;
+  expectError(j, "materials.m.ambient", "at most 1e6");
+  j = baseScene();
+  j["materials"]["m"]["diffuse"] = {{"checker", {{"a", {1, 1, 1}}, {"b", {0, 0, 1e39}}}}};
+  expectError(j, "materials.m.diffuse.checker.b[2]", "at most 1e6");
+  // the limit itself loads
+  j = baseScene();
+  j["lights"][0]["intensity"] = 1e6;
+  j["ambient"] = 1e6;
+  j["materials"]["m"]["diffuse"] = {1e6, 0, 0};
+  EXPECT_EQ(load(j).lights[0].color.x, 1e6);
+}
+
+// Animation keys were only checked for eye != target: a key looking along camera.up, or
+// two keys whose interpolation passes eye through target, rendered NaN frames (exit 0).
+TEST(SceneLoaderErrors, AnimationFrameCameraParallelToUpOrDegenerateNamed) {
+  Json j = baseScene();
+  j["animation"] = {{"frames", 3}, {"keys", {{{"frame", 0}}, {{"frame", 2}, {"eye", {0, 5, 0}}}}}};
+  expectError(j, "animation.keys", "frame 2: the view direction (target - eye) is parallel to camera.up");
+  // a key at frame 1 between two good ones
+  j["animation"]["keys"] = {{{"frame", 0}}, {{"frame", 1}, {"eye", {0, -3, 0}}}, {{"frame", 2}}};
+  expectError(j, "animation.keys", "frame 1: the view direction");
+  // eye and target swap over 4 frames: they meet at frame 2 (no key there)
+  j["animation"] = {{"frames", 5},
+                    {"keys", {{{"frame", 0}, {"eye", {0, 0, 5}}, {"target", {0, 0, -5}}},
+                              {{"frame", 4}, {"eye", {0, 0, -5}}, {"target", {0, 0, 5}}}}}};
+  expectError(j, "animation.keys", "frame 2: the camera's eye and target coincide");
+  // keys 1e308 apart: the interpolated view direction overflows
+  j["animation"]["keys"] = {{{"frame", 0}, {"eye", {1e308, 0, 0}}}, {{"frame", 4}, {"eye", {-1e308, 0, 0}}}};
+  expectError(j, "animation.keys", "not finite");
+  // a path that keeps eye and target apart and off the up axis loads
+  j["animation"]["keys"] = {{{"frame", 0}, {"eye", {0, 0, 5}}}, {{"frame", 4}, {"eye", {5, 0, 0}}}};
+  const Scene s = load(j);
+  EXPECT_EQ(s.animation.frames, 5);
+}
+
+// `"positions": [], "indices": []` loaded with a warning ("object has no triangles left");
+// an empty mesh file is an error, so is an empty inline mesh.
+TEST(SceneLoaderErrors, EmptyInlineTrianglesNamed) {
+  expectError(withObject({{"type", "triangles"}, {"positions", Json::array()}, {"indices", Json::array()}}),
+              "objects[0].indices", "at least one triangle");
+  expectError(withObject({{"type", "triangles"}, {"positions", {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}},
+                          {"indices", Json::array()}}),
+              "objects[0].indices", "at least one triangle");
+}
+
+// A 200-byte PLY whose header declares 2e9 vertices: assimp reserved them first (24 GB,
+// seconds of page faults, or std::bad_alloc). The counts must fit the file's size.
+TEST(SceneLoaderMesh, PlyHeaderCountsLargerThanTheFileNamed) {
+  TempDir dir;
+  const std::string header = "ply\nformat binary_little_endian 1.0\nelement vertex VCOUNT\nproperty float x\n"
+                             "property float y\nproperty float z\nelement face FCOUNT\n"
+                             "property list uchar int vertex_indices\nend_header\n";
+  auto ply = [&](const std::string& v, const std::string& f, const std::string& data) {
+    std::string h = header;
+    h.replace(h.find("VCOUNT"), 6, v);
+    h.replace(h.find("FCOUNT"), 6, f);
+    return h + data;
+  };
+  // 3 vertices and 1 triangle, little-endian binary
+  std::string data;
+  const float xyz[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+  data.append(reinterpret_cast<const char*>(xyz), sizeof xyz);
+  data.push_back(char(3));
+  const int32_t idx[3] = {0, 1, 2};
+  data.append(reinterpret_cast<const char*>(idx), sizeof idx);
+  dir.write("ok.ply", ply("3", "1", data));
+  EXPECT_EQ(loadScene(dir.write("ok.json", withObject({{"type", "mesh"}, {"file", "ok.ply"}}).dump()))
+                .triangleCount(),
+            1u);
+  for (const auto& [v, f, what] : {std::tuple<std::string, std::string, std::string>{"2000000000", "1", "2000000000 'vertex'"},
+                                   {"3", "2000000000", "2000000000 'face'"},
+                                   {"4", "2", "more elements than its 49 bytes of data"}}) {
+    dir.write("huge.ply", ply(v, f, data));
+    std::string msg;
+    try {
+      loadScene(dir.write("huge.json", withObject({{"type", "mesh"}, {"file", "huge.ply"}}).dump()));
+    } catch (const InputError& e) {
+      msg = e.what();
+    }
+    EXPECT_NE(msg.find("huge.json: objects[0].file: cannot read mesh"), std::string::npos) << msg;
+    EXPECT_NE(msg.find(what), std::string::npos) << msg;
   }
 }
 
