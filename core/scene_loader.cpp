@@ -17,6 +17,7 @@
 #include <cmath>
 #include <fstream>
 #include <initializer_list>
+#include <map>
 #include <sstream>
 
 namespace tegel {
@@ -38,6 +39,11 @@ constexpr int kMaxFrames = 1000000;
 // bounce add up to at most 2, so 64 bounces give < 2^65 * 6.5e13 = 2.4e33 < 3.4e38 (float
 // max). An intensity of 1e39 (finite in double) used to give infinite pixels.
 constexpr double kMaxColor = 1e6;
+// At most 2^26 = 67M triangles in a scene (8 terrains or 51 icospheres of the largest size):
+// about 2.4 GB of mesh data here and several times that in a backend. A few hundred bytes
+// of JSON asking for 1000 icospheres of subdivision 8 (1.3 billion triangles) used to run
+// out of memory (std::bad_alloc, exit 1, or the OOM killer).
+constexpr uint64_t kMaxSceneTriangles = uint64_t(1) << 26;
 
 const char* typeName(const Json& j) { return j.type_name(); }
 
@@ -146,10 +152,24 @@ class Loader {
   Mesh loadMeshFile(const Json& o, const std::string& path);
   Mesh loadTriangles(const Json& o, const std::string& path);
   void addMesh(Mesh m, const std::string& path, const std::string& name);
+  // The triangles the generated and inline objects will have (icosphere, terrain, box,
+  // quad, triangles), summed before any is generated; values the loader will reject
+  // count as 0 (their error comes later, with its path).
+  static uint64_t declaredTriangles(const Json& objects);
+  // Counts `n` more triangles (a mesh file's) for the object at `path`; InputError above
+  // kMaxSceneTriangles.
+  void countTriangles(uint64_t n, const std::string& path) {
+    triangles_ += n;
+    if (triangles_ > kMaxSceneTriangles)
+      fail(path, "the scene would have more than " + std::to_string(kMaxSceneTriangles) + " triangles (this object: " +
+                     std::to_string(n) + ")");
+  }
 
   fs::path file_;
   fs::path base_;
   Scene& scene_;
+  uint64_t triangles_ = 0;  // generated and loaded so far (kMaxSceneTriangles)
+  std::map<std::string, Mesh> meshFiles_;  // mesh files read so far, before their transforms
 };
 
 void Loader::load(const Json& root) {
@@ -175,9 +195,42 @@ void Loader::load(const Json& root) {
     for (auto it = j->begin(); it != j->end(); ++it) loadMaterial(it.value(), "materials." + it.key(), it.key());
   }
   const Json& objects = array(require(root, "", "objects"), "objects");
+  triangles_ = declaredTriangles(objects);
+  if (triangles_ > kMaxSceneTriangles)
+    fail("objects", "the scene would have " + std::to_string(triangles_) + " triangles, more than " +
+                        std::to_string(kMaxSceneTriangles));
   for (size_t i = 0; i < objects.size(); ++i) loadObject(objects[i], idx("objects", i));
   if (objects.empty()) warn("objects", "the scene has no objects");
   if (const Json* j = find(root, "animation")) loadAnimation(*j, "animation");
+}
+
+uint64_t Loader::declaredTriangles(const Json& objects) {
+  auto intIn = [](const Json* v, int64_t lo, int64_t hi, int64_t def) -> int64_t {
+    if (!v) return def;
+    if (!v->is_number()) return -1;
+    const double d = v->get<double>();  // 8.0 is an integer for integer() too
+    if (!(d >= double(lo) && d <= double(hi)) || d != std::floor(d)) return -1;
+    return int64_t(d);
+  };
+  uint64_t n = 0;
+  for (const Json& o : objects) {
+    if (!o.is_object() || !o.contains("type") || !o["type"].is_string()) continue;
+    const std::string type = o["type"].get<std::string>();
+    if (type == "icosphere") {
+      const int64_t sub = intIn(o.contains("subdivisions") ? &o["subdivisions"] : nullptr, 0, kMaxSubdivisions, 3);
+      if (sub >= 0) n += uint64_t(20) << (2 * sub);  // 20 * 4^sub
+    } else if (type == "terrain") {
+      const int64_t size = intIn(o.contains("size") ? &o["size"] : nullptr, 1, kMaxTerrainSize, -1);
+      if (size > 0) n += 2 * uint64_t(size) * uint64_t(size);
+    } else if (type == "triangles") {
+      if (o.contains("indices") && o["indices"].is_array()) n += o["indices"].size();
+    } else if (type == "box") {
+      n += 12;
+    } else if (type == "quad") {
+      n += 2;
+    }
+  }
+  return n;
 }
 
 void Loader::loadCamera(const Json& j, const std::string& path) {
@@ -460,6 +513,10 @@ Mesh Loader::loadMeshFile(const Json& o, const std::string& path) {
   if (!fs::exists(p, ec)) fail(fp, "mesh file not found: " + p.string());
   if (!fs::is_regular_file(p, ec)) fail(fp, "not a regular file: " + p.string());
   if (const std::string why = plyHeaderProblem(p); !why.empty()) fail(fp, "cannot read mesh " + p.string() + ": " + why);
+  // one read per file: a scene placing the bunny 1000 times read and welded it 1000 times
+  // (100 s) before kMaxSceneTriangles stopped it
+  const std::string cacheKey = p.lexically_normal().string();
+  if (auto it = meshFiles_.find(cacheKey); it != meshFiles_.end()) return it->second;
 
   Assimp::Importer importer;
   // Keep only triangles: points and lines are removed by SortByPType.
@@ -515,6 +572,7 @@ Mesh Loader::loadMeshFile(const Json& o, const std::string& path) {
     }
   }
   if (out.indices.empty()) fail(fp, "mesh file " + p.string() + " contains no triangles");
+  meshFiles_[cacheKey] = out;
   return out;
 }
 
@@ -549,6 +607,7 @@ void Loader::loadObject(const Json& o, const std::string& path) {
   if (type == "mesh") {
     checkKeys(o, path, {"type", "file", "material", "transform"});
     m = loadMeshFile(o, path);
+    countTriangles(m.indices.size(), path);
     name = "mesh " + o["file"].get<std::string>();
   } else if (type == "icosphere") {
     checkKeys(o, path, {"type", "center", "radius", "subdivisions", "material", "transform"});

@@ -886,5 +886,39 @@ TEST(SceneLoaderMesh, PlyHeaderCountsLargerThanTheFileNamed) {
   }
 }
 
+// 52 icospheres of subdivision 8 (68M triangles) in a few hundred bytes of JSON used to be
+// generated until memory ran out (1000 of them: 1.3 billion triangles, std::bad_alloc or the
+// OOM killer). The declared counts are summed before anything is generated.
+TEST(SceneLoaderErrors, SceneTriangleBudgetCheckedBeforeGenerating) {
+  Json j = baseScene();
+  j["objects"] = Json::array();
+  for (int i = 0; i < 52; ++i)
+    j["objects"].push_back({{"type", "icosphere"}, {"subdivisions", i == 0 ? Json(8.0) : Json(8)}});
+  expectError(j, "objects", "the scene would have 68157440 triangles, more than 67108864");
+  j["objects"] = Json::array();
+  for (int i = 0; i < 9; ++i) j["objects"].push_back({{"type", "terrain"}, {"size", 2048}});
+  expectError(j, "objects", "the scene would have 75497472 triangles");
+  // below the budget, and a bad count keeps its own error
+  j["objects"] = {{{"type", "icosphere"}, {"subdivisions", 2}}, {{"type", "icosphere"}, {"subdivisions", 99}}};
+  expectError(j, "objects[1].subdivisions", "must be in 0..8");
+}
+
+// A mesh file placed several times is read once; each placement keeps its own transform.
+TEST(SceneLoaderMesh, SameFileTwiceReadOnceTransformedApart) {
+  TempDir dir;
+  dir.write("quad.obj", kQuadObj);
+  Json j = baseScene();
+  j["objects"] = {{{"type", "mesh"}, {"file", "quad.obj"}},
+                  {{"type", "mesh"}, {"file", "./quad.obj"}, {"transform", {{"translate", {10, 0, 0}}}}},
+                  {{"type", "mesh"}, {"file", "quad.obj"}}};
+  const Scene s = loadScene(dir.write("scene.json", j.dump()));
+  ASSERT_EQ(s.meshes.size(), 3u);
+  for (const Mesh& m : s.meshes) ASSERT_EQ(m.positions.size(), 4u);
+  for (size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(s.meshes[1].positions[i], s.meshes[0].positions[i] + Vec3(10, 0, 0));
+    EXPECT_EQ(s.meshes[2].positions[i], s.meshes[0].positions[i]);
+  }
+}
+
 }  // namespace
 }  // namespace tegel
