@@ -132,7 +132,7 @@ struct Scene {
 };
 
 // Loads a scene file (DESIGN.md format, version 1). Throws InputError naming file and JSON
-// path. Warnings (unknown keys, dropped degenerate triangles) go to scene.warnings.
+// path (an unknown key too). Warnings (dropped degenerate triangles) go to scene.warnings.
 Scene loadScene(const std::filesystem::path& file);
 // Same, from JSON text; `file` names the source in messages and anchors relative paths.
 Scene loadSceneFromString(const std::string& json, const std::filesystem::path& file);

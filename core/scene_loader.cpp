@@ -1,6 +1,6 @@
 // JSON scene loader (DESIGN.md "Scene format", version 1), with nlohmann-json; mesh files
-// through assimp (OBJ, PLY, glTF). Every error is an InputError "<file>: <json path>: <what>";
-// unknown keys and dropped triangles become warnings in Scene::warnings. Every number read
+// through assimp (OBJ, PLY, glTF). Every error is an InputError "<file>: <json path>: <what>",
+// an unknown key too; dropped triangles become warnings in Scene::warnings. Every number read
 // is checked with std::isfinite (JSON has no NaN literal, but 1e999 parses as inf).
 #include "geometry.h"
 #include "scene.h"
@@ -128,11 +128,15 @@ class Loader {
     if (!v) fail(key(path, k), "missing required key");
     return *v;
   }
-  void checkKeys(const Json& o, const std::string& path, std::initializer_list<const char*> allowed) {
+  // An unknown key is an error (a misspelt "radus" would otherwise render the default).
+  void checkKeys(const Json& o, const std::string& path, std::initializer_list<const char*> allowed) const {
     for (auto it = o.begin(); it != o.end(); ++it) {
       bool ok = false;
       for (const char* a : allowed) ok = ok || it.key() == a;
-      if (!ok) warn(key(path, it.key()), "unknown key (ignored)");
+      if (ok) continue;
+      std::string known;
+      for (const char* a : allowed) known += (known.empty() ? "" : ", ") + std::string(a);
+      fail(key(path, it.key()), "unknown key (known here: " + known + ")");
     }
   }
   double optNumber(const Json& o, const std::string& path, const char* k, double def) const {

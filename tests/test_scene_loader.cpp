@@ -1,5 +1,5 @@
 // Tests for the JSON scene loader (core/scene_loader.cpp): every input error names the file
-// and the JSON path; warnings for unknown keys and dropped triangles; each object type, its
+// and the JSON path (an unknown key too); warnings for dropped triangles; each object type, its
 // triangle count and transform; mesh files through assimp; the bundled scenes; and the
 // `tegel render` exit code 2 with no image written for bad scenes.
 #include "core/geometry.h"
@@ -330,18 +330,24 @@ TEST(SceneLoaderErrors, Animation) {
 // ---------------------------------------------------------------------------------------
 // Warnings
 
-TEST(SceneLoaderWarnings, UnknownKeysNamed) {
+// Unknown keys were warnings ("unknown key (ignored)") and the scene rendered with the
+// defaults: a misspelt "radus" or "lihgts" went unnoticed in a batch log. They are errors.
+TEST(SceneLoaderErrors, UnknownKeysNamed) {
   Json j = baseScene();
   j["objects"][0]["radus"] = 2;
+  expectError(j, "objects[0].radus", "unknown key (known here: type, center, radius, material, tessellation, transform)");
+  j = baseScene();
   j["lihgts"] = Json::array();
+  expectError(j, "lihgts", "unknown key");
+  j = baseScene();
   j["camera"]["fov"] = 30;
+  expectError(j, "camera.fov", "unknown key");
+  j = baseScene();
   j["materials"]["m"]["shinyness"] = 3;
-  const Scene s = load(j);
-  EXPECT_TRUE(hasWarning(s, "objects[0].radus: unknown key (ignored)"));
-  EXPECT_TRUE(hasWarning(s, "test.json: lihgts: unknown key"));
-  EXPECT_TRUE(hasWarning(s, "camera.fov: unknown key"));
-  EXPECT_TRUE(hasWarning(s, "materials.m.shinyness: unknown key"));
-  EXPECT_EQ(s.warnings.size(), 4u);
+  expectError(j, "materials.m.shinyness", "unknown key");
+  j = baseScene();
+  j["objects"][0]["transform"] = {{"rotate", {0, 90, 0}}};
+  expectError(j, "objects[0].transform.rotate", "unknown key (known here: translate, rotate_deg, scale)");
   EXPECT_TRUE(load(baseScene()).warnings.empty());
 }
 
