@@ -402,11 +402,12 @@ void Loader::addMesh(Mesh m, const std::string& path, const std::string& name) {
     if (degenerate && invalid) what += " and";
     if (invalid) what += " " + std::to_string(invalid) + " invalid (non-finite vertex)";
     what += (degenerate + invalid == 1) ? " triangle" : " triangles";
+    // every triangle bad: an empty mesh, an error like an empty mesh file (was a warning)
+    if (m.indices.empty()) fail(path, what + ": the object has no triangles left");
     warn(path, what);
     scene_.degenerateDropped += degenerate;
     scene_.invalidDropped += invalid;
   }
-  if (m.indices.empty()) warn(path, "object has no triangles left");
   scene_.meshes.push_back(std::move(m));
 }
 

@@ -843,9 +843,15 @@ TEST(SceneLoaderErrors, AnimationFrameCameraParallelToUpOrDegenerateNamed) {
   EXPECT_EQ(s.animation.frames, 5);
 }
 
-// `"positions": [], "indices": []` loaded with a warning ("object has no triangles left");
-// an empty mesh file is an error, so is an empty inline mesh.
-TEST(SceneLoaderErrors, EmptyInlineTrianglesNamed) {
+// `"positions": [], "indices": []`, and an object whose every triangle is dropped (all
+// degenerate, or a box from -1e308 to 1e308: non-finite), loaded with a warning ("object has
+// no triangles left") and rendered nothing; an empty mesh file is an error, so are these.
+TEST(SceneLoaderErrors, EmptyMeshesNamed) {
+  expectError(withObject({{"type", "triangles"}, {"positions", {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}}},
+                          {"indices", {{0, 1, 2}, {0, 0, 1}}}}),
+              "objects[0]", "dropped 2 degenerate (zero-area) triangles: the object has no triangles left");
+  expectError(withObject({{"type", "box"}, {"min", {-1e308, -1e308, -1e308}}, {"max", {1e308, 1e308, 1e308}}}),
+              "objects[0]", "12 invalid (non-finite vertex) triangles: the object has no triangles left");
   expectError(withObject({{"type", "triangles"}, {"positions", Json::array()}, {"indices", Json::array()}}),
               "objects[0].indices", "at least one triangle");
   expectError(withObject({{"type", "triangles"}, {"positions", {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}}},
