@@ -38,7 +38,7 @@ std::string substituteScene(const std::string& p, const std::string& stem) {
 std::string substituteFrame(const std::string& p, int frame) {
   std::smatch m;
   if (!std::regex_search(p, m, framePatternRe())) return p;
-  char buf[64];
+  char buf[128];  // the widest pattern, %099d, is 99 characters (64 cut it: every frame one name)
   std::string spec(1, '%');  // built piecewise: GCC 12 warns (-Wrestrict) on "%" + str + "d"
   spec.append(m[1].first, m[1].second);
   spec.push_back('d');

@@ -32,6 +32,14 @@ TEST(BatchNames, FramePatterns) {
   EXPECT_EQ(substituteScene("{scene}/{scene}.png", "orbit"), "orbit/orbit.png");
 }
 
+// %099d (the widest pattern the rule takes) was printed into 64 bytes: cut to 63 zeros, so
+// every frame got the same name and the render failed with "ambiguous outputs".
+TEST(BatchNames, WidestFramePatternNotTruncated) {
+  const std::string a = substituteFrame("f%099d.png", 1), b = substituteFrame("f%099d.png", 2);
+  EXPECT_EQ(a, "f" + std::string(98, '0') + "1.png");
+  EXPECT_NE(a, b);
+}
+
 TEST(BatchNames, OutputPatternRules) {
   // one still scene: unchanged
   EXPECT_EQ(outputPattern("out.png", "quick", false, false, true, "-o"), "out.png");
