@@ -459,8 +459,15 @@ SweepResult runSweep(const SweepConfig& cfg) {
   std::error_code ec;
   fs::create_directories(cfg.out, ec);
   if (!fs::is_directory(cfg.out, ec)) throw InputError("--out " + cfg.out.string() + ": cannot create the folder");
-  if (cfg.maps) fs::create_directories(cfg.out / "maps", ec);
-  if (cfg.saveImages) fs::create_directories(cfg.out / "images", ec);
+  // every output folder and file checked before the truth and the points render (a file
+  // named maps, or a folder named results.csv, used to fail only at the end)
+  for (const auto& [wanted, sub] : {std::pair{cfg.maps, "maps"}, std::pair{cfg.saveImages, "images"}}) {
+    if (!wanted) continue;
+    fs::create_directories(cfg.out / sub, ec);
+    if (!fs::is_directory(cfg.out / sub, ec))
+      throw InputError("--out " + cfg.out.string() + ": cannot create the folder " + (cfg.out / sub).string());
+  }
+  for (const char* f : {"results.csv", "results.json", "results.md"}) checkWritable(cfg.out / f);
 
   // ---- ground truth: reference backend, many samples, deep recursion, cached --------
   CliRenderFlags tf = cfg.base;
@@ -482,7 +489,11 @@ SweepResult runSweep(const SweepConfig& cfg) {
   res.truthFile = truthName;
   Image truth;
   if (fs::exists(cfg.out / truthName, ec)) {
-    truth = readImage(cfg.out / truthName);
+    try {
+      truth = readImage(cfg.out / truthName);
+    } catch (const InputError& e) {
+      throw InputError(std::string(e.what()) + " (the cached ground truth: delete it to render it again)");
+    }
     log("ground truth from the cache: " + (cfg.out / truthName).string());
   } else {
     log("rendering the ground truth: " + res.truthSettings);

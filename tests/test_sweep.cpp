@@ -273,6 +273,50 @@ TEST(SweepCli, BadAxesExitTwoWithAMessage) {
   fs::remove_all(dir, ec);
 }
 
+// A file named maps (or images) in the sweep folder, or a folder named results.csv, used to
+// fail only after the ground truth and every point had rendered; now before anything renders
+// (no truth file is written). A corrupt cached truth says how to recover.
+TEST(SweepCli, UnwritableOutputsExitTwoBeforeRendering) {
+  const fs::path dir = fs::temp_directory_path() / ("tegel_test_sweep_outputs_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  std::ofstream(dir / "mirror.json") << kMirrorScene;
+  const std::string base = "sweep " + (dir / "mirror.json").string() + " --reps 1 --no-plot --truth-spp 1 --axis spp=1 ";
+  auto truthFiles = [](const fs::path& d) {
+    int n = 0;
+    for (const auto& e : fs::directory_iterator(d)) n += e.path().filename().string().rfind("truth_", 0) == 0;
+    return n;
+  };
+  struct Case {
+    std::string folder, flags, message;
+    bool file;  // a file (else a folder) in the way
+    std::string blocker;
+  };
+  for (const Case& c : {Case{"a", "", "cannot create the folder", true, "maps"},
+                        Case{"b", "--images --no-maps", "cannot create the folder", true, "images"},
+                        Case{"c", "--no-maps", "results.csv: is a folder", false, "results.csv"}}) {
+    const fs::path out = dir / c.folder;
+    fs::create_directories(out);
+    if (c.file) std::ofstream(out / c.blocker) << "x";
+    else fs::create_directories(out / c.blocker);
+    const RunResult r = runTegel(base + "--out " + out.string() + " " + c.flags, dir);
+    EXPECT_EQ(r.exitCode, 2) << c.blocker << ": " << r.err;
+    EXPECT_NE(r.err.find(c.message), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find(c.blocker), std::string::npos) << r.err;
+    EXPECT_EQ(truthFiles(out), 0) << c.blocker;
+  }
+  // a corrupt cached truth
+  const fs::path out = dir / "d";
+  ASSERT_EQ(runTegel(base + "--out " + out.string() + " --no-maps", dir).exitCode, 0);
+  for (const auto& e : fs::directory_iterator(out))
+    if (e.path().extension() == ".exr") std::ofstream(e.path()) << "not an exr";
+  const RunResult r = runTegel(base + "--out " + out.string() + " --no-maps", dir);
+  EXPECT_EQ(r.exitCode, 2) << r.err;
+  EXPECT_NE(r.err.find("the cached ground truth: delete it to render it again"), std::string::npos) << r.err;
+  std::error_code ec;
+  fs::remove_all(dir, ec);
+}
+
 TEST(Compare, MissingFileAndSizeMismatchExitTwo) {
   const fs::path dir = fs::temp_directory_path() / ("tegel_test_compare_" + std::to_string(::getpid()));
   fs::create_directories(dir);
