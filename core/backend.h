@@ -61,6 +61,11 @@ class Backend {
   // by tile (colour to the background, depth to +inf, cost to 0). Bit set of kChannel*.
   static constexpr uint32_t kChannelRgb = 1, kChannelDepth = 2, kChannelCost = 4;
   virtual uint32_t unclearedChannels() const { return 0; }
+  // Whether renderTile may write fb.cost (valid after prepare). A backend that records no
+  // per-pixel cost returns false; then the Renderer clears the cost channel only when the
+  // framebuffer does not already know it is all zero (Framebuffer::costZero), which saves a
+  // full-frame 4-byte-per-pixel stream per frame (the raster backend's Phong frames).
+  virtual bool writesCost() const { return true; }
 };
 
 }  // namespace tegel

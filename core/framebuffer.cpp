@@ -41,9 +41,13 @@ void Framebuffer::resize(int w, int h) {
   rgb.assign(size_t(3) * w * h, 0.f);
   depth.assign(size_t(w) * h, std::numeric_limits<float>::infinity());
   cost.assign(size_t(w) * h, 0u);
+  costZero = true;
 }
 
-void Framebuffer::clear(const Vec3& bg) { clearRect(bg, 0, 0, width, height); }
+void Framebuffer::clear(const Vec3& bg) {
+  clearRect(bg, 0, 0, width, height);
+  costZero = true;
+}
 
 void Framebuffer::clearRect(const Vec3& bg, int x0, int y0, int x1, int y1, uint32_t keep) {
   const float r = float(bg.x), g = float(bg.y), b = float(bg.z);

@@ -13,6 +13,10 @@ struct Framebuffer {
   std::vector<float> rgb;       // 3 * width * height, linear
   std::vector<float> depth;     // width * height, distance along the view axis; +inf = none
   std::vector<uint32_t> cost;   // width * height, backend-defined work units (0 if unused)
+  // true when every cost word is known to be 0: set by resize (when it reallocates) and
+  // clear(); the Renderer keeps it (Backend::writesCost). Code that writes `cost` outside
+  // a backend's renderTile must set it to false.
+  bool costZero = true;
 
   Framebuffer() = default;
   Framebuffer(int w, int h) { resize(w, h); }

@@ -77,7 +77,13 @@ void Renderer::renderFrame(const Camera& camera, Framebuffer& fb, RenderStats& s
     });
   perTile_.assign(size_t(grid.cols) * grid.rows, Counters{});
   const Vec3 bg = scene_.image.background;
-  const uint32_t keep = backend_->unclearedChannels();
+  uint32_t keep = backend_->unclearedChannels();
+  // a backend without cost data leaves the channel as it is; it is cleared (once) only
+  // when it may hold another render's values
+  const bool writesCost = backend_->writesCost();
+  const bool costKept = keep & Backend::kChannelCost;  // by the backend's contract
+  const bool costZeroBefore = fb.costZero;
+  if (!writesCost && fb.costZero) keep |= Backend::kChannelCost;
   stats.tiles = sched_.run(
       grid,
       [&](const Tile& t, int) {
@@ -96,6 +102,8 @@ void Renderer::renderFrame(const Camera& camera, Framebuffer& fb, RenderStats& s
         fb.cost[i] = full.cost[i];
       }
   }
+  if (writesCost) fb.costZero = false;
+  else fb.costZero = costKept ? costZeroBefore : true;  // kept as it was / zero in every tile
   backend_->endFrame(stats);
   for (const Counters& c : perTile_) stats.counters += c;  // merged in tile order
   if (opt_.validate) {

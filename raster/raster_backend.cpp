@@ -155,6 +155,7 @@ class RasterBackend final : public Backend {
   // spp 1 without the coverage debug: every pixel's colour and depth are written by
   // renderTile; depth-only keeps the colour (and cost) as they were, like a GL depth pass
   // with colour writes masked (bench/peers compares against exactly that).
+  bool writesCost() const override { return opt_.coverageDebug; }  // coverage counts
   uint32_t unclearedChannels() const override {
     if (opt_.coverageDebug) return 0;
     const bool single = pattern_.offsets.size() == 1;

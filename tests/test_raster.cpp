@@ -320,6 +320,39 @@ TEST(RasterClip, SharedEdgeProducesSamePoint) {
   for (int i = 0; i < n1; ++i) EXPECT_GE(p[i].w, 1e-3 - 1e-12);
 }
 
+// The raster backend records no per-pixel cost: rendering into a framebuffer that holds
+// another render's cost (the reference backend's rays per pixel) leaves it all zero, and
+// later raster frames, which skip the clear, keep it zero; the coverage debug writes it.
+TEST(RasterCost, ChannelZeroAfterAnotherBackend) {
+  auto scene = std::make_unique<Scene>(loadSceneFromString(closedScene(
+      R"({ "type": "icosphere", "center": [0, 0, -3], "radius": 1, "subdivisions": 2, "material": "m" })"), "t.json"));
+  RenderOptions opt = optionsFromScene(*scene);
+  opt.threads = 2;
+  Framebuffer fb;
+  RenderStats stats;
+  auto nonZero = [&] {
+    size_t n = 0;
+    for (uint32_t c : fb.cost) n += c != 0 ? 1 : 0;
+    return n;
+  };
+  Renderer(*scene, opt, createReferenceBackend()).renderFrame(scene->camera, fb, stats);
+  ASSERT_GT(nonZero(), 0u);
+  EXPECT_FALSE(fb.costZero);
+  Renderer raster(*scene, opt, createRasterBackend());
+  for (int frame = 0; frame < 2; ++frame) {
+    raster.renderFrame(scene->camera, fb, stats);
+    EXPECT_EQ(nonZero(), 0u) << "frame " << frame;
+    EXPECT_TRUE(fb.costZero);
+  }
+  RenderOptions dbg = opt;
+  dbg.coverageDebug = true;
+  Renderer(*scene, dbg, createRasterBackend()).renderFrame(scene->camera, fb, stats);
+  EXPECT_GT(nonZero(), 0u);
+  EXPECT_FALSE(fb.costZero);
+  raster.renderFrame(scene->camera, fb, stats);
+  EXPECT_EQ(nonZero(), 0u);
+}
+
 // A floor quad that extends behind the camera: the visible part renders (every pixel below
 // the horizon), nothing above it, and a quad entirely behind the eye never shows.
 TEST(RasterClip, NearPlaneQuad) {
