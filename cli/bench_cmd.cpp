@@ -281,7 +281,7 @@ int runBench(const BenchArgs& a) {
 void registerBenchCommand(CLI::App& app, int& exitCode) {
   auto args = std::make_shared<BenchArgs>();
   auto* cmd = app.add_subcommand("bench", "time prepare and render of scenes (median/min/max, throughput, scaling)");
-  cmd->add_option("scene", args->scenes, "scene file(s)")->required();
+  cmd->add_option("scene", args->scenes, "scene file(s)")->required()->check(nonEmpty());
   cmd->add_option("--reps", args->reps, "timed repetitions (default 5)");
   cmd->add_option("--warmup", args->warmup, "untimed warm-up runs first (default 1)");
   cmd->add_flag("--json", args->json, "print one JSON object on stdout instead of the table");

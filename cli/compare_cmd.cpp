@@ -3,6 +3,7 @@
 // exactly what each one measures). Any format readImage reads; 8-bit files are sRGB-decoded.
 // Exit 0 ok, 2 missing/unreadable file, size mismatch or bad flag.
 #include "commands.h"
+#include "options.h"
 
 #include "core/image_metrics.h"
 
@@ -111,9 +112,9 @@ int runCompare(const CompareArgs& a) {
 void registerCompareCommand(CLI::App& app, int& exitCode) {
   auto args = std::make_shared<CompareArgs>();
   auto* cmd = app.add_subcommand("compare", "error metrics of a test image against a reference (FLIP, PSNR, ...)");
-  cmd->add_option("images", args->images, "REFERENCE TEST (png, exr, tif, pfm, ...)")->required();
-  cmd->add_option("--metric", args->metric, "flip | psnr | mre | max | diff2 | all (default all)");
-  cmd->add_option("--map", args->mapPath, "write the FLIP error map as a magma-coloured PNG");
+  cmd->add_option("images", args->images, "REFERENCE TEST (png, exr, tif, pfm, ...)")->required()->check(nonEmpty());
+  cmd->add_option("--metric", args->metric, "flip | psnr | mre | max | diff2 | all (default all)")->check(nonEmpty());
+  cmd->add_option("--map", args->mapPath, "write the FLIP error map as a magma-coloured PNG")->check(nonEmpty());
   cmd->add_option("--ppd", args->ppd, "FLIP pixels per degree (default 67.0206: 0.7 m from a 0.7 m wide 4K screen)");
   cmd->add_flag("--json", args->json, "print the metrics as one JSON object");
   cmd->callback([args, &exitCode] { exitCode = runGuarded("compare", [&] { return runCompare(*args); }); });

@@ -5,6 +5,11 @@
 
 namespace tegel {
 
+CLI::Validator nonEmpty() {
+  return CLI::Validator([](std::string& v) { return v.empty() ? std::string("must not be empty") : std::string(); },
+                        "", "NONEMPTY");
+}
+
 void CliRenderFlags::add(CLI::App& cmd) {
   cmd.add_option("--backend", backend, "raster | ray | reference (default: the scene's)");
   cmd.add_option("--shading", shading, "flat | gouraud | phong (overrides scene and materials)");

@@ -10,6 +10,10 @@
 
 namespace tegel {
 
+// For ->check() on a path or value flag: an empty value is an error, not "no file" (with
+// `--stats "$STATS"` and STATS unset, no statistics were written and the run said nothing).
+CLI::Validator nonEmpty();
+
 struct CliRenderFlags {
   std::optional<std::string> backend, shading, specular, math, effects, tileOrder;
   std::optional<int> threads, tile, spp, maxDepth, width, height, sahBins, tessellation;

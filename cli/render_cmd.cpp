@@ -283,30 +283,37 @@ int runRender(const RenderArgs& a) {
 void registerRenderCommand(CLI::App& app, int& exitCode) {
   auto args = std::make_shared<RenderArgs>();
   auto* cmd = app.add_subcommand("render", "render one or more scenes (stills or animations) to images");
-  cmd->add_option("scene", args->scenes, "scene file(s) (JSON, DESIGN.md format)")->required();
+  cmd->add_option("scene", args->scenes, "scene file(s) (JSON, DESIGN.md format)")->required()->check(nonEmpty());
   cmd->add_option("-o,--output", args->output,
                   "output image (.png .jpg .ppm sRGB 8-bit; .exr .tif linear). Patterns: {scene} = the "
                   "scene file's stem, %04d (or %d) = the frame number. Several scenes without {scene}: "
                   "_<stem> is inserted before the extension; an animated scene without %d: _%04d is "
                   "inserted. Outputs that would collide are an error (exit 2)")
-      ->required();
+      ->required()
+      ->check(nonEmpty());
   cmd->add_option("--stats", args->statsPath,
                   "write render statistics as JSON (one file per scene; {scene} as for -o; an animation's "
-                  "file lists every frame)");
+                  "file lists every frame)")
+      ->check(nonEmpty());
   cmd->add_option("--trace", args->tracePath,
                   "write a Chrome trace-event JSON (Perfetto, chrome://tracing): phases and one event per "
-                  "tile on its worker's track (one file per scene)");
+                  "tile on its worker's track (one file per scene)")
+      ->check(nonEmpty());
   cmd->add_option("--heatmap", args->heatmapPath,
-                  "write a cost heatmap image of the frame's size with a legend (per frame, like -o)");
+                  "write a cost heatmap image of the frame's size with a legend (per frame, like -o)")
+      ->check(nonEmpty());
   cmd->add_option("--heatmap-mode", args->heatmapMode,
                   "tile (wall ms per tile, default) | tile-cpu (the worker's CPU ms per tile: not "
                   "inflated by other processes) | cost (per-pixel work: rays per pixel in the ray "
-                  "tracers; an error where the backend records none)");
+                  "tracers; an error where the backend records none)")
+      ->check(nonEmpty());
   cmd->add_option("--heatmap-scale", args->heatmapScale,
-                  "linear (0..max, default) | p95 (linear to the 95th percentile, slower saturate) | log");
+                  "linear (0..max, default) | p95 (linear to the 95th percentile, slower saturate) | log")
+      ->check(nonEmpty());
   cmd->add_option("--frames", args->frames, "render only frames A-B (inclusive, 0-based; or one frame A) of each animated scene; "
                   "a still scene or a range outside the animation is an error (exit 2). Splits a "
-                  "sequence across jobs, e.g. a Slurm array");
+                  "sequence across jobs, e.g. a Slurm array")
+      ->check(nonEmpty());
   cmd->add_flag("-q,--quiet", args->quiet, "no progress or summary on stderr");
   args->flags.add(*cmd);
   cmd->callback([args, &exitCode] { exitCode = runGuarded("render", [&] { return runRender(*args); }); });

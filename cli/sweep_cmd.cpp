@@ -44,8 +44,10 @@ int runSweepCommand(const SweepArgs& a) {
 void registerSweepCommand(CLI::App& app, int& exitCode) {
   auto args = std::make_shared<SweepArgs>();
   auto* cmd = app.add_subcommand("sweep", "measure time against error (FLIP, PSNR, ...) for the renderer's knobs");
-  cmd->add_option("scene", args->scenes, "scene file (JSON)")->required();
-  cmd->add_option("--out", args->out, "output folder (results.csv/json/md, plot.png, maps/, cached truth)")->required();
+  cmd->add_option("scene", args->scenes, "scene file (JSON)")->required()->check(nonEmpty());
+  cmd->add_option("--out", args->out, "output folder (results.csv/json/md, plot.png, maps/, cached truth)")
+      ->required()
+      ->check(nonEmpty());
   cmd->add_option("--axis", args->axes,
                   "NAME=V1,V2,... (repeatable; NAME alone: default values). Axes: backend, shading, specular, "
                   "spp, max_depth, min_weight, tessellation, math, sah_bins, tile. Default: all, one at a time")

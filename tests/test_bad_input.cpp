@@ -220,5 +220,22 @@ TEST(BadInput, CompareMapNamingAnInputExitsTwoAndKeepsIt) {
   fs::remove_all(dir);
 }
 
+// An empty flag value was taken as "not given": `--stats "$STATS"` with STATS unset wrote
+// no statistics and exited 0, `--frames ""` rendered every frame, `--map ""` no map.
+TEST(BadInput, EmptyFlagValuesExitTwo) {
+  const fs::path dir = freshDir("empty");
+  const fs::path scene = writeScene(dir);
+  const std::string render = "render " + q(scene) + " -o " + q(dir / "a.png") + " -q ";
+  for (const std::string& c : {render + "--stats ''", render + "--frames ''", render + "--heatmap ''",
+                               "compare " + q(scene) + " " + q(scene) + " --map ''",
+                               "sweep " + q(scene) + " --out '' --no-plot"}) {
+    const ProcessResult r = tegel(c);
+    EXPECT_EQ(r.exitCode, 2) << c << ": " << r.output;
+    EXPECT_NE(r.output.find(": must not be empty"), std::string::npos) << c << ": " << r.output;
+    EXPECT_EQ(listDir(dir), std::vector<std::string>{"scene.json"}) << c;
+  }
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace tegel
