@@ -26,6 +26,8 @@ namespace {
 // Above this many triangles a prepared backend per point is not kept alive (memory), and
 // the points are timed one after another instead of round-robin.
 constexpr size_t kInterleaveMaxTriangles = 300000;
+// At most this many points in one sweep (each one is rendered reps times).
+constexpr uint64_t kMaxSweepPoints = 10000;
 
 std::string canonicalAxis(std::string name) {
   std::replace(name.begin(), name.end(), '-', '_');
@@ -399,6 +401,16 @@ SweepResult runSweep(const SweepConfig& cfg) {
   std::vector<SweepAxis> axes = cfg.axes;
   if (axes.empty())
     for (const auto& n : sweepAxisNames()) axes.push_back({n, defaultAxisValues(n)});
+  {
+    // counted before the points are built: --grid over 4 axes of 100 values is 10^8 points
+    // (gigabytes of options, then 10^8 renders)
+    uint64_t count = cfg.grid ? 1 : 0;
+    for (const SweepAxis& a : axes)
+      count = cfg.grid ? std::min<uint64_t>(count * a.values.size(), kMaxSweepPoints + 1) : count + a.values.size();
+    if (count > kMaxSweepPoints)
+      throw InputError(std::string(cfg.grid ? "--grid" : "--axis") + ": more than " + std::to_string(kMaxSweepPoints) +
+                       " points to render");
+  }
   auto resolvePoint = [&](SweepPoint& p, const CliRenderFlags& flags) {
     try {
       p.opt = flags.resolve(scene);

@@ -317,6 +317,24 @@ TEST(SweepCli, UnwritableOutputsExitTwoBeforeRendering) {
   fs::remove_all(dir, ec);
 }
 
+// --grid over three axes of 100 values (10^6 points) used to build every point's options and
+// start rendering them; the count is checked first.
+TEST(SweepCli, TooManyPointsExitTwo) {
+  const fs::path dir = fs::temp_directory_path() / ("tegel_test_sweep_many_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  std::ofstream(dir / "mirror.json") << kMirrorScene;
+  std::string values;
+  for (int i = 1; i <= 100; ++i) values += (i > 1 ? "," : "") + std::to_string(i);
+  const std::string base = "sweep " + (dir / "mirror.json").string() + " --out " + (dir / "out").string() + " --no-plot ";
+  RunResult r = runTegel(base + "--grid --axis spp=" + values + " --axis tile=" + values + " --axis sah_bins=" + values, dir);
+  EXPECT_EQ(r.exitCode, 2) << r.err;
+  EXPECT_NE(r.err.find("--grid: more than 10000 points"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(dir / "out"));
+  std::error_code ec;
+  fs::remove_all(dir, ec);
+}
+
 TEST(Compare, MissingFileAndSizeMismatchExitTwo) {
   const fs::path dir = fs::temp_directory_path() / ("tegel_test_compare_" + std::to_string(::getpid()));
   fs::create_directories(dir);
