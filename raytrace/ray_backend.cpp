@@ -122,6 +122,8 @@ class RayBackend final : public Backend {
 
   void prepare(const Scene& scene, const RenderOptions& opt, EffectSet& effects,
                RenderStats& stats) override;
+  // renderTile writes colour, depth and cost at every pixel of the tile: nothing to clear
+  uint32_t unclearedChannels() const override { return kChannelRgb | kChannelDepth | kChannelCost; }
   void beginFrame(const CameraFrame& cam, Scheduler&, RenderStats&) override {
     cam_ = cam;
     const Vec3 e = cam.eye - centre_;

@@ -116,6 +116,8 @@ class ReferenceBackend final : public Backend {
     };
   }
 
+  // renderTile writes colour, depth and cost at every pixel of the tile: nothing to clear
+  uint32_t unclearedChannels() const override { return kChannelRgb | kChannelDepth | kChannelCost; }
   void beginFrame(const CameraFrame& cam, Scheduler&, RenderStats&) override { cam_ = cam; }
 
   void renderTile(const Tile& tile, Framebuffer& fb, Counters& counters) override {

@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <optional>
@@ -46,8 +47,9 @@ struct Frame {
 };
 
 // Renders kScene with the given threads/tile/order; nullopt when the backend is not there yet.
+// `reuse`: render into this framebuffer's storage (contents and all) instead of a new one.
 std::optional<Frame> renderWith(const Scene& scene, const std::string& backend, int threads, int tile,
-                                TileOrder order = TileOrder::RowMajor) {
+                                TileOrder order = TileOrder::RowMajor, Framebuffer* reuse = nullptr) {
   RenderOptions opt = optionsFromScene(scene);
   opt.backend = parseBackend(backend, "test");
   opt.threads = threads;
@@ -62,6 +64,7 @@ std::optional<Frame> renderWith(const Scene& scene, const std::string& backend, 
   }
   Renderer r(scene, opt, std::move(b));
   Frame f;
+  if (reuse) f.fb = *reuse;
   r.renderFrame(scene.camera, f.fb, f.stats);
   return f;
 }
@@ -128,6 +131,30 @@ TEST_P(Determinism, JitterDependsOnlyOnThePixel) {
   one.render.spp = 1;
   const std::optional<Frame> c = renderWith(one, backend, 2, 16);
   EXPECT_FALSE(sameBits(a->fb.rgb, c->fb.rgb));
+}
+
+// A framebuffer of the right size holding garbage (NaN colour, negative depth, cost words
+// from another render) gives the same bits as a new one: every channel a backend does not
+// have the Renderer clear (Backend::unclearedChannels) is written at every pixel, and the
+// cost channel of a backend without cost data is cleared when it may hold old values.
+TEST_P(Determinism, ReusedFramebufferGivesTheSameBits) {
+  const std::string backend = GetParam();
+  for (const int spp : {1, 2}) {
+    Scene scene = loadSceneFromString(kScene, "determinism.json");
+    scene.render.spp = spp;
+    const std::optional<Frame> fresh = renderWith(scene, backend, 2, 32);
+    if (!fresh) GTEST_SKIP() << "backend '" << backend << "' is not available yet";
+    Framebuffer junk(scene.image.width, scene.image.height);
+    std::fill(junk.rgb.begin(), junk.rgb.end(), std::nanf(""));
+    std::fill(junk.depth.begin(), junk.depth.end(), -1.0f);
+    std::fill(junk.cost.begin(), junk.cost.end(), 0xdeadbeefu);
+    junk.costZero = false;
+    const std::optional<Frame> reused = renderWith(scene, backend, 2, 32, TileOrder::RowMajor, &junk);
+    const std::string what = backend + " spp " + std::to_string(spp);
+    EXPECT_TRUE(sameBits(fresh->fb.rgb, reused->fb.rgb)) << what << ": colour differs at " << firstDifference(fresh->fb, reused->fb);
+    EXPECT_TRUE(sameBits(fresh->fb.depth, reused->fb.depth)) << what << ": depth differs at " << firstDifference(fresh->fb, reused->fb);
+    EXPECT_EQ(fresh->fb.cost, reused->fb.cost) << what;
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, Determinism, ::testing::Values("reference", "ray", "raster"),
