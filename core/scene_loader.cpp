@@ -452,19 +452,27 @@ Mesh Loader::loadTriangles(const Json& o, const std::string& path) {
   return m;
 }
 
-// A PLY header declares its element counts; assimp reserves memory for them before reading
-// the data, so a 200-byte file declaring 2e9 vertices took 24 GB (or std::bad_alloc). The
-// counts must fit the file: an ASCII element takes at least 2 bytes per property ("0 "), a
-// binary one the sizes of its scalar properties (a list at least its count). Returns the
-// problem, or "" (also for files that are not PLY, and for headers assimp rejects itself).
-std::string plyHeaderProblem(const fs::path& p) {
+// A PLY file declares its element counts in the header and each face's index count in the
+// data; assimp reserves memory for both before reading, so a 200-byte file declaring 2e9
+// vertices, or one face of 2e9 indices, took 8-24 GB (or std::bad_alloc). Every count must
+// fit the bytes it would need: a binary element the sizes of its scalar properties (a list
+// at least its count, each item its size), an ASCII one at least 2 bytes per value ("0 ").
+// Returns the problem, or "" (also for files that are not PLY, and for malformed headers:
+// assimp names those itself).
+std::string plyProblem(const fs::path& p) {
   std::ifstream f(p, std::ios::binary);
   std::string line;
   if (!std::getline(f, line) || line.rfind("ply", 0) != 0) return "";
-  bool ascii = true;
+  std::string format = "ascii";
+  struct Property {
+    bool list = false;
+    uint64_t countSize = 0, size = 0;  // binary sizes: list count, item (or scalar)
+  };
   struct Element {
     std::string name;
     uint64_t count = 0, minBytes = 0;
+    bool hasList = false;
+    std::vector<Property> properties;
   };
   std::vector<Element> elements;
   auto typeSize = [](const std::string& t) -> uint64_t {
@@ -479,25 +487,36 @@ std::string plyHeaderProblem(const fs::path& p) {
     ls >> word;
     if (word == "end_header") break;
     if (word == "format") {
-      ls >> word;
-      ascii = word == "ascii";
+      ls >> format;
     } else if (word == "element") {
       Element e;
       ls >> e.name >> e.count;
-      if (!ls) return "";  // malformed: assimp's own error
+      if (!ls) return "";
       elements.push_back(e);
     } else if (word == "property" && !elements.empty()) {
-      std::string type;
+      Property q;
+      std::string type, item;
       ls >> type;
-      if (type == "list") ls >> type;  // the count's type: an empty list stores only the count
-      elements.back().minBytes += ascii ? 2 : typeSize(type);
+      if (type == "list") {
+        ls >> type >> item;
+        q.list = true;
+        q.countSize = typeSize(type);
+        q.size = typeSize(item);
+        elements.back().hasList = true;
+      } else {
+        q.size = typeSize(type);
+      }
+      elements.back().minBytes += format == "ascii" ? 2 : q.list ? q.countSize : q.size;
+      elements.back().properties.push_back(q);
     }
   }
   const std::streamoff dataStart = f.tellg();
   std::error_code ec;
   const uint64_t fileSize = fs::file_size(p, ec);
   if (ec || dataStart < 0 || uint64_t(dataStart) > fileSize) return "";
-  const uint64_t size = fileSize - uint64_t(dataStart);  // bytes after the header
+  const bool ascii = format == "ascii", bigEndian = format == "binary_big_endian";
+  // bytes after the header (ASCII: + 1, the last line may lack its newline)
+  const uint64_t size = fileSize - uint64_t(dataStart) + (ascii ? 1 : 0);
   uint64_t need = 0;
   for (const Element& e : elements) {
     if (e.minBytes > 0 && e.count > size / e.minBytes)
@@ -506,6 +525,61 @@ std::string plyHeaderProblem(const fs::path& p) {
     need += e.count * e.minBytes;
     if (need > size)
       return "its header declares more elements than its " + std::to_string(size) + " bytes of data can hold";
+  }
+  // the lists in the data (the element counts are now bounded by the file size)
+  uint64_t pos = uint64_t(dataStart);
+  auto tooLong = [&](const Element& e, uint64_t i, uint64_t n, uint64_t left) {
+    return "its '" + e.name + "' element " + std::to_string(i) + " has a list of " + std::to_string(n) +
+           " items, more than the " + std::to_string(left) + " bytes left can hold";
+  };
+  for (const Element& e : elements) {
+    if (!e.hasList) {  // fixed size: skipped whole (ASCII: one line per element)
+      if (ascii) {
+        for (uint64_t i = 0; i < e.count && std::getline(f, line); ++i) pos += line.size() + 1;
+      } else {
+        f.ignore(std::streamsize(e.count * e.minBytes));
+        pos += e.count * e.minBytes;
+      }
+      if (!f) return "";
+      continue;
+    }
+    for (uint64_t i = 0; i < e.count; ++i) {
+      if (ascii) {
+        if (!std::getline(f, line)) return "";
+        pos += line.size() + 1;
+        std::istringstream ls(line);
+        std::string token;
+        for (const Property& q : e.properties) {
+          if (!q.list) {
+            ls >> token;
+            continue;
+          }
+          uint64_t n = 0;
+          if (!(ls >> n)) return "";
+          if (n > line.size() / 2) return tooLong(e, i, n, line.size());
+          for (uint64_t k = 0; k < n; ++k) ls >> token;
+        }
+      } else {
+        for (const Property& q : e.properties) {
+          if (!q.list) {
+            f.ignore(std::streamsize(q.size));
+            pos += q.size;
+            continue;
+          }
+          unsigned char b[8] = {};
+          if (!f.read(reinterpret_cast<char*>(b), std::streamsize(q.countSize))) return "";
+          pos += q.countSize;
+          uint64_t n = 0;  // unsigned: a negative signed count is huge, and refused
+          for (uint64_t k = 0; k < q.countSize; ++k)
+            n |= uint64_t(b[bigEndian ? q.countSize - 1 - k : k]) << (8 * k);
+          const uint64_t left = fileSize > pos ? fileSize - pos : 0;
+          if (n > left / q.size) return tooLong(e, i, n, left);
+          f.ignore(std::streamsize(n * q.size));
+          pos += n * q.size;
+        }
+        if (!f) return "";
+      }
+    }
   }
   return "";
 }
@@ -517,7 +591,7 @@ Mesh Loader::loadMeshFile(const Json& o, const std::string& path) {
   std::error_code ec;
   if (!fs::exists(p, ec)) fail(fp, "mesh file not found: " + p.string());
   if (!fs::is_regular_file(p, ec)) fail(fp, "not a regular file: " + p.string());
-  if (const std::string why = plyHeaderProblem(p); !why.empty()) fail(fp, "cannot read mesh " + p.string() + ": " + why);
+  if (const std::string why = plyProblem(p); !why.empty()) fail(fp, "cannot read mesh " + p.string() + ": " + why);
   // one read per file: a scene placing the bunny 1000 times read and welded it 1000 times
   // (100 s) before kMaxSceneTriangles stopped it
   const std::string cacheKey = p.lexically_normal().string();

@@ -859,8 +859,9 @@ TEST(SceneLoaderErrors, EmptyMeshesNamed) {
               "objects[0].indices", "at least one triangle");
 }
 
-// A 200-byte PLY whose header declares 2e9 vertices: assimp reserved them first (24 GB,
-// seconds of page faults, or std::bad_alloc). The counts must fit the file's size.
+// A 200-byte PLY whose header declares 2e9 vertices, or whose one face has 2e9 indices:
+// assimp reserved them first (8-24 GB, seconds of page faults, or std::bad_alloc). The
+// counts must fit the file's size.
 TEST(SceneLoaderMesh, PlyHeaderCountsLargerThanTheFileNamed) {
   TempDir dir;
   const std::string header = "ply\nformat binary_little_endian 1.0\nelement vertex VCOUNT\nproperty float x\n"
@@ -896,6 +897,31 @@ TEST(SceneLoaderMesh, PlyHeaderCountsLargerThanTheFileNamed) {
     EXPECT_NE(msg.find("huge.json: objects[0].file: cannot read mesh"), std::string::npos) << msg;
     EXPECT_NE(msg.find(what), std::string::npos) << msg;
   }
+  // a face of 2e9 indices in the data (binary, then ASCII)
+  std::string h = header;  // the face's count a uint (4 bytes) in place of the uchar
+  h.replace(h.find("list uchar"), 10, "list uint ");
+  const uint32_t n = 2000000000u;
+  const std::string longList = data.substr(0, 36) + std::string(reinterpret_cast<const char*>(&n), 4) + data.substr(37);
+  h.replace(h.find("VCOUNT"), 6, "3");
+  h.replace(h.find("FCOUNT"), 6, "1");
+  std::string ascii = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+                      "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n";
+  for (const auto& [name, text] : {std::pair<std::string, std::string>{"list.ply", h + longList},
+                                   {"alist.ply", ascii + "2000000000 0 1 2\n"}}) {
+    dir.write(name, text);
+    std::string msg;
+    try {
+      loadScene(dir.write("list.json", withObject({{"type", "mesh"}, {"file", name}}).dump()));
+    } catch (const InputError& e) {
+      msg = e.what();
+    }
+    EXPECT_NE(msg.find("its 'face' element 0 has a list of 2000000000 items"), std::string::npos) << name << ": " << msg;
+  }
+  // the last ASCII line without its newline still loads
+  dir.write("last.ply", ascii + "3 0 1 2");
+  EXPECT_EQ(loadScene(dir.write("last.json", withObject({{"type", "mesh"}, {"file", "last.ply"}}).dump()))
+                .triangleCount(),
+            1u);
 }
 
 // 52 icospheres of subdivision 8 (68M triangles) in a few hundred bytes of JSON used to be
