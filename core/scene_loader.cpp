@@ -462,7 +462,7 @@ Mesh Loader::loadTriangles(const Json& o, const std::string& path) {
 std::string plyProblem(const fs::path& p) {
   std::ifstream f(p, std::ios::binary);
   std::string line;
-  if (!std::getline(f, line) || line.rfind("ply", 0) != 0) return "";
+  if (!std::getline(f, line) || (line.rfind("ply", 0) != 0 && line.rfind("PLY", 0) != 0)) return "";
   std::string format = "ascii";
   struct Property {
     bool list = false;
@@ -591,6 +591,13 @@ Mesh Loader::loadMeshFile(const Json& o, const std::string& path) {
   std::error_code ec;
   if (!fs::exists(p, ec)) fail(fp, "mesh file not found: " + p.string());
   if (!fs::is_regular_file(p, ec)) fail(fp, "not a regular file: " + p.string());
+  // DESIGN.md's formats only: assimp reads dozens more (OFF, STL, 3DS, ...), each one more
+  // parser to trust with counts from the file (an OFF header of 2e9 vertices: bad_alloc)
+  std::string ext = p.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
+  if (ext != ".obj" && ext != ".ply" && ext != ".gltf" && ext != ".glb")
+    fail(fp, "unsupported mesh format '" + p.extension().string() + "' in " + p.string() +
+                 " (OBJ, PLY, glTF: .obj .ply .gltf .glb)");
   if (const std::string why = plyProblem(p); !why.empty()) fail(fp, "cannot read mesh " + p.string() + ": " + why);
   // one read per file: a scene placing the bunny 1000 times read and welded it 1000 times
   // (100 s) before kMaxSceneTriangles stopped it

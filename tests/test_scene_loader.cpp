@@ -958,5 +958,27 @@ TEST(SceneLoaderMesh, SameFileTwiceReadOnceTransformedApart) {
   }
 }
 
+// Any format assimp knows was read, by extension or by content: an OFF file whose header
+// declares 2e9 vertices ran out of memory (std::bad_alloc, exit 2 only by luck of the
+// allocator). Mesh files are DESIGN.md's formats, named by extension (any case).
+TEST(SceneLoaderMesh, OnlyObjPlyGltfByExtension) {
+  TempDir dir;
+  dir.write("huge.off", "OFF\n2000000000 1 0\n0 0 0\n");
+  dir.write("quad.mesh", kQuadObj);
+  dir.write("QUAD.OBJ", kQuadObj);
+  for (const char* name : {"huge.off", "quad.mesh"}) {
+    std::string msg;
+    try {
+      loadScene(dir.write("scene.json", withObject({{"type", "mesh"}, {"file", name}}).dump()));
+    } catch (const InputError& e) {
+      msg = e.what();
+    }
+    EXPECT_NE(msg.find("scene.json: objects[0].file: unsupported mesh format"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("(OBJ, PLY, glTF: .obj .ply .gltf .glb)"), std::string::npos) << msg;
+  }
+  EXPECT_EQ(loadScene(dir.write("ok.json", withObject({{"type", "mesh"}, {"file", "QUAD.OBJ"}}).dump())).triangleCount(),
+            2u);
+}
+
 }  // namespace
 }  // namespace tegel
