@@ -4,6 +4,9 @@
 #include <cstdint>
 
 namespace tegel {
+namespace {
+constexpr int64_t kMaxTiles = int64_t(1) << 20;
+}  // namespace
 
 CLI::Validator nonEmpty() {
   return CLI::Validator([](std::string& v) { return v.empty() ? std::string("must not be empty") : std::string(); },
@@ -106,6 +109,14 @@ RenderOptions CliRenderFlags::resolve(const Scene& scene) const {
     checkInside("--pixel", *pixel);
   }
   validateOptions(o, "command line");
+  // Each tile costs about 3 KB of records and scheduling besides its pixels: --tile 1 at
+  // 1024x1024 (1M tiles) took 25 s and 2.9 GB for a 0.1 s frame, at 16384x16384 it would
+  // be 268M tiles (~800 GB). 2^20 tiles allow the default tile of 32 up to 32768 pixels a side.
+  const int64_t tiles = (int64_t(o.width) + o.tile - 1) / o.tile * ((int64_t(o.height) + o.tile - 1) / o.tile);
+  if (tiles > kMaxTiles)
+    throw InputError("--tile: " + std::to_string(o.tile) + " cuts the " + std::to_string(o.width) + "x" +
+                     std::to_string(o.height) + " image into " + std::to_string(tiles) + " tiles, more than " +
+                     std::to_string(kMaxTiles) + " (use a larger tile)");
   return o;
 }
 

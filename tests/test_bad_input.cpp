@@ -237,5 +237,27 @@ TEST(BadInput, EmptyFlagValuesExitTwo) {
   fs::remove_all(dir);
 }
 
+// --tile 1 on a 16384x16384 image is 268M tiles: the tile grid and per-tile records alone
+// were ~800 GB (1024x1024 at --tile 1: 25 s and 2.9 GB for a 0.1 s frame). At most 2^20.
+TEST(BadInput, TileCountAboveTheLimitIsAnError) {
+  const Scene scene = loadSceneFromString(kTinyScene, "tiny.json");
+  CliRenderFlags f;
+  f.tile = 1;
+  f.width = 16384;
+  f.height = 16384;
+  std::string msg;
+  try {
+    (void)f.resolve(scene);
+  } catch (const InputError& e) {
+    msg = e.what();
+  }
+  EXPECT_EQ(msg, "--tile: 1 cuts the 16384x16384 image into 268435456 tiles, more than 1048576 (use a larger tile)");
+  f.width = f.height = 1024;  // exactly 2^20 tiles
+  EXPECT_NO_THROW((void)f.resolve(scene));
+  f.tile = 16;  // the default tile at the largest size
+  f.width = f.height = 16384;
+  EXPECT_NO_THROW((void)f.resolve(scene));
+}
+
 }  // namespace
 }  // namespace tegel
