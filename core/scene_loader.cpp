@@ -914,6 +914,12 @@ Scene loadScene(const fs::path& file) {
   std::error_code ec;
   if (!fs::exists(file, ec)) throw InputError(file.string() + ": scene file not found");
   if (!fs::is_regular_file(file, ec)) throw InputError(file.string() + ": not a regular file");
+  // read whole and parsed into a DOM (about 10x the text): a 20 GB file ran out of memory
+  // (std::bad_alloc, "internal error", exit 1). Large meshes belong in mesh files.
+  constexpr uintmax_t kMaxSceneBytes = uintmax_t(1) << 30;
+  const uintmax_t bytes = fs::file_size(file, ec);
+  if (!ec && bytes > kMaxSceneBytes)
+    throw InputError(file.string() + ": the scene file is " + std::to_string(bytes) + " bytes, more than 1 GiB");
   std::ifstream f(file, std::ios::binary);
   if (!f) throw InputError(file.string() + ": cannot open scene file");
   std::ostringstream ss;

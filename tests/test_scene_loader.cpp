@@ -980,5 +980,20 @@ TEST(SceneLoaderMesh, OnlyObjPlyGltfByExtension) {
             2u);
 }
 
+// A 2 GB scene file was read whole, then parsed: std::bad_alloc, "internal error", exit 1
+// where memory is short. At most 1 GiB (sparse here: no disk is used).
+TEST(SceneLoaderErrors, SceneFileAbove1GiBNamed) {
+  TempDir dir;
+  const fs::path p = dir.write("big.json", "{");
+  fs::resize_file(p, uintmax_t(2) << 30);
+  std::string msg;
+  try {
+    loadScene(p);
+  } catch (const InputError& e) {
+    msg = e.what();
+  }
+  EXPECT_NE(msg.find("big.json: the scene file is 2147483648 bytes, more than 1 GiB"), std::string::npos) << msg;
+}
+
 }  // namespace
 }  // namespace tegel
