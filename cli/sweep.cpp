@@ -479,7 +479,12 @@ SweepResult runSweep(const SweepConfig& cfg) {
     if (!fs::is_directory(cfg.out / sub, ec))
       throw InputError("--out " + cfg.out.string() + ": cannot create the folder " + (cfg.out / sub).string());
   }
-  for (const char* f : {"results.csv", "results.json", "results.md"}) checkWritable(cfg.out / f);
+  for (const char* f : {"results.csv", "results.json", "results.md", "plot.png"}) {
+    checkWritable(cfg.out / f);
+    if (fs::equivalent(cfg.out / f, cfg.scene, ec))  // `tegel sweep results.json --out .`
+      throw InputError("--out " + cfg.out.string() + ": " + (cfg.out / f).string() + " is the input scene file " +
+                       cfg.scene.string() + " (it would be overwritten)");
+  }
 
   // ---- ground truth: reference backend, many samples, deep recursion, cached --------
   CliRenderFlags tf = cfg.base;

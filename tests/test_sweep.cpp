@@ -16,6 +16,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <sstream>
 
@@ -275,7 +276,8 @@ TEST(SweepCli, BadAxesExitTwoWithAMessage) {
 
 // A file named maps (or images) in the sweep folder, or a folder named results.csv, used to
 // fail only after the ground truth and every point had rendered; now before anything renders
-// (no truth file is written). A corrupt cached truth says how to recover.
+// (no truth file is written). A scene named results.json in the output folder was
+// overwritten by the results. A corrupt cached truth says how to recover.
 TEST(SweepCli, UnwritableOutputsExitTwoBeforeRendering) {
   const fs::path dir = fs::temp_directory_path() / ("tegel_test_sweep_outputs_" + std::to_string(::getpid()));
   fs::remove_all(dir);
@@ -305,6 +307,16 @@ TEST(SweepCli, UnwritableOutputsExitTwoBeforeRendering) {
     EXPECT_NE(r.err.find(c.blocker), std::string::npos) << r.err;
     EXPECT_EQ(truthFiles(out), 0) << c.blocker;
   }
+  // a scene named like an output in the output folder (it used to be overwritten)
+  std::ofstream(dir / "results.json") << kMirrorScene;
+  const RunResult over = runTegel("sweep " + (dir / "results.json").string() + " --reps 1 --no-plot --truth-spp 1 --axis spp=1 --out " +
+                                      dir.string() + " --no-maps",
+                                  dir);
+  EXPECT_EQ(over.exitCode, 2) << over.err;
+  EXPECT_NE(over.err.find("is the input scene file"), std::string::npos) << over.err;
+  std::ifstream kept(dir / "results.json");
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(kept), {}), kMirrorScene);
+  EXPECT_EQ(truthFiles(dir), 0);
   // a corrupt cached truth
   const fs::path out = dir / "d";
   ASSERT_EQ(runTegel(base + "--out " + out.string() + " --no-maps", dir).exitCode, 0);
