@@ -25,6 +25,7 @@ void checkWritable(const fs::path& p) {
   const int fd = ::open(probe.c_str(), O_WRONLY | O_CREAT | O_EXCL, 0644);
   if (fd < 0) {
     const int err = errno;
+    if (err == EEXIST) return;  // a leftover probe of an earlier process with this pid: writable
     throw InputError(p.string() + ": cannot create a file in " + dir.string() + ": " + std::strerror(err));
   }
   ::close(fd);
