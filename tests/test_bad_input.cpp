@@ -7,6 +7,7 @@
 #pragma GCC diagnostic ignored "-Wrestrict"
 
 #include "cli/options.h"
+#include "core/files.h"
 #include "core/image_io.h"
 #include "core/scene.h"
 
@@ -257,6 +258,16 @@ TEST(BadInput, TileCountAboveTheLimitIsAnError) {
   f.tile = 16;  // the default tile at the largest size
   f.width = f.height = 16384;
   EXPECT_NO_THROW((void)f.resolve(scene));
+}
+
+// checkWritable probes the folder with ".<name>.probe<pid>": one left behind (a process
+// killed between create and unlink) must not make the folder look unwritable.
+TEST(BadInput, CheckWritableToleratesALeftoverProbe) {
+  const fs::path dir = freshDir("probe");
+  std::ofstream(dir / (".x.png.probe" + std::to_string(::getpid()))) << "";
+  EXPECT_NO_THROW(checkWritable(dir / "x.png"));
+  EXPECT_THROW(checkWritable(dir / "missing" / "x.png"), InputError);
+  fs::remove_all(dir);
 }
 
 }  // namespace
