@@ -1,5 +1,6 @@
 #include "options.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cstdint>
 
@@ -117,6 +118,18 @@ RenderOptions CliRenderFlags::resolve(const Scene& scene) const {
     throw InputError("--tile: " + std::to_string(o.tile) + " cuts the " + std::to_string(o.width) + "x" +
                      std::to_string(o.height) + " image into " + std::to_string(tiles) + " tiles, more than " +
                      std::to_string(kMaxTiles) + " (use a larger tile)");
+  // the rasterizer tessellates every sphere (20 * 4^level triangles): 1000 spheres at level
+  // 8 were 1.3 billion triangles (out of memory) in a scene the ray tracers render as is
+  if (o.backend == BackendKind::Raster && !scene.spheres.empty()) {
+    uint64_t n = scene.triangleCount();
+    for (const Sphere& s : scene.spheres)
+      n += uint64_t(20) << (2 * std::clamp(o.tessellation >= 0 ? o.tessellation : s.tessellation, 0, 10));
+    if (n > kMaxSceneTriangles)
+      throw InputError(scene.file.string() + ": the raster backend would tessellate its " +
+                       std::to_string(scene.spheres.size()) + " spheres to " + std::to_string(n) +
+                       " triangles with the meshes, more than " + std::to_string(kMaxSceneTriangles) +
+                       " (lower --tessellation or the spheres' tessellation)");
+  }
   return o;
 }
 

@@ -131,6 +131,10 @@ struct Scene {
   Camera cameraAtFrame(int frame) const;                  // the animated camera
 };
 
+// Most triangles a scene may have (the loader's meshes; the rasterizer's tessellated spheres
+// are checked against it too, in the command line's options): 2^26 = 67M.
+constexpr uint64_t kMaxSceneTriangles = uint64_t(1) << 26;
+
 // Loads a scene file (DESIGN.md format, version 1). Throws InputError naming file and JSON
 // path (an unknown key too). Warnings (dropped degenerate triangles) go to scene.warnings.
 Scene loadScene(const std::filesystem::path& file);

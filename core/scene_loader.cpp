@@ -39,11 +39,10 @@ constexpr int kMaxFrames = 1000000;
 // bounce add up to at most 2, so 64 bounces give < 2^65 * 6.5e13 = 2.4e33 < 3.4e38 (float
 // max). An intensity of 1e39 (finite in double) used to give infinite pixels.
 constexpr double kMaxColor = 1e6;
-// At most 2^26 = 67M triangles in a scene (8 terrains or 51 icospheres of the largest size):
-// about 2.4 GB of mesh data here and several times that in a backend. A few hundred bytes
-// of JSON asking for 1000 icospheres of subdivision 8 (1.3 billion triangles) used to run
-// out of memory (std::bad_alloc, exit 1, or the OOM killer).
-constexpr uint64_t kMaxSceneTriangles = uint64_t(1) << 26;
+// kMaxSceneTriangles (scene.h), 2^26 = 67M triangles (8 terrains or 51 icospheres of the
+// largest size): about 2.4 GB of mesh data here and several times that in a backend. A few
+// hundred bytes of JSON asking for 1000 icospheres of subdivision 8 (1.3 billion triangles)
+// used to run out of memory (std::bad_alloc, exit 1, or the OOM killer).
 
 const char* typeName(const Json& j) { return j.type_name(); }
 

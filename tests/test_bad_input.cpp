@@ -270,5 +270,32 @@ TEST(BadInput, CheckWritableToleratesALeftoverProbe) {
   fs::remove_all(dir);
 }
 
+// The rasterizer tessellates spheres (the ray tracers do not): 60 spheres at level 8 are 79M
+// triangles, 1000 of them 1.3 billion (out of memory). Checked with the backend known.
+TEST(BadInput, RasterSphereTessellationAboveTheTriangleLimitIsAnError) {
+  std::string objects;
+  for (int i = 0; i < 60; ++i)
+    objects += std::string(i ? ", " : "") + R"({ "type": "sphere", "center": [0, 0, 0], "radius": 1, "tessellation": 8 })";
+  const Scene scene = loadSceneFromString(R"({ "version": 1, "camera": { "eye": [0, 0, 5], "target": [0, 0, 0] },
+    "objects": [ )" + objects + " ] }",
+                                          "spheres.json");
+  CliRenderFlags f;
+  f.backend = "raster";
+  std::string msg;
+  try {
+    (void)f.resolve(scene);
+  } catch (const InputError& e) {
+    msg = e.what();
+  }
+  EXPECT_NE(msg.find("spheres.json: the raster backend would tessellate its 60 spheres to 78643200 triangles"),
+            std::string::npos)
+      << msg;
+  f.tessellation = 2;
+  EXPECT_NO_THROW((void)f.resolve(scene));
+  f.tessellation.reset();
+  f.backend = "ray";
+  EXPECT_NO_THROW((void)f.resolve(scene));
+}
+
 }  // namespace
 }  // namespace tegel
