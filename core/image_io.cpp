@@ -110,13 +110,14 @@ Image readImage(const fs::path& p) {
   if (!in) throw InputError(p.string() + ": cannot read image: " + OIIO::geterror());
   const OIIO::ImageSpec& spec = in->spec();
   // The header's size is checked before the pixel buffer is allocated: a 100-byte file may
-  // claim 100000x100000 pixels (a 120 GB buffer). Colour comes from the first 3 channels.
+  // claim 100000x100000 pixels (a 120 GB buffer). Colour comes from the first 3 channels;
+  // 1 or 2 channels are grey (and alpha): the grey value is R, G and B (alpha used to be G, B).
   if (spec.width < 1 || spec.height < 1 || spec.width > kMaxImageSide || spec.height > kMaxImageSide ||
       spec.nchannels < 1)
     throw InputError(p.string() + ": cannot read image: its header says " + std::to_string(spec.width) + "x" +
                      std::to_string(spec.height) + " pixels, " + std::to_string(spec.nchannels) +
                      " channels (at most " + std::to_string(kMaxImageSide) + " pixels a side)");
-  const int w = spec.width, h = spec.height, nc = std::min(spec.nchannels, 3);
+  const int w = spec.width, h = spec.height, nc = spec.nchannels >= 3 ? 3 : 1;
   std::vector<float> buf;
   try {
     buf.resize(size_t(w) * h * nc);

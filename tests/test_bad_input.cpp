@@ -297,5 +297,53 @@ TEST(BadInput, RasterSphereTessellationAboveTheTriangleLimitIsAnError) {
   EXPECT_NO_THROW((void)f.resolve(scene));
 }
 
+// A PNG written by hand: colour type 4 (grey + alpha), 8 bits, one row, stored (uncompressed)
+// zlib block, with the CRC-32 and Adler-32 the format requires.
+std::string greyAlphaPng(const std::vector<uint8_t>& greyAlpha) {
+  auto crc32 = [](const std::string& d) {
+    uint32_t c = 0xffffffffu;
+    for (unsigned char b : d) {
+      c ^= b;
+      for (int k = 0; k < 8; ++k) c = (c >> 1) ^ (0xedb88320u & (0u - (c & 1u)));
+    }
+    return c ^ 0xffffffffu;
+  };
+  auto be32 = [](uint32_t v) {
+    return std::string{char(v >> 24), char(v >> 16), char(v >> 8), char(v)};
+  };
+  auto chunk = [&](const std::string& type, const std::string& data) {
+    return be32(uint32_t(data.size())) + type + data + be32(crc32(type + data));
+  };
+  const uint32_t w = uint32_t(greyAlpha.size() / 2);
+  std::string raw(1, '\0');  // filter type 0
+  raw.append(greyAlpha.begin(), greyAlpha.end());
+  uint32_t a = 1, b = 0;
+  for (unsigned char c : raw) a = (a + c) % 65521, b = (b + a) % 65521;
+  const uint16_t len = uint16_t(raw.size());
+  std::string z = {char(0x78), char(0x01), char(0x01), char(len & 0xff), char(len >> 8), char(~len & 0xff),
+                   char((~len >> 8) & 0xff)};
+  z += raw + be32((b << 16) | a);
+  std::string ihdr = be32(w) + be32(1);
+  ihdr += std::string{char(8), char(4), char(0), char(0), char(0)};
+  return std::string("\x89PNG\r\n\x1a\n", 8) + chunk("IHDR", ihdr) + chunk("IDAT", z) + chunk("IEND", "");
+}
+
+// A grey + alpha image (a mask, a greyscale render) was read with alpha as G and B: an
+// opaque mid-grey pixel became (0.22, 1, 1), and compare against the same grey in RGB gave a
+// max error of 0.78.
+TEST(BadInput, GreyAlphaImageReadsAsGrey) {
+  const fs::path dir = freshDir("greyalpha");
+  std::ofstream(dir / "ga.png", std::ios::binary) << greyAlphaPng({128, 255, 0, 255, 255, 255});
+  const Image img = readImage(dir / "ga.png");
+  ASSERT_EQ(img.width, 3);
+  ASSERT_EQ(img.height, 1);
+  for (int x = 0; x < 3; ++x)
+    for (int c = 1; c < 3; ++c) EXPECT_EQ(img.at(x, 0)[c], img.at(x, 0)[0]) << x << "," << c;
+  EXPECT_NEAR(img.at(0, 0)[0], srgbDecode(128.f / 255.f), 1e-6);
+  EXPECT_EQ(img.at(1, 0)[0], 0.f);
+  EXPECT_NEAR(img.at(2, 0)[0], 1.f, 1e-6);
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace tegel
