@@ -10,6 +10,8 @@
 #include <hwy/foreach_target.h>  // IWYU pragma: keep
 #include <hwy/highway.h>
 
+#include "core/simd_compress-inl.h"
+
 #include "raster/frontend.h"
 
 #include <algorithm>
@@ -154,12 +156,12 @@ void FilterTrianglesImpl(TriFilterJob& job) {
     const auto clipU = hn::RebindMask(du, clip);
     const auto kind = hn::IfThenElse(clipU, kindClip, hn::IfThenElseZero(hn::RebindMask(du, hn::Not(positive)), kindSwap));
     const size_t at = job.count;
-    hn::CompressStore(hn::Add(lane, hn::Set(du, uint32_t(t))), keepU, du, job.tri + at);
-    hn::CompressStore(kind, keepU, du, job.kind + at);
+    tegel::simd::HWY_NAMESPACE::compressStore(hn::Add(lane, hn::Set(du, uint32_t(t))), keepU, du, job.tri + at);
+    tegel::simd::HWY_NAMESPACE::compressStore(kind, keepU, du, job.kind + at);
     // rectangles of clip candidates: 0
-    hn::CompressStore(hn::IfThenZeroElse(clipU, hn::BitCast(du, hn::Or(px0, hn::ShiftLeft<16>(px1)))), keepU, du,
+    tegel::simd::HWY_NAMESPACE::compressStore(hn::IfThenZeroElse(clipU, hn::BitCast(du, hn::Or(px0, hn::ShiftLeft<16>(px1)))), keepU, du,
                       job.rectX + at);
-    job.count += hn::CompressStore(hn::IfThenZeroElse(clipU, hn::BitCast(du, hn::Or(py0, hn::ShiftLeft<16>(py1)))),
+    job.count += tegel::simd::HWY_NAMESPACE::compressStore(hn::IfThenZeroElse(clipU, hn::BitCast(du, hn::Or(py0, hn::ShiftLeft<16>(py1)))),
                                    keepU, du, job.rectY + at);
   }
   for (; t < job.end; ++t) filterOne(job, t);

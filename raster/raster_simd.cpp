@@ -17,6 +17,8 @@
 #include <hwy/foreach_target.h>  // IWYU pragma: keep
 #include <hwy/highway.h>
 
+#include "core/simd_compress-inl.h"
+
 #include "raster/raster_internal.h"
 
 #include <algorithm>
@@ -686,17 +688,17 @@ void ResolveTileImpl(ResolveJob& job) {
           }
         }
         const auto mat = hn::ShiftRight<2>(matModel);
-        hn::CompressStore(px, sm, df, job.sPx + n);
-        hn::CompressStore(py, sm, df, job.sPy + n);
-        hn::CompressStore(pz, sm, df, job.sPz + n);
-        hn::CompressStore(nx, sm, df, job.sNx + n);
-        hn::CompressStore(ny, sm, df, job.sNy + n);
-        hn::CompressStore(nz, sm, df, job.sNz + n);
-        hn::CompressStore(hn::Neg(px), sm, df, job.sEx + n);
-        hn::CompressStore(hn::Neg(py), sm, df, job.sEy + n);
-        hn::CompressStore(hn::Neg(pz), sm, df, job.sEz + n);
-        hn::CompressStore(hn::BitCast(du, mat), hn::RebindMask(du, isS), du, job.sMaterial + n);
-        n += hn::CompressStore(hn::BitCast(du, hn::Add(p, hn::Set(di, int32_t(blk)))), hn::RebindMask(du, isS), du,
+        tegel::simd::HWY_NAMESPACE::compressStore(px, sm, df, job.sPx + n);
+        tegel::simd::HWY_NAMESPACE::compressStore(py, sm, df, job.sPy + n);
+        tegel::simd::HWY_NAMESPACE::compressStore(pz, sm, df, job.sPz + n);
+        tegel::simd::HWY_NAMESPACE::compressStore(nx, sm, df, job.sNx + n);
+        tegel::simd::HWY_NAMESPACE::compressStore(ny, sm, df, job.sNy + n);
+        tegel::simd::HWY_NAMESPACE::compressStore(nz, sm, df, job.sNz + n);
+        tegel::simd::HWY_NAMESPACE::compressStore(hn::Neg(px), sm, df, job.sEx + n);
+        tegel::simd::HWY_NAMESPACE::compressStore(hn::Neg(py), sm, df, job.sEy + n);
+        tegel::simd::HWY_NAMESPACE::compressStore(hn::Neg(pz), sm, df, job.sEz + n);
+        tegel::simd::HWY_NAMESPACE::compressStore(hn::BitCast(du, mat), hn::RebindMask(du, isS), du, job.sMaterial + n);
+        n += tegel::simd::HWY_NAMESPACE::compressStore(hn::BitCast(du, hn::Add(p, hn::Set(di, int32_t(blk)))), hn::RebindMask(du, isS), du,
                                job.sPixel + n);
       }
     }

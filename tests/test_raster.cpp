@@ -320,6 +320,42 @@ TEST(RasterClip, SharedEdgeProducesSamePoint) {
   for (int i = 0; i < n1; ++i) EXPECT_GE(p[i].w, 1e-3 - 1e-12);
 }
 
+// The whole raster pipeline at every SIMD target (vertex stage, binning filter, tile
+// rasterizer, resolve with its sample compaction, lighting): the depth image is
+// bit-identical to the best target's, and colours agree to lighting-kernel rounding (FMA or
+// not). Flat, Gouraud and Phong materials in one scene, spp 1 and 4.
+TEST(RasterTargets, SameImageAtEverySimdTarget) {
+  const std::string json = R"({ "version": 1,
+    "camera": { "eye": [0.3, 1.2, 4], "target": [0, 0.4, 0], "up": [0, 1, 0], "fov_y": 45 },
+    "image": { "width": 160, "height": 90, "background": [0.1, 0.1, 0.2] },
+    "render": { "shading": "phong", "specular": "blinn" },
+    "lights": [ { "type": "point", "position": [2, 4, 3], "intensity": 0.9, "shadows": false } ],
+    "materials": {
+      "p": { "diffuse": [0.8, 0.6, 0.4], "specular": 0.4, "shininess": 40 },
+      "g": { "diffuse": [0.3, 0.8, 0.3], "specular": 0.3, "shininess": 20, "shading": "gouraud" },
+      "f": { "diffuse": [0.5, 0.5, 0.9], "specular": 0.2, "shininess": 10, "shading": "flat" } },
+    "objects": [
+      { "type": "quad", "corners": [[-5, 0, -5], [-5, 0, 5], [5, 0, 5], [5, 0, -5]], "material": "f" },
+      { "type": "icosphere", "center": [-0.8, 0.6, 0], "radius": 0.6, "subdivisions": 4, "material": "p" },
+      { "type": "icosphere", "center": [0.8, 0.5, 0.3], "radius": 0.5, "subdivisions": 3, "material": "g" } ] })";
+  const auto targets = simdTargets();
+  ASSERT_FALSE(targets.empty());
+  for (const int spp : {1, 4}) {
+    forceSimdTarget("");
+    const Rendered base = renderJson(json, [&](RenderOptions& o) { o.spp = spp; });
+    for (const std::string& t : targets) {
+      ASSERT_TRUE(forceSimdTarget(t));
+      const Rendered r = renderJson(json, [&](RenderOptions& o) { o.spp = spp; });
+      EXPECT_EQ(r.fb.depth, base.fb.depth) << t << " spp " << spp;
+      float worst = 0;
+      for (size_t i = 0; i < r.fb.rgb.size(); ++i) worst = std::max(worst, std::abs(r.fb.rgb[i] - base.fb.rgb[i]));
+      EXPECT_LT(worst, 1e-4f) << t << " spp " << spp;
+      EXPECT_EQ(r.stats.counters.pixelsShaded, base.stats.counters.pixelsShaded) << t;
+    }
+  }
+  forceSimdTarget("");
+}
+
 // The raster backend records no per-pixel cost: rendering into a framebuffer that holds
 // another render's cost (the reference backend's rays per pixel) leaves it all zero, and
 // later raster frames, which skip the clear, keep it zero; the coverage debug writes it.
