@@ -275,6 +275,25 @@ void RasterTileImpl(TileRasterJob& job) {
     const auto vqa = hn::Set(df, s.qa), vqb = hn::Set(df, s.qb), vqc = hn::Set(df, s.qc);
     const auto vqMin = hn::Set(df, s.qMin), vqMax = hn::Set(df, s.qMax);
     const auto vtri = hn::Set(du, s.tri);
+    // a block's buffers and its samples beyond the tile edge (partial tiles): outside() has
+    // the sign bit set in those lanes, like a failed edge
+    struct BlockView {
+      int limX, limY;
+      bool clipTile;
+      float* dep;
+      uint32_t *ids, *cov;
+      using VI = hn::Vec<hn::ScalableTag<int32_t>>;
+      VI outside(VI iv, VI jv) const {
+        const hn::ScalableTag<int32_t> d;
+        return hn::Or(hn::Sub(hn::Set(d, limX - 1), iv), hn::Sub(hn::Set(d, limY - 1), jv));
+      }
+    };
+    const auto blockView = [&job](int blk, int bx, int by) {
+      const size_t at = size_t(blk) * kBlockPixels;
+      const int limX = job.x1 - bx, limY = job.y1 - by;
+      return BlockView{limX, limY, limX < kBlock || limY < kBlock, job.depth + at,
+                       job.id ? job.id + at : nullptr, job.coverage ? job.coverage + at : nullptr};
+    };
     // block-level hierarchical z: the plane's largest value over the block's samples
     const auto blockBound = [&s](int bx, int by) {
       const float dx0 = float(bx - s.pxMin), dx1 = dx0 + 7, dy0 = float(by - s.pyMin), dy1 = dy0 + 7;
@@ -286,7 +305,16 @@ void RasterTileImpl(TileRasterJob& job) {
     // records them in the coverage debug), evaluates q = qc + (qa * dx + qb * dy) clamped
     // to the vertices' range, depth-tests and stores; no branch (tiny triangles make the
     // outcome data-dependent and unpredictable). Returns the samples written.
-    // qaDx = qa * dx: per chunk, or once per block where every chunk has the same columns
+    // the depth plane at a group's samples, clamped to the vertices' range: q = qc + (qaDx +
+    // qb * dy) with qaDx = qa * dx from qaDxOf (one formula for every path: bit-identical)
+    const auto planeAt = [&](auto qaDx, auto jv, auto dyBase) {
+      const auto dy = hn::ConvertTo(df, hn::Add(dyBase, jv));
+      return hn::Min(vqMax, hn::Max(vqMin, hn::Add(vqc, hn::Add(qaDx, hn::Mul(vqb, dy)))));
+    };
+    // qa * dx of a group: the block's value where every group has the same columns
+    const auto qaDxOf = [&](auto qaDxBlock, auto dxBase, auto iv) {
+      return rowChunks ? qaDxBlock : hn::Mul(vqa, hn::ConvertTo(df, hn::Add(dxBase, iv)));
+    };
     const auto depthGroup = [&](size_t c, auto qaDx, auto jv, auto covered, auto dyBase, float* dep,
                                 uint32_t* ids, uint32_t* cov) {
       job.fragments += hn::CountTrue(di, covered);
@@ -294,9 +322,7 @@ void RasterTileImpl(TileRasterJob& job) {
         const auto cv = hn::LoadU(du, cov + c * N);
         hn::StoreU(hn::Add(cv, hn::IfThenElseZero(hn::RebindMask(du, covered), hn::Set(du, 1u))), du, cov + c * N);
       }
-      const auto dy = hn::ConvertTo(df, hn::Add(dyBase, jv));
-      auto q = hn::Add(vqc, hn::Add(qaDx, hn::Mul(vqb, dy)));
-      q = hn::Min(vqMax, hn::Max(vqMin, q));
+      const auto q = planeAt(qaDx, jv, dyBase);
       // full-width stores of the merged values, not masked stores: the next triangle's loads
       // of this block (and blockDone's) are then forwarded from the store buffer; a load
       // that meets a pending masked store waits for it to reach the cache
@@ -334,11 +360,10 @@ void RasterTileImpl(TileRasterJob& job) {
           ++job.blocksTested;
           const int64_t sx = int64_t(bx) * kSubPixel + kHalfPixel + job.sampleX;
           const int64_t sy = int64_t(by) * kSubPixel + kHalfPixel + job.sampleY;
-          const int limX = job.x1 - bx, limY = job.y1 - by;
-          const bool clipTile = limX < kBlock || limY < kBlock;
-          float* dep = job.depth + size_t(blk) * kBlockPixels;
-          uint32_t* ids = job.id ? job.id + size_t(blk) * kBlockPixels : nullptr;
-          uint32_t* cov = job.coverage ? job.coverage + size_t(blk) * kBlockPixels : nullptr;
+          const BlockView bv = blockView(blk, bx, by);
+          const bool clipTile = bv.clipTile;
+          float* dep = bv.dep;
+          uint32_t *ids = bv.ids, *cov = bv.cov;
           const auto dxBase = hn::Set(di, bx - s.pxMin), dyBase = hn::Set(di, by - s.pyMin);
           // every chunk of the block, not only those meeting the triangle's rows: a fixed trip
           // count (no mispredicted loop exit per block; bunny depth-only, 1 thread: 0.80x the
@@ -362,11 +387,9 @@ void RasterTileImpl(TileRasterJob& job) {
             if (!rowChunks)
               for (int k = 0; k < 3; ++k) ev[k] = hn::Add(eo[k], hn::Add(hn::Mul(iv, ea[k]), hn::Mul(jv, eb[k])));
             auto acc = hn::Or(ev[0], hn::Or(ev[1], ev[2]));
-            if (clipTile)
-              acc = hn::Or(acc, hn::Or(hn::Sub(hn::Set(di, limX - 1), iv), hn::Sub(hn::Set(di, limY - 1), jv)));
+            if (clipTile) acc = hn::Or(acc, bv.outside(iv, jv));
             const auto covered = hn::Gt(acc, hn::Set(di, -1));
-            const auto qaDx = rowChunks ? qaDxBlock : hn::Mul(vqa, hn::ConvertTo(df, hn::Add(dxBase, iv)));
-            anyPass = hn::Or(anyPass, depthGroup(c, qaDx, jv, covered, dyBase, dep, ids, cov));
+            anyPass = hn::Or(anyPass, depthGroup(c, qaDxOf(qaDxBlock, dxBase, iv), jv, covered, dyBase, dep, ids, cov));
             for (int k = 0; k < 3; ++k) ev[k] = hn::Add(ev[k], step[k]);
           }
           blockDone(blk, dep, anyPass);
@@ -402,12 +425,12 @@ void RasterTileImpl(TileRasterJob& job) {
         if (outside) continue;
         ++job.blocksTested;
         anyVisited = true;
-        const int limX = job.x1 - bx, limY = job.y1 - by;  // samples beyond the tile edge
-        const bool clipTile = limX < kBlock || limY < kBlock;
-        float* dep = job.depth + size_t(blk) * kBlockPixels;
-        uint32_t* ids = job.id ? job.id + size_t(blk) * kBlockPixels : nullptr;
-        uint32_t* cov = job.coverage ? job.coverage + size_t(blk) * kBlockPixels : nullptr;
+        const BlockView bv = blockView(blk, bx, by);
+        const bool clipTile = bv.clipTile;
+        float* dep = bv.dep;
+        uint32_t *ids = bv.ids, *cov = bv.cov;
         const auto dxBase = hn::Set(di, bx - s.pxMin), dyBase = hn::Set(di, by - s.pyMin);
+        const auto qaDxBlock = hn::Mul(vqa, hn::ConvertTo(df, hn::Add(dxBase, hn::And(iota, seven))));
         if (np == 0 && !clipTile && !cov && job.touched && !job.touched[blk] && s.qMin > 0) {
           // first write to a block the triangle covers entirely (floors, large triangles):
           // every stored q is 0 and every plane value at least qMin > 0, so every sample
@@ -415,10 +438,7 @@ void RasterTileImpl(TileRasterJob& job) {
           auto m = hn::Set(df, s.qMax);
           for (size_t c = 0; c < chunks; ++c) {
             const auto p = hn::Add(iota, hn::Set(di, int32_t(c * N)));
-            const auto dx = hn::ConvertTo(df, hn::Add(dxBase, hn::And(p, seven)));
-            const auto dy = hn::ConvertTo(df, hn::Add(dyBase, hn::ShiftRight<3>(p)));
-            auto q = hn::Add(vqc, hn::Add(hn::Mul(vqa, dx), hn::Mul(vqb, dy)));
-            q = hn::Min(vqMax, hn::Max(vqMin, q));
+            const auto q = planeAt(qaDxOf(qaDxBlock, dxBase, hn::And(p, seven)), hn::ShiftRight<3>(p), dyBase);
             hn::StoreU(q, df, dep + c * N);
             if (ids) hn::StoreU(vtri, du, ids + c * N);
             m = hn::Min(m, q);
@@ -433,14 +453,12 @@ void RasterTileImpl(TileRasterJob& job) {
         // only the chunks (groups of W samples, row-major) that meet the triangle's rows
         const int rowLo = std::max(py0, by) - by, rowHi = std::min(py1, by + kBlock - 1) - by;
         const size_t cLo = size_t(rowLo * kBlock) / N, cHi = size_t(rowHi * kBlock + kBlock - 1) / N;
-        const auto qaDxBlock = hn::Mul(vqa, hn::ConvertTo(df, hn::Add(dxBase, hn::And(iota, seven))));
         for (size_t c = cLo; c <= cHi; ++c) {
           const auto p = hn::Add(iota, hn::Set(di, int32_t(c * N)));
           const auto iv = hn::And(p, seven), jv = hn::ShiftRight<3>(p);
           // coverage: sign bit clear in (E0 + b0) | (E1 + b1) | (E2 + b2)
           auto acc = hn::Zero(di);
-          if (clipTile)
-            acc = hn::Or(hn::Sub(hn::Set(di, limX - 1), iv), hn::Sub(hn::Set(di, limY - 1), jv));
+          if (clipTile) acc = bv.outside(iv, jv);
           if (np) {
             if (s.small) {
               for (int t = 0; t < np; ++t) {
@@ -488,8 +506,7 @@ void RasterTileImpl(TileRasterJob& job) {
             }
           }
           const auto covered = hn::Gt(acc, hn::Set(di, -1));
-          const auto qaDx = rowChunks ? qaDxBlock : hn::Mul(vqa, hn::ConvertTo(df, hn::Add(dxBase, iv)));
-          anyPass = hn::Or(anyPass, depthGroup(c, qaDx, jv, covered, dyBase, dep, ids, cov));
+          anyPass = hn::Or(anyPass, depthGroup(c, qaDxOf(qaDxBlock, dxBase, iv), jv, covered, dyBase, dep, ids, cov));
         }
         blockDone(blk, dep, anyPass);
       }

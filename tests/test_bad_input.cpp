@@ -11,9 +11,10 @@
 #include "core/image_io.h"
 #include "core/scene.h"
 
+#include "cli_process.h"
+
 #include <gtest/gtest.h>
 
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -30,31 +31,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct ProcessResult {
-  int exitCode = -1;
-  std::string output;  // stdout and stderr together
-};
-
-// Runs the tegel binary with `args` (a shell word list); captures output and exit status.
-ProcessResult tegel(const std::string& args) {
-  const std::string cmd = std::string("'") + TEGEL_BINARY_DIR + "/tegel' " + args + " 2>&1";
-  ProcessResult r;
-  FILE* p = popen(cmd.c_str(), "r");
-  if (!p) return r;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
-  const int status = pclose(p);
-  r.exitCode = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-fs::path freshDir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("tegel_bad_input_" + name + "_" + std::to_string(::getpid()));
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d;
-}
+using tegel::testing::ProcessResult;
+ProcessResult tegel(const std::string& args) { return tegel::testing::runTegelProcess(args); }
+fs::path freshDir(const std::string& name) { return tegel::testing::freshTempDir("bad_input", name); }
 
 std::string q(const fs::path& p) { return "'" + p.string() + "'"; }
 
