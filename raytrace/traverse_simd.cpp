@@ -57,6 +57,16 @@ HWY_INLINE void descendNearest(const Bvh8& bvh, const Bvh8Node& nd, uint32_t mas
     curCount = nd.count[ch0];
     return;
   }
+  if ((mask & (mask - 1)) == 0) {  // two children hit (the common case): push the farther
+    const int ch1 = std::countr_zero(mask);
+    const bool firstNear = tnear[ch0] < tnear[ch1];  // ties: the later slot first, as below
+    const int nearCh = firstNear ? ch0 : ch1, farCh = firstNear ? ch1 : ch0;
+    prefetchEntry(bvh, nd.child[farCh], nd.count[farCh]);
+    stack[sp++] = {nd.child[farCh], nd.count[farCh], tnear[farCh]};
+    cur = nd.child[nearCh];
+    curCount = nd.count[nearCh];
+    return;
+  }
   // insertion sort of the hit children by entry distance, descending
   StackEntry hitc[8];
   hitc[0] = {nd.child[ch0], nd.count[ch0], tnear[ch0]};
@@ -676,7 +686,7 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
   // Intersects a leaf, all its triangles at once (8 lanes of the leaf's SoA block, the same
   // operations per ray/triangle pair as the packet kernel); any hit: true on the first hit
   // in (0, tmax).
-  auto leaf = [&](uint32_t first, uint32_t count) {
+  auto leaf = [&](uint32_t first, uint32_t count) HWY_ATTR __attribute__((always_inline)) {
     const float* blk = bvh.leafBlock(first);
     for (uint32_t c = 0; c < count; c += uint32_t(N)) {
       const float* b = blk + c;
@@ -954,10 +964,19 @@ uint32_t finiteLanes(const RayPacket& rp, uint32_t active) {
   return active & ~m;
 }
 
+// finiteRay() of a whole batch by the floats' bits, branch-free (the early-exit loop of
+// finiteRay() calls was 2% of a single-ray trace).
 bool allFinite(const Ray1* rays, size_t n) {
-  for (size_t i = 0; i < n; ++i)
-    if (!finiteRay(rays[i].o, rays[i].d, rays[i].tmax)) return false;
-  return true;
+  uint32_t bad = 0;
+  for (size_t i = 0; i < n; ++i) {
+    uint32_t b[7];
+    std::memcpy(b, rays[i].o, 12);
+    std::memcpy(b + 3, rays[i].d, 12);
+    std::memcpy(b + 6, &rays[i].tmax, 4);
+    for (int a = 0; a < 6; ++a) bad |= nonFiniteBits(b[a]);
+    bad |= uint32_t((b[6] & 0x7fffffffu) > 0x7f800000u);
+  }
+  return bad == 0;
 }
 
 Ray1 laneRay(const RayPacket& rp, int i) {
