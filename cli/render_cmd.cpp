@@ -62,12 +62,20 @@ void checkFolder(const std::string& p, const std::string& flag) {
   }
 }
 
-// An output that is one of the scene files would overwrite the input (--stats scene.json).
-void checkNotInput(const std::string& out, const std::vector<std::string>& scenes, const std::string& flag) {
+// An output that is a file some scene reads would overwrite that input: `--stats
+// scene.json`, `--stats meshes/bunny.obj`, or the .mtl assimp read with an OBJ. Compared as
+// files (another spelling, a symlink, a hard link), against every scene of the call.
+void checkNotInput(const std::string& out, const std::string& flag, const std::vector<Job>& jobs) {
   std::error_code ec;
-  for (const std::string& s : scenes)
-    if (std::filesystem::equivalent(out, s, ec))
-      throw InputError(flag + ": " + out + " is the input scene file " + s + " (it would be overwritten)");
+  if (!std::filesystem::exists(out, ec)) return;  // a new file is no input
+  for (const Job& j : jobs) {
+    if (std::filesystem::equivalent(out, j.file, ec))
+      throw InputError(flag + ": " + out + " is the input scene file " + j.file + " (it would be overwritten)");
+    for (const SceneInput& in : j.scene.inputs)
+      if (std::filesystem::equivalent(out, in.path, ec))
+        throw InputError(flag + ": " + out + " is the input file " + in.path.string() + " of " + j.file + " (" +
+                         in.what + "; it would be overwritten)");
+  }
 }
 
 std::vector<Job> planJobs(const RenderArgs& a, HeatmapMode& heatmapMode, HeatmapOptions& heatmapOpt) {
@@ -78,13 +86,32 @@ std::vector<Job> planJobs(const RenderArgs& a, HeatmapMode& heatmapMode, Heatmap
   if (!a.frames.empty()) range = parseFrameRange(a.frames, "--frames");
   const bool several = a.scenes.size() > 1;
   std::vector<Job> jobs;
-  std::map<std::string, std::string> claimed;  // output path -> who writes it
-  auto claim = [&](const std::string& path, const std::string& who) {
-    const std::string key = std::filesystem::path(path).lexically_normal().string();
-    auto [it, fresh] = claimed.emplace(key, who);
-    if (!fresh)
-      throw InputError("ambiguous outputs: " + path + " would be written by " + it->second + " and by " + who +
-                       " (use {scene} or a %04d frame pattern in the path; see --help)");
+  struct Claim {
+    std::string path, flag, who;
+  };
+  std::vector<Claim> claims;
+  std::map<std::string, size_t> claimed;                // output file -> claims
+  std::map<std::string, std::filesystem::path> folders;  // output folder as given -> canonical
+  // One file, however spelled (./a.png, an absolute path, a symlinked folder): the key is the
+  // folder's canonical path and the name, the directory entry the final rename replaces.
+  auto claim = [&](const std::string& path, const std::string& flag, const std::string& who) {
+    const std::filesystem::path p(path);
+    const std::string dir = p.parent_path().string();
+    auto f = folders.find(dir);
+    if (f == folders.end()) {
+      std::error_code ec;
+      std::filesystem::path canon = std::filesystem::weakly_canonical(dir.empty() ? "." : dir, ec);
+      f = folders.emplace(dir, ec ? p.parent_path().lexically_normal() : canon).first;
+    }
+    auto [it, fresh] = claimed.emplace((f->second / p.filename()).string(), claims.size());
+    if (!fresh) {
+      const Claim& c = claims[it->second];
+      throw InputError("ambiguous outputs: " + path + " would be written by " + c.who + " (" + c.flag + ") and by " +
+                       who + " (" + flag + ")" +
+                       (c.flag == flag ? " (use {scene} or a %04d frame pattern in the path; see --help)"
+                                       : " (the same file)"));
+    }
+    claims.push_back({path, flag, who});
   };
   for (const std::string& file : a.scenes) {
     Job j;
@@ -116,26 +143,26 @@ std::vector<Job> planJobs(const RenderArgs& a, HeatmapMode& heatmapMode, Heatmap
       const std::string who = file + (j.animated ? " frame " + std::to_string(f) : std::string());
       const std::string img = substituteFrame(j.imagePattern, f);
       if (f == j.firstFrame) checkOutputPath(img);
-      claim(img, who + " (-o)");
+      claim(img, "-o", who);
       if (!j.heatmapPattern.empty()) {
         const std::string heat = substituteFrame(j.heatmapPattern, f);
         if (f == j.firstFrame) checkOutputPath(heat);
-        claim(heat, who + " (--heatmap)");
+        claim(heat, "--heatmap", who);
       }
     }
     if (!j.statsPath.empty()) {
       checkFolder(j.statsPath, "--stats");
-      checkNotInput(j.statsPath, a.scenes, "--stats");
-      claim(j.statsPath, file + " (--stats)");
+      claim(j.statsPath, "--stats", file);
     }
     if (!j.tracePath.empty()) {
       checkFolder(j.tracePath, "--trace");
-      checkNotInput(j.tracePath, a.scenes, "--trace");
-      claim(j.tracePath, file + " (--trace)");
+      claim(j.tracePath, "--trace", file);
     }
     for (const std::string& w : j.scene.warnings) std::cerr << "tegel render: warning: " << w << "\n";
     jobs.push_back(std::move(j));
   }
+  // after every scene is loaded: a later scene's meshes are inputs for an earlier one's --stats
+  for (const Claim& c : claims) checkNotInput(c.path, c.flag, jobs);
   return jobs;
 }
 

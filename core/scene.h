@@ -109,6 +109,13 @@ struct Animation {
   std::vector<CameraKey> keys;
 };
 
+// A file the loader read besides the scene file: a mesh, or a file assimp opened with it (an
+// OBJ's .mtl, a glTF's .bin buffers). The command line refuses to write over any of them.
+struct SceneInput {
+  std::filesystem::path path;
+  std::string what;  // the JSON path naming it: "objects[2].file", or "objects[2].file, read with meshes/a.obj"
+};
+
 struct Scene {
   std::filesystem::path file;  // where it was loaded from (for messages)
   Camera camera;
@@ -123,6 +130,7 @@ struct Scene {
   size_t degenerateDropped = 0;  // zero-area triangles removed at load time
   size_t invalidDropped = 0;     // triangles with NaN/Inf vertices removed at load time
   std::vector<std::string> warnings;
+  std::vector<SceneInput> inputs;  // each file once, in the order first read
 
   size_t triangleCount() const;
   // Axis-aligned bounds of all geometry (mesh vertices, spheres); lo > hi when empty.

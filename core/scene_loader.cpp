@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <limits>
 
+#include <assimp/DefaultIOSystem.h>
 #include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
@@ -45,6 +46,21 @@ constexpr double kMaxColor = 1e6;
 // used to run out of memory (std::bad_alloc, exit 1, or the OOM killer).
 
 const char* typeName(const Json& j) { return j.type_name(); }
+
+// assimp's file access, recording every file it opens: a mesh file names others (an OBJ's
+// mtllib, a glTF's buffer URIs) that are inputs of the scene as much as the mesh is.
+class RecordingIOSystem : public Assimp::DefaultIOSystem {
+ public:
+  explicit RecordingIOSystem(std::vector<std::string>& opened) : opened_(opened) {}
+  Assimp::IOStream* Open(const char* file, const char* mode) override {
+    Assimp::IOStream* s = DefaultIOSystem::Open(file, mode);
+    if (s && std::find(opened_.begin(), opened_.end(), file) == opened_.end()) opened_.push_back(file);
+    return s;
+  }
+
+ private:
+  std::vector<std::string>& opened_;
+};
 
 class Loader {
  public:
@@ -603,13 +619,18 @@ Mesh Loader::loadMeshFile(const Json& o, const std::string& path) {
   const std::string cacheKey = p.lexically_normal().string();
   if (auto it = meshFiles_.find(cacheKey); it != meshFiles_.end()) return it->second;
 
+  std::vector<std::string> opened;  // declared first: it outlives the importer's IO handler
   Assimp::Importer importer;
+  importer.SetIOHandler(new RecordingIOSystem(opened));  // the importer owns and deletes it
   // Keep only triangles: points and lines are removed by SortByPType.
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
   const aiScene* as = importer.ReadFile(
       p.string(), aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType);
   if (!as || !as->mRootNode || (as->mFlags & AI_SCENE_FLAGS_INCOMPLETE))
     fail(fp, "cannot read mesh " + p.string() + ": " + importer.GetErrorString());
+  scene_.inputs.push_back({p, fp});
+  for (const std::string& f : opened)
+    if (f != p.string()) scene_.inputs.push_back({f, fp + ", read with " + p.string()});
 
   Mesh out;
   // Walk the node hierarchy so glTF node transforms are honoured.

@@ -121,6 +121,55 @@ TEST(BadInput, StatsOrTraceNamingTheSceneFileExitsTwoAndKeepsIt) {
   fs::remove_all(dir);
 }
 
+// `--stats quad.obj` (or --trace) overwrote a mesh the scene reads, and `--stats quad.mtl`
+// the material file assimp reads with it: only the scene files themselves were checked, not
+// what they read (in a batch, what another scene reads either). The output image spelled
+// through a symlinked folder was not the same file either (the names were compared as text).
+TEST(BadInput, StatsOrTraceNamingAMeshOrTheImageExitsTwoAndKeepsThem) {
+  const fs::path dir = freshDir("overwrite_inputs");
+  const std::string obj = "mtllib quad.mtl\nv -1 0 -1\nv 1 0 -1\nv 1 0 1\nv -1 0 1\nusemtl grey\nf 1 2 3 4\n";
+  const std::string mtl = "newmtl grey\nKd 0.5 0.5 0.5\n";
+  std::ofstream(dir / "quad.obj") << obj;
+  std::ofstream(dir / "quad.mtl") << mtl;
+  const fs::path scene = writeScene(dir, R"({ "version": 1,
+    "camera": { "eye": [0, 1, 4], "target": [0, 0, 0] },
+    "image": { "width": 32, "height": 18 },
+    "render": { "backend": "reference", "max_depth": 0 },
+    "lights": [ { "type": "point", "position": [2, 4, 3] } ],
+    "objects": [ { "type": "mesh", "file": "quad.obj" } ] }
+)");
+  std::ofstream(dir / "quad.json") << kTinyScene;  // a second scene, named like the mesh
+  fs::create_directories(dir / "out");
+  fs::create_directory_symlink(dir / "out", dir / "link");
+  const std::vector<std::string> files = {"link", "out", "quad.json", "quad.mtl", "quad.obj", "scene.json"};
+  const std::string render = "render " + q(scene) + " -o " + q(dir / "out" / "a.png") + " -q ";
+  for (const std::string flag : {"--stats", "--trace"}) {
+    // the mesh spelled differently, and the file assimp opens with it
+    for (const fs::path& input : {dir / ".." / dir.filename() / "quad.obj", dir / "quad.mtl"}) {
+      const ProcessResult r = tegel(render + flag + " " + q(input));
+      EXPECT_EQ(r.exitCode, 2) << flag << " " << input << ": " << r.output;
+      EXPECT_NE(r.output.find(flag + ": " + input.string() + " is the input file "), std::string::npos) << r.output;
+      EXPECT_NE(r.output.find("it would be overwritten"), std::string::npos) << r.output;
+    }
+    // the second scene's per-scene output is the first scene's mesh
+    ProcessResult r = tegel("render " + q(scene) + " " + q(dir / "quad.json") + " -o " +
+                            q(dir / "out" / "{scene}.png") + " -q " + flag + " " + q(dir / "{scene}.obj"));
+    EXPECT_EQ(r.exitCode, 2) << flag << ": " << r.output;
+    EXPECT_NE(r.output.find(flag + ": " + (dir / "quad.obj").string() + " is the input file "), std::string::npos)
+        << r.output;
+    // the image through a symlinked folder
+    r = tegel(render + flag + " " + q(dir / "link" / "a.png"));
+    EXPECT_EQ(r.exitCode, 2) << flag << ": " << r.output;
+    EXPECT_NE(r.output.find((dir / "link" / "a.png").string()), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find("(" + flag + ")"), std::string::npos) << r.output;
+    EXPECT_EQ(readAll(dir / "quad.obj"), obj) << flag;
+    EXPECT_EQ(readAll(dir / "quad.mtl"), mtl) << flag;
+    EXPECT_EQ(listDir(dir), files) << flag;
+    EXPECT_TRUE(listDir(dir / "out").empty()) << flag;
+  }
+  fs::remove_all(dir);
+}
+
 // x + w of two large ints overflowed int, wrapped negative and passed the inside-the-image
 // test: `--pixel 2147483647,2147483647` rendered an empty crop and exited 0. std::stoi also
 // took " 1" and "+1". (In-process: CliRenderFlags::resolve is what every command uses.)

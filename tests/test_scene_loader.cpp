@@ -636,6 +636,44 @@ TEST(SceneLoaderMesh, Gltf) {
   for (const Vec3& p : s.meshes[0].positions) EXPECT_EQ(p.z, 2.0);  // node translation applied
 }
 
+// Scene::inputs lists every file read for the scene (the command line refuses to write over
+// them): each mesh once, and what assimp opened with it, an OBJ's .mtl, a glTF's buffer.
+TEST(SceneLoaderMesh, InputsAreTheMeshesAndTheFilesAssimpOpens) {
+  TempDir dir;
+  dir.write("quad.obj", "mtllib quad.mtl\nv 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nusemtl grey\nf 1 2 3 4\n");
+  dir.write("quad.mtl", "newmtl grey\nKd 0.5 0.5 0.5\n");
+  // the one triangle of SceneLoaderMesh.Gltf, its buffer in a file
+  const unsigned char bin[44] = {0, 0, 1, 0, 2, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
+                                 0x80, 0x3f, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0x80, 0x3f, 0, 0, 0, 0};
+  dir.write("tri.bin", std::string(reinterpret_cast<const char*>(bin), sizeof bin));
+  dir.write("tri.gltf", R"({
+    "asset": {"version": "2.0"}, "scenes": [{"nodes": [0]}], "scene": 0, "nodes": [{"mesh": 0}],
+    "meshes": [{"primitives": [{"attributes": {"POSITION": 1}, "indices": 0}]}],
+    "buffers": [{"uri": "tri.bin", "byteLength": 44}],
+    "bufferViews": [{"buffer": 0, "byteOffset": 0, "byteLength": 6, "target": 34963},
+                    {"buffer": 0, "byteOffset": 8, "byteLength": 36, "target": 34962}],
+    "accessors": [{"bufferView": 0, "byteOffset": 0, "componentType": 5123, "count": 3, "type": "SCALAR", "max": [2], "min": [0]},
+                  {"bufferView": 1, "byteOffset": 0, "componentType": 5126, "count": 3, "type": "VEC3",
+                   "max": [1, 1, 0], "min": [0, 0, 0]}] })");
+  Json j = baseScene();
+  j["objects"] = {{{"type", "mesh"}, {"file", "quad.obj"}},
+                  {{"type", "mesh"}, {"file", "tri.gltf"}},
+                  {{"type", "mesh"}, {"file", "quad.obj"}}};
+  const Scene s = loadScene(dir.write("scene.json", j.dump()));
+  ASSERT_EQ(s.triangleCount(), 5u);
+  std::vector<std::pair<std::string, std::string>> inputs;  // file name, JSON path
+  for (const SceneInput& in : s.inputs) {
+    EXPECT_TRUE(fs::equivalent(in.path, dir.path() / in.path.filename())) << in.path;
+    inputs.emplace_back(in.path.filename().string(), in.what);
+  }
+  const std::string obj = (dir.path() / "quad.obj").string(), gltf = (dir.path() / "tri.gltf").string();
+  EXPECT_EQ(inputs, (std::vector<std::pair<std::string, std::string>>{
+                        {"quad.obj", "objects[0].file"},
+                        {"quad.mtl", "objects[0].file, read with " + obj},
+                        {"tri.gltf", "objects[1].file"},
+                        {"tri.bin", "objects[1].file, read with " + gltf}}));
+}
+
 TEST(SceneLoaderMesh, NonFiniteAndDegenerateFileTrianglesDroppedWithOneWarning) {
   TempDir dir;
   dir.write("bad.obj",
