@@ -214,12 +214,14 @@ void Loader::load(const Json& root) {
     for (auto it = j->begin(); it != j->end(); ++it) loadMaterial(it.value(), "materials." + it.key(), it.key());
   }
   const Json& objects = array(require(root, "", "objects"), "objects");
+  // was a warning: a render of nothing but the background is a mistake (a generator that
+  // wrote no objects), not a result
+  if (objects.empty()) fail("objects", "empty (the scene has no objects: its image would be the background only)");
   triangles_ = declaredTriangles(objects);
   if (triangles_ > kMaxSceneTriangles)
     fail("objects", "the scene would have " + std::to_string(triangles_) + " triangles, more than " +
                         std::to_string(kMaxSceneTriangles));
   for (size_t i = 0; i < objects.size(); ++i) loadObject(objects[i], idx("objects", i));
-  if (objects.empty()) warn("objects", "the scene has no objects");
   if (const Json* j = find(root, "animation")) loadAnimation(*j, "animation");
 }
 

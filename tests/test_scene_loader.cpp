@@ -291,6 +291,17 @@ TEST(SceneLoaderErrors, Objects) {
   expectError(withObject({{"type", "mesh"}}), "objects[0].file", "missing");
 }
 
+// An empty `objects` list loaded with a warning and rendered an image of the background
+// only, exit 0: a generator that wrote no objects (or a filter that kept none) looked like
+// a finished render. DESIGN.md does not call an empty scene valid: it is an error naming
+// the path.
+TEST(SceneLoaderErrors, EmptyObjectListIsAnError) {
+  Json j = baseScene();
+  j["objects"] = Json::array();
+  EXPECT_EQ(errorOf(j.dump()), "bad.json: objects: empty (the scene has no objects: its image would be the "
+                               "background only)");
+}
+
 TEST(SceneLoaderErrors, TrianglesIndices) {
   const Json pos = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
   expectError(withObject({{"type", "triangles"}, {"positions", pos}, {"indices", {{0, 1, 3}}}}),
@@ -792,6 +803,8 @@ TEST(SceneLoaderCli, BadScenesExit2NoImage) {
   };
   Json noVersion = baseScene();
   noVersion.erase("version");
+  Json noObjects = baseScene();
+  noObjects["objects"] = Json::array();
   const std::vector<Case> cases = {
       {"malformed.json", "{ \"version\": 1, ", "malformed.json: (json): parse error"},
       {"radius.json", withObject({{"type", "sphere"}, {"center", {0, 0, 0}}, {"radius", -1}}).dump(),
@@ -799,6 +812,7 @@ TEST(SceneLoaderCli, BadScenesExit2NoImage) {
       {"type.json", withObject({{"type", "teapot"}}).dump(), "type.json: objects[0].type: unknown object type"},
       {"mesh.json", withObject({{"type", "mesh"}, {"file", "missing.obj"}}).dump(), "mesh.json: objects[0].file"},
       {"version.json", noVersion.dump(), "version.json: version: missing required key"},
+      {"empty.json", noObjects.dump(), "empty.json: objects: empty"},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.name);
