@@ -106,7 +106,13 @@ Image toImage(const Framebuffer& fb) {
 void writeImage(const fs::path& p, const Framebuffer& fb) { writeImage(p, toImage(fb)); }
 
 Image readImage(const fs::path& p) {
-  auto in = OIIO::ImageInput::open(p.string());
+  // Colour as stored: OIIO premultiplies unassociated alpha (PNG's, TIFF's, TGA's) by
+  // default, so an RGBA reference at alpha 0.5 read as half its colour (black at alpha 0)
+  // and `compare` measured its alpha. Alpha itself is not read; formats that store
+  // associated alpha (EXR) are read as stored either way.
+  OIIO::ImageSpec config;
+  config.attribute("oiio:UnassociatedAlpha", 1);
+  auto in = OIIO::ImageInput::open(p.string(), &config);
   if (!in) throw InputError(p.string() + ": cannot read image: " + OIIO::geterror());
   const OIIO::ImageSpec& spec = in->spec();
   // The header's size is checked before the pixel buffer is allocated: a 100-byte file may

@@ -325,9 +325,10 @@ TEST(BadInput, RasterSphereTessellationAboveTheTriangleLimitIsAnError) {
   EXPECT_NO_THROW((void)f.resolve(scene));
 }
 
-// A PNG written by hand: colour type 4 (grey + alpha), 8 bits, one row, stored (uncompressed)
-// zlib block, with the CRC-32 and Adler-32 the format requires.
-std::string greyAlphaPng(const std::vector<uint8_t>& greyAlpha) {
+// A PNG written by hand, so the bytes in the file are known exactly (no writer's alpha
+// convention in between): 8 bits, one row, colour type 4 (grey + alpha) or 6 (RGBA), one
+// stored (uncompressed) zlib block, with the CRC-32 and Adler-32 the format requires.
+std::string rowPng(uint8_t colourType, const std::vector<uint8_t>& samples) {
   auto crc32 = [](const std::string& d) {
     uint32_t c = 0xffffffffu;
     for (unsigned char b : d) {
@@ -342,9 +343,9 @@ std::string greyAlphaPng(const std::vector<uint8_t>& greyAlpha) {
   auto chunk = [&](const std::string& type, const std::string& data) {
     return be32(uint32_t(data.size())) + type + data + be32(crc32(type + data));
   };
-  const uint32_t w = uint32_t(greyAlpha.size() / 2);
+  const uint32_t w = uint32_t(samples.size() / (colourType == 6 ? 4 : 2));
   std::string raw(1, '\0');  // filter type 0
-  raw.append(greyAlpha.begin(), greyAlpha.end());
+  raw.append(samples.begin(), samples.end());
   uint32_t a = 1, b = 0;
   for (unsigned char c : raw) a = (a + c) % 65521, b = (b + a) % 65521;
   const uint16_t len = uint16_t(raw.size());
@@ -352,7 +353,7 @@ std::string greyAlphaPng(const std::vector<uint8_t>& greyAlpha) {
                    char((~len >> 8) & 0xff)};
   z += raw + be32((b << 16) | a);
   std::string ihdr = be32(w) + be32(1);
-  ihdr += std::string{char(8), char(4), char(0), char(0), char(0)};
+  ihdr += std::string{char(8), char(colourType), char(0), char(0), char(0)};
   return std::string("\x89PNG\r\n\x1a\n", 8) + chunk("IHDR", ihdr) + chunk("IDAT", z) + chunk("IEND", "");
 }
 
@@ -361,7 +362,7 @@ std::string greyAlphaPng(const std::vector<uint8_t>& greyAlpha) {
 // max error of 0.78.
 TEST(BadInput, GreyAlphaImageReadsAsGrey) {
   const fs::path dir = freshDir("greyalpha");
-  std::ofstream(dir / "ga.png", std::ios::binary) << greyAlphaPng({128, 255, 0, 255, 255, 255});
+  std::ofstream(dir / "ga.png", std::ios::binary) << rowPng(4, {128, 255, 0, 255, 255, 255});
   const Image img = readImage(dir / "ga.png");
   ASSERT_EQ(img.width, 3);
   ASSERT_EQ(img.height, 1);
@@ -370,6 +371,23 @@ TEST(BadInput, GreyAlphaImageReadsAsGrey) {
   EXPECT_NEAR(img.at(0, 0)[0], srgbDecode(128.f / 255.f), 1e-6);
   EXPECT_EQ(img.at(1, 0)[0], 0.f);
   EXPECT_NEAR(img.at(2, 0)[0], 1.f, 1e-6);
+  fs::remove_all(dir);
+}
+
+// PNG stores colour unassociated with alpha, and OIIO premultiplies it on read by default:
+// a pixel (200, 100, 50) at alpha 0.5 read back as (100, 50, 25) (and at alpha 0 as
+// black), so `tegel compare` of a render against an RGBA reference measured the reference's
+// alpha, not its colour. The colour reads back as stored, for every alpha.
+TEST(BadInput, RgbaImageReadsItsStoredColourNotPremultiplied) {
+  const fs::path dir = freshDir("rgba");
+  const std::vector<uint8_t> rgba = {200, 100, 50, 128, 255, 0, 128, 0, 10, 20, 30, 255, 255, 255, 255, 1};
+  std::ofstream(dir / "rgba.png", std::ios::binary) << rowPng(6, rgba);
+  const Image img = readImage(dir / "rgba.png");
+  ASSERT_EQ(img.width, 4);
+  ASSERT_EQ(img.height, 1);
+  for (int x = 0; x < 4; ++x)
+    for (int c = 0; c < 3; ++c)
+      EXPECT_EQ(int(toSrgb8(img.at(x, 0)[c])), int(rgba[4 * x + c])) << "pixel " << x << " channel " << c;
   fs::remove_all(dir);
 }
 
