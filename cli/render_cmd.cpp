@@ -1,8 +1,9 @@
 // `tegel render SCENE.json... -o OUT.png [flags]`: loads every scene, prepares each backend
 // once (static geometry, BVH), renders the still image or every animation frame (or the
-// `--frames A-B` sub-range), writes images (temporary file + rename) and the optional
-// stats JSON, Chrome trace and cost heatmap. All scenes and output names are checked before
-// the first frame renders. Exit 0 ok, 2 bad input, 1 internal error.
+// `--frames A-B` sub-range), writes images and the optional stats JSON, Chrome trace and
+// cost heatmap, each to a temporary file, and renames them all into place at the end (all
+// or nothing: StagedOutputs). All scenes and output names are checked before the first
+// frame renders. Exit 0 ok, 2 bad input, 1 internal error.
 #include "backends.h"
 #include "batch.h"
 #include "commands.h"
@@ -78,14 +79,21 @@ void checkNotInput(const std::string& out, const std::string& flag, const std::v
   }
 }
 
-std::vector<Job> planJobs(const RenderArgs& a, HeatmapMode& heatmapMode, HeatmapOptions& heatmapOpt) {
+// What the plan writes: every output of every job, checked and named before the first frame.
+struct Plan {
+  std::vector<Job> jobs;
+  std::vector<std::filesystem::path> outputs;
+};
+
+Plan planJobs(const RenderArgs& a, HeatmapMode& heatmapMode, HeatmapOptions& heatmapOpt) {
   if (a.scenes.empty()) throw InputError("render: no scene file given");
   heatmapMode = parseHeatmapMode(a.heatmapMode, "--heatmap-mode");
   heatmapOpt.scale = parseHeatmapScale(a.heatmapScale, "--heatmap-scale");
   std::optional<FrameRange> range;
   if (!a.frames.empty()) range = parseFrameRange(a.frames, "--frames");
   const bool several = a.scenes.size() > 1;
-  std::vector<Job> jobs;
+  Plan plan;
+  std::vector<Job>& jobs = plan.jobs;
   struct Claim {
     std::string path, flag, who;
   };
@@ -162,8 +170,11 @@ std::vector<Job> planJobs(const RenderArgs& a, HeatmapMode& heatmapMode, Heatmap
     jobs.push_back(std::move(j));
   }
   // after every scene is loaded: a later scene's meshes are inputs for an earlier one's --stats
-  for (const Claim& c : claims) checkNotInput(c.path, c.flag, jobs);
-  return jobs;
+  for (const Claim& c : claims) {
+    checkNotInput(c.path, c.flag, jobs);
+    plan.outputs.emplace_back(c.path);
+  }
+  return plan;
 }
 
 // What Framebuffer::cost counts: the backend may say so in stats.extra["cost_unit"];
@@ -178,7 +189,7 @@ std::string costUnit(const RenderStats& stats) {
 }
 
 void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const HeatmapOptions& heatmapOpt,
-               Clock::time_point t0, Progress& progress) {
+               Clock::time_point t0, Progress& progress, StagedOutputs& staged) {
   const RenderOptions& opt = j.opt;
   TraceRecorder trace(t0);
   trace.complete("load", "phase", trace.micros(j.loadStart), secondsBetween(j.loadStart, j.loadEnd) * 1e6,
@@ -228,8 +239,14 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
     }
     const std::string img = substituteFrame(j.imagePattern, f);
     const auto ws = Clock::now();
-    writeImage(img, fb);
-    if (heat) writeHeatmap(substituteFrame(j.heatmapPattern, f), *heat);
+    try {
+      writeImage(img, fb, &staged);
+      if (heat) writeHeatmap(substituteFrame(j.heatmapPattern, f), *heat, &staged);
+    } catch (const InputError& e) {
+      if (!j.animated) throw;
+      throw InputError(j.file + " frame " + std::to_string(f) + ": " + e.what() +
+                       " (no frame is kept: the outputs of a call appear together or not at all)");
+    }
     const auto we = Clock::now();
 
     // trace: render phase (with the frame setup nested in it), tiles, write
@@ -271,7 +288,7 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
       s["rays_all_frames"] = total.rays();
       s["samples_shaded_all_frames"] = total.samplesShaded;
     }
-    writeTextAtomic(j.statsPath, s.dump(2) + "\n");
+    writeTextAtomic(j.statsPath, s.dump(2) + "\n", &staged);
   }
   if (!j.tracePath.empty()) {
     trace.nameThreads(renderer.scheduler().threads(), "tegel render " + j.file);
@@ -282,7 +299,7 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
     trace.setMetadata("height", opt.height);
     trace.setMetadata("tile", opt.tile);
     trace.setMetadata("frames", frameList.size());
-    writeTextAtomic(j.tracePath, trace.toJson().dump() + "\n");
+    writeTextAtomic(j.tracePath, trace.toJson().dump() + "\n", &staged);
   }
   if (!a.quiet) {
     const std::string what = j.animated ? std::to_string(frames) + " frames " + j.imagePattern
@@ -296,12 +313,16 @@ int runRender(const RenderArgs& a) {
   const auto t0 = Clock::now();
   HeatmapMode heatmapMode = HeatmapMode::Tile;
   HeatmapOptions heatmapOpt;
-  std::vector<Job> jobs = planJobs(a, heatmapMode, heatmapOpt);
+  Plan plan = planJobs(a, heatmapMode, heatmapOpt);
   ProgressConfig pc;
   pc.quiet = a.quiet;
   pc.terminal = ::isatty(::fileno(stderr)) != 0;
   Progress progress(stderr, pc);
-  for (Job& j : jobs) renderJob(a, j, heatmapMode, heatmapOpt, t0, progress);
+  // every output goes to its temporary and is renamed into place after the last one: a write
+  // failing at frame 900 leaves no 899 frames that look like a finished run (files.h)
+  StagedOutputs staged(plan.outputs);
+  for (Job& j : plan.jobs) renderJob(a, j, heatmapMode, heatmapOpt, t0, progress, staged);
+  staged.commit();
   return 0;
 }
 

@@ -2,22 +2,34 @@
 
 #include "types.h"
 
+#include <atomic>
 #include <cerrno>
 #include <cstring>
 #include <fcntl.h>
 #include <fstream>
+#include <signal.h>
 #include <sstream>
 #include <unistd.h>
 
 namespace tegel {
 namespace fs = std::filesystem;
 
+namespace {
+// The StagedOutputs whose temporaries a signal removes, and the handlers it stood in for
+// (restored afterwards, and by the handler before it re-raises the signal).
+std::atomic<const StagedOutputs*> gStaged{nullptr};
+constexpr int kCleanupSignals[] = {SIGINT, SIGTERM, SIGHUP};
+constexpr size_t kCleanupSignalCount = sizeof kCleanupSignals / sizeof kCleanupSignals[0];
+struct sigaction gPrevious[kCleanupSignalCount];
+bool gInstalled[kCleanupSignalCount];
+}  // namespace
+
 void checkWritable(const fs::path& p) {
   const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw InputError(p.string() + ": folder does not exist");
   if (fs::is_directory(p, ec)) throw InputError(p.string() + ": is a folder, not a file");
-  std::string probeName = ".";  // += as in writeTextAtomic (GCC bug 105329)
+  std::string probeName = ".";  // += as in temporaryFor (GCC bug 105329)
   probeName += p.filename().string();
   probeName += ".probe";
   probeName += std::to_string(::getpid());
@@ -32,30 +44,106 @@ void checkWritable(const fs::path& p) {
   ::unlink(probe.c_str());
 }
 
-void writeTextAtomic(const fs::path& p, const std::string& text) {
-  checkWritable(p);
+fs::path temporaryFor(const fs::path& p) {
   const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  std::string name = ".";  // built with += : GCC 12 warns falsely on operator+ (bug 105329)
+  name += p.filename().string();
+  name += ".tmp";
+  name += std::to_string(::getpid());
+  name += p.extension().string();
+  return dir / name;
+}
+
+void renameOver(const fs::path& tmp, const fs::path& p) {
   std::error_code ec;
-  std::string tmpName = ".";  // built with += : GCC 12 warns falsely on operator+ (bug 105329)
-  tmpName += p.filename().string();
-  tmpName += ".tmp";
-  tmpName += std::to_string(::getpid());
-  const fs::path tmp = dir / tmpName;
-  {
-    std::ofstream f(tmp, std::ios::binary);
-    f << text;
-    f.close();
-    if (!f) {
-      fs::remove(tmp, ec);
-      throw InputError(p.string() + ": cannot write file");
-    }
-  }
   fs::rename(tmp, p, ec);
   if (ec) {
     const std::string why = ec.message();  // before remove() overwrites ec
     fs::remove(tmp, ec);
     throw InputError(p.string() + ": cannot rename temporary file: " + why);
   }
+}
+
+void writeTextAtomic(const fs::path& p, const std::string& text, StagedOutputs* staged) {
+  checkWritable(p);
+  const fs::path tmp = staged ? staged->temporary(p) : temporaryFor(p);
+  {
+    std::ofstream f(tmp, std::ios::binary);
+    f << text;
+    f.close();
+    if (!f) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      throw InputError(p.string() + ": cannot write file");
+    }
+  }
+  if (!staged) renameOver(tmp, p);
+}
+
+StagedOutputs::StagedOutputs(const std::vector<fs::path>& finals) {
+  entries_.reserve(finals.size());
+  for (const fs::path& f : finals) {
+    index_.emplace(f.string(), entries_.size());
+    entries_.push_back({f, temporaryFor(f), false});
+  }
+  const StagedOutputs* none = nullptr;
+  if (!gStaged.compare_exchange_strong(none, this)) throw std::logic_error("StagedOutputs: one at a time");
+  for (size_t i = 0; i < kCleanupSignalCount; ++i) {
+    gInstalled[i] = false;
+    // an ignored signal stays ignored (SIGHUP under nohup: the run goes on, so do its files)
+    if (::sigaction(kCleanupSignals[i], nullptr, &gPrevious[i]) != 0 || gPrevious[i].sa_handler == SIG_IGN) continue;
+    struct sigaction sa {};
+    sa.sa_handler = &StagedOutputs::onSignal;
+    sigemptyset(&sa.sa_mask);
+    gInstalled[i] = ::sigaction(kCleanupSignals[i], &sa, nullptr) == 0;
+  }
+}
+
+StagedOutputs::~StagedOutputs() {
+  if (!committed_) removeTemporaries();
+  for (size_t i = 0; i < kCleanupSignalCount; ++i)
+    if (gInstalled[i]) ::sigaction(kCleanupSignals[i], &gPrevious[i], nullptr);
+  gStaged.store(nullptr);
+}
+
+fs::path StagedOutputs::temporary(const fs::path& final) {
+  const auto it = index_.find(final.string());
+  if (it == index_.end()) throw std::logic_error("StagedOutputs: " + final.string() + " is not a planned output");
+  Entry& e = entries_[it->second];
+  e.used = true;
+  return e.tmp;
+}
+
+void StagedOutputs::commit() {
+  size_t renamed = 0, used = 0;
+  for (const Entry& e : entries_) used += e.used ? 1 : 0;
+  for (const Entry& e : entries_) {
+    if (!e.used) continue;
+    try {
+      renameOver(e.tmp, e.final);
+    } catch (const InputError& err) {
+      // a rename in the same folder needs no space for data; this is rare, and not undone
+      throw InputError(std::string(err.what()) + " (" + std::to_string(renamed) + " of " + std::to_string(used) +
+                       " outputs were renamed into place before it)");
+    }
+    ++renamed;
+  }
+  committed_ = true;
+}
+
+void StagedOutputs::removeTemporaries() const {
+  for (const Entry& e : entries_) ::unlink(e.tmp.c_str());  // the unused ones do not exist: ENOENT
+}
+
+void StagedOutputs::onSignal(int sig) {
+  const int savedErrno = errno;
+  if (const StagedOutputs* s = gStaged.load()) s->removeTemporaries();
+  // the previous disposition (the default: end the process) takes the signal, which is
+  // blocked until this handler returns
+  for (size_t i = 0; i < kCleanupSignalCount; ++i)
+    if (kCleanupSignals[i] == sig) ::sigaction(sig, &gPrevious[i], nullptr);
+  ::raise(sig);
+  errno = savedErrno;
 }
 
 std::string readTextFile(const fs::path& p) {

@@ -1,18 +1,69 @@
-// Small file helpers: atomic text writes (temporary file + rename), reading whole files.
+// Small file helpers: atomic writes (temporary file + rename), outputs that appear together
+// or not at all, reading whole files.
 #pragma once
 
 #include <filesystem>
+#include <map>
 #include <string>
+#include <vector>
 
 namespace tegel {
 
+class StagedOutputs;
+
 // Writes `text` to a temporary file beside `p` and renames it over `p`; InputError on failure.
-void writeTextAtomic(const std::filesystem::path& p, const std::string& text);
+// With `staged`, the temporary stays until staged->commit() renames it.
+void writeTextAtomic(const std::filesystem::path& p, const std::string& text, StagedOutputs* staged = nullptr);
 // Checks, before anything is rendered, that a file can be written at `p`: its folder exists
 // and takes a new file (a probe file is created and removed), and `p` is not a folder.
 // InputError naming `p` otherwise.
 void checkWritable(const std::filesystem::path& p);
 // Reads a whole file; InputError naming the file when it cannot be read.
 std::string readTextFile(const std::filesystem::path& p);
+
+// The temporary file `p` is written to before the rename: ".<name>.tmp<pid><ext>" in p's
+// folder (the same file system, so the rename cannot fail for space; the extension kept, as
+// OIIO picks its writer by it).
+std::filesystem::path temporaryFor(const std::filesystem::path& p);
+// Renames the written temporary `tmp` over `p`; InputError naming `p` (and `tmp` removed)
+// when that fails.
+void renameOver(const std::filesystem::path& tmp, const std::filesystem::path& p);
+
+// Outputs that appear together or not at all: `tegel render` writes every frame, heatmap,
+// stats and trace file of a call to its temporary and renames them all into place after the
+// last one is written, so a write that fails part way (a full disk at frame 900 of 1000)
+// leaves nothing behind, not 899 frames that look like a finished, shorter run. Only names
+// are held in memory; the temporaries take the disk space of the finished outputs. They are
+// removed when the object goes without commit() (an error unwinding past it) and on
+// SIGINT, SIGTERM and SIGHUP (the handler removes them, then the signal ends the process as
+// it would have); only SIGKILL can leave them behind. One StagedOutputs at a time.
+class StagedOutputs {
+ public:
+  // `finals`: every file the call may write, known before the first one is (the signal
+  // handler reads this list, so it never changes afterwards).
+  explicit StagedOutputs(const std::vector<std::filesystem::path>& finals);
+  ~StagedOutputs();
+  StagedOutputs(const StagedOutputs&) = delete;
+  StagedOutputs& operator=(const StagedOutputs&) = delete;
+
+  // The temporary to write `final` into (temporaryFor); commit() renames it. std::logic_error
+  // for a path not given to the constructor.
+  std::filesystem::path temporary(const std::filesystem::path& final);
+  // Renames every temporary asked for over its final path, in the constructor's order.
+  // InputError naming the file if a rename fails (the outputs renamed before it stay).
+  void commit();
+
+ private:
+  struct Entry {
+    std::filesystem::path final, tmp;
+    bool used = false;
+  };
+  static void onSignal(int sig);  // the handler (files.cpp keeps the previous ones)
+  void removeTemporaries() const;  // async-signal-safe: unlink() only
+
+  std::vector<Entry> entries_;
+  std::map<std::string, size_t> index_;  // final path as given -> entries_
+  bool committed_ = false;
+};
 
 }  // namespace tegel

@@ -273,8 +273,8 @@ HeatmapImage makeCostHeatmap(const Framebuffer& fb, const std::string& unit, con
   return img;
 }
 
-void writeHeatmap(const std::filesystem::path& p, const HeatmapImage& img) {
-  writeImage8(p, img.width, img.height, img.rgb);
+void writeHeatmap(const std::filesystem::path& p, const HeatmapImage& img, StagedOutputs* staged) {
+  writeImage8(p, img.width, img.height, img.rgb, staged);
 }
 
 }  // namespace tegel

@@ -17,6 +17,7 @@
 // its time in ms.
 #pragma once
 
+#include "files.h"
 #include "framebuffer.h"
 #include "scheduler.h"
 
@@ -76,7 +77,7 @@ void drawText(HeatmapImage& img, int x, int y, const std::string& s, int scale,
 // Short number for labels: 3 significant digits, k/M suffixes for large counts.
 std::string formatValue(double v);
 
-// Writes the heatmap (atomically, through image IO).
-void writeHeatmap(const std::filesystem::path& p, const HeatmapImage& img);
+// Writes the heatmap (atomically, through image IO; with `staged`, at staged->commit()).
+void writeHeatmap(const std::filesystem::path& p, const HeatmapImage& img, StagedOutputs* staged = nullptr);
 
 }  // namespace tegel

@@ -7,7 +7,6 @@
 #include <algorithm>
 #include <cmath>
 #include <new>
-#include <unistd.h>
 
 namespace tegel {
 namespace fs = std::filesystem;
@@ -49,16 +48,12 @@ void checkOutputPath(const fs::path& p) {
   checkWritable(p);
 }
 
-// Writes pixels through OIIO into a temporary file next to `p`, then renames it.
-static void writeRaw(const fs::path& p, int w, int h, OIIO::TypeDesc type, const void* data,
-                     bool srgb) {
+// Writes pixels through OIIO into a temporary file next to `p`, then renames it (or leaves
+// that to `staged`).
+static void writeRaw(const fs::path& p, int w, int h, OIIO::TypeDesc type, const void* data, bool srgb,
+                     StagedOutputs* staged) {
   checkOutputPath(p);
-  std::string tmpName = ".";
-  tmpName += p.filename().string();
-  tmpName += ".tmp";
-  tmpName += std::to_string(::getpid());
-  tmpName += p.extension().string();  // OIIO picks the writer by extension
-  const fs::path tmp = p.parent_path() / tmpName;
+  const fs::path tmp = staged ? staged->temporary(p) : temporaryFor(p);
   auto out = OIIO::ImageOutput::create(p.string());
   if (!out) throw InputError(p.string() + ": cannot create a writer: " + OIIO::geterror());
   OIIO::ImageSpec spec(w, h, 3, type);
@@ -71,27 +66,21 @@ static void writeRaw(const fs::path& p, int w, int h, OIIO::TypeDesc type, const
     fs::remove(tmp, ec);
     throw InputError(p.string() + ": cannot write image: " + err);
   }
-  std::error_code ec;
-  fs::rename(tmp, p, ec);
-  if (ec) {
-    const std::string why = ec.message();  // before remove() overwrites ec
-    fs::remove(tmp, ec);
-    throw InputError(p.string() + ": cannot rename temporary file: " + why);
-  }
+  if (!staged) renameOver(tmp, p);
 }
 
-void writeImage8(const fs::path& p, int w, int h, const std::vector<uint8_t>& rgb8) {
-  writeRaw(p, w, h, OIIO::TypeDesc::UINT8, rgb8.data(), true);
+void writeImage8(const fs::path& p, int w, int h, const std::vector<uint8_t>& rgb8, StagedOutputs* staged) {
+  writeRaw(p, w, h, OIIO::TypeDesc::UINT8, rgb8.data(), true, staged);
 }
 
-void writeImage(const fs::path& p, const Image& img) {
+void writeImage(const fs::path& p, const Image& img, StagedOutputs* staged) {
   checkOutputPath(p);
   if (isLinearFormat(p)) {
-    writeRaw(p, img.width, img.height, OIIO::TypeDesc::FLOAT, img.rgb.data(), false);
+    writeRaw(p, img.width, img.height, OIIO::TypeDesc::FLOAT, img.rgb.data(), false, staged);
   } else {
     std::vector<uint8_t> px(img.rgb.size());
     for (size_t i = 0; i < px.size(); ++i) px[i] = toSrgb8(img.rgb[i]);
-    writeImage8(p, img.width, img.height, px);
+    writeImage8(p, img.width, img.height, px, staged);
   }
 }
 
@@ -103,7 +92,9 @@ Image toImage(const Framebuffer& fb) {
   return img;
 }
 
-void writeImage(const fs::path& p, const Framebuffer& fb) { writeImage(p, toImage(fb)); }
+void writeImage(const fs::path& p, const Framebuffer& fb, StagedOutputs* staged) {
+  writeImage(p, toImage(fb), staged);
+}
 
 Image readImage(const fs::path& p) {
   // Colour as stored: OIIO premultiplies unassociated alpha (PNG's, TIFF's, TGA's) by

@@ -4,6 +4,7 @@
 // failure never leaves a partial image behind.
 #pragma once
 
+#include "files.h"
 #include "framebuffer.h"
 
 #include <filesystem>
@@ -24,10 +25,12 @@ uint8_t toSrgb8(float linear);   // clamped, rounded
 
 bool isLinearFormat(const std::filesystem::path& p);  // exr, tif, tiff, pfm, hdr
 // Throws InputError on unknown extension or unwritable path (nothing is left behind).
-void writeImage(const std::filesystem::path& p, const Image& img);
-void writeImage(const std::filesystem::path& p, const Framebuffer& fb);
+// With `staged`, the image stays in its temporary until staged->commit() (files.h).
+void writeImage(const std::filesystem::path& p, const Image& img, StagedOutputs* staged = nullptr);
+void writeImage(const std::filesystem::path& p, const Framebuffer& fb, StagedOutputs* staged = nullptr);
 // Writes 8-bit RGB exactly as given (already encoded): for heatmaps, error maps, plots.
-void writeImage8(const std::filesystem::path& p, int width, int height, const std::vector<uint8_t>& rgb8);
+void writeImage8(const std::filesystem::path& p, int width, int height, const std::vector<uint8_t>& rgb8,
+                 StagedOutputs* staged = nullptr);
 // Reads any OIIO format into linear RGB (8-bit formats are sRGB-decoded). Throws InputError.
 Image readImage(const std::filesystem::path& p);
 Image toImage(const Framebuffer& fb);

@@ -1,12 +1,15 @@
 // Batch rendering: output naming for several scenes and animation frames, `--frames A-B`
 // (a sub-range equals the same frames of a full run, pixel for pixel), errors before any
-// output is written.
+// output is written, and a call's outputs appearing together or not at all.
 #include "cli_run.h"
 
 #include "cli/batch.h"
+#include "core/files.h"
 #include "core/image_io.h"
 
 #include <nlohmann/json.hpp>
+
+#include <csignal>
 
 namespace tegel {
 namespace {
@@ -173,6 +176,80 @@ TEST_F(BatchRender, SeveralScenesInOneCall) {
   EXPECT_EQ(listDir(dir_ / "out3"), (std::vector<std::string>{"a-trace.json", "a.png", "b-trace.json", "b.png",
                                                                "stats_a.json", "stats_b.json"}));
   EXPECT_EQ(nlohmann::json::parse(testing::readAll(dir_ / "out3" / "stats_b.json"))["width"], 24);
+}
+
+// A write that failed part way (a full disk; here frame 2's name is a folder, which the
+// check before rendering, made for the first frame's name only, does not see) left frames 0
+// and 1 and their heatmaps behind, exit 2: a folder that looked like a finished shorter
+// run. A call's outputs appear together or not at all, also across scenes.
+TEST_F(BatchRender, WriteFailurePartWayLeavesNoFrames) {
+  writeFile(dir_ / "orbit.json", tinyScene(32, 18, 4));
+  writeFile(dir_ / "still.json", tinyScene(32, 18));
+  fs::create_directories(dir_ / "out" / "orbit_0002.png");
+  auto r = render({"render", (dir_ / "still.json").string(), (dir_ / "orbit.json").string(), "-o",
+                   (dir_ / "out" / "{scene}_%04d.png").string(), "--heatmap", (dir_ / "out" / "heat.png").string(),
+                   "--stats", (dir_ / "out" / "stats.json").string(), "--trace", (dir_ / "out" / "trace.json").string()});
+  EXPECT_EQ(r.exitCode, 2) << r.err;
+  EXPECT_NE(r.err.find("orbit.json frame 2: " + (dir_ / "out" / "orbit_0002.png").string() + ": is a folder"),
+            std::string::npos)
+      << r.err;
+  // no frame, heatmap, stats or trace of either scene, and no temporary file
+  EXPECT_EQ(listDir(dir_ / "out"), std::vector<std::string>{"orbit_0002.png"});
+  // the same call into a folder that takes every file writes them all
+  fs::remove(dir_ / "out" / "orbit_0002.png");
+  r = render({"render", (dir_ / "still.json").string(), (dir_ / "orbit.json").string(), "-o",
+              (dir_ / "out" / "{scene}_%04d.png").string(), "--stats", (dir_ / "out" / "stats.json").string()});
+  ASSERT_EQ(r.exitCode, 0) << r.err;
+  EXPECT_EQ(listDir(dir_ / "out"),
+            (std::vector<std::string>{"orbit_0000.png", "orbit_0001.png", "orbit_0002.png", "orbit_0003.png",
+                                      "stats_orbit.json", "stats_still.json", "still_0000.png"}));
+}
+
+// StagedOutputs: nothing appears before commit(); without it every temporary goes.
+TEST(StagedOutputs, CommitRenamesAllElseNothingIsLeft) {
+  const fs::path dir = freshDir("staged");
+  const fs::path a = dir / "a.json", b = dir / "b.png";
+  {
+    StagedOutputs staged({a, b});
+    writeTextAtomic(a, "{}\n", &staged);
+    Image img;
+    img.width = img.height = 2;
+    img.rgb.assign(12, 0.5f);
+    writeImage(b, img, &staged);
+    EXPECT_EQ(listDir(dir).size(), 2u);  // the two temporaries
+    EXPECT_FALSE(fs::exists(a));
+    EXPECT_FALSE(fs::exists(b));
+  }
+  EXPECT_TRUE(listDir(dir).empty());
+  {
+    StagedOutputs staged({a, b});
+    writeTextAtomic(a, "{}\n", &staged);
+    staged.commit();  // b was never written: only a is renamed
+  }
+  EXPECT_EQ(listDir(dir), std::vector<std::string>{"a.json"});
+  EXPECT_EQ(testing::readAll(a), "{}\n");
+  fs::remove_all(dir);
+}
+
+// Interrupted (Ctrl-C, a batch system's SIGTERM at its time limit), a long animation would
+// leave every finished frame's temporary behind: the signal handler removes them.
+TEST(StagedOutputs, SignalRemovesTheTemporaries) {
+  // the default death-test style (fork): the child writes into this test's folder (with
+  // "threadsafe" the re-executed child would name its own)
+  const fs::path dir = freshDir("staged_signal");
+  for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
+    EXPECT_EXIT(
+        {
+          StagedOutputs staged({dir / "a.json", dir / "b.json"});
+          writeTextAtomic(dir / "a.json", "{}\n", &staged);
+          writeTextAtomic(dir / "b.json", "{}\n", &staged);
+          std::raise(sig);
+        },
+        ::testing::KilledBySignal(sig), "")
+        << sig;
+    EXPECT_TRUE(listDir(dir).empty()) << sig;
+  }
+  fs::remove_all(dir);
 }
 
 TEST_F(BatchRender, CollidingOutputsAreAnErrorBeforeRendering) {
