@@ -867,6 +867,205 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
   return found;
 }
 
+// Any hit for two rays at once, interleaved node by node: each ray's traversal is one long
+// chain of dependent loads (node -> slab test -> child index -> next node) and branches, so
+// one ray leaves most of the core idle; two independent chains overlap their cache misses.
+// Both rays have dominant axis KZ and no zero direction component. Per ray, the operations,
+// visits and results are those of traceSingle<true, KZ, false> (without the last-leaf cache).
+template <int KZ>
+struct AnyHitLane {
+  using D8 = hn::CappedTag<float, 8>;
+  using V = hn::Vec<D8>;
+  V ox, oy, oz, ix, iy, iz, iwx, iwy, iwz, rox, roy, roz, rsx, rsy, rsz, tb;
+  const Ray1* ray;
+  const float* base;  // nodes or leaf block being visited
+  int nearOff[3], farOff[3];
+  uint32_t cur = 0, curCount = 0;
+  int sp = 0;
+  bool done = false, found = false;
+  uint64_t visits = 0, tris = 0, spheres = 0;
+  uint32_t lastFirst = 0, lastCount = 0;  // the leaf that occluded the lane's previous ray
+  StackEntry stack[kTraversalStack];
+
+  void init(const Bvh8& bvh, const Ray1& r) {
+    constexpr int KX = KZ == 2 ? 0 : KZ + 1;
+    constexpr int KY = KX == 2 ? 0 : KX + 1;
+    const D8 d8;
+    ray = &r;
+    const Shear sh = makeShear(r.d);
+    const float invS[3] = {slabInv(r.d[0]), slabInv(r.d[1]), slabInv(r.d[2])};
+    ix = hn::Set(d8, invS[0]); iy = hn::Set(d8, invS[1]); iz = hn::Set(d8, invS[2]);
+    ox = hn::Set(d8, r.o[0]); oy = hn::Set(d8, r.o[1]); oz = hn::Set(d8, r.o[2]);
+    iwx = hn::Set(d8, invS[0] * kSlabWiden); iwy = hn::Set(d8, invS[1] * kSlabWiden);
+    iwz = hn::Set(d8, invS[2] * kSlabWiden);
+    rox = hn::Set(d8, r.o[KX]); roy = hn::Set(d8, r.o[KY]); roz = hn::Set(d8, r.o[KZ]);
+    rsx = hn::Set(d8, sh.sx); rsy = hn::Set(d8, sh.sy); rsz = hn::Set(d8, sh.sz);
+    const float pad = r.tmax == kRayInf ? 0.0f : cullSlack(r.o, r.d, bvh.boundsLo(), bvh.boundsHi());
+    tb = hn::Set(d8, r.tmax * kSlabWiden + pad);
+    for (int a = 0; a < 3; ++a) {
+      nearOff[a] = 16 * a + (r.d[a] >= 0.0f ? 0 : 8);
+      farOff[a] = 16 * a + (r.d[a] >= 0.0f ? 8 : 0);
+    }
+    cur = 0;
+    curCount = 0;
+    sp = 0;
+    done = found = false;
+  }
+};
+
+template <int KZ>
+HWY_INLINE bool anyHitLeaf(const Bvh8& bvh, AnyHitLane<KZ>& L, uint32_t first, uint32_t count) {
+  using D8 = hn::CappedTag<float, 8>;
+  using DI8 = hn::RebindToSigned<D8>;
+  const D8 d8;
+  const DI8 di8;
+  constexpr size_t N = hn::MaxLanes(d8);
+  constexpr int KX = KZ == 2 ? 0 : KZ + 1;
+  constexpr int KY = KX == 2 ? 0 : KX + 1;
+  const uint32_t nTri = bvh.triangleCount();
+  const auto zero = hn::Zero(d8);
+  const float* blk = bvh.leafBlock(first);
+  for (uint32_t c = 0; c < count; c += uint32_t(N)) {
+    const float* b = blk + c;
+    const auto idv = hn::BitCast(di8, hn::LoadU(d8, b + 9 * count));
+    const auto liveI = hn::FirstN(di8, count - c);
+    const auto triI = hn::And(liveI, idv < hn::Set(di8, int32_t(nTri)));
+    if (HWY_UNLIKELY(!hn::AllTrue(di8, hn::Or(triI, hn::Not(liveI))))) {  // spheres
+      const PrimRef* prims = bvh.prims().data();
+      for (uint32_t k = c; k < std::min(count, c + uint32_t(N)); ++k) {
+        const PrimRef& p = prims[first + k];
+        if (p.id < nTri) continue;
+        ++L.spheres;
+        if (intersectSphere(L.ray->o, L.ray->d, p.v0, p.v1[0]) < L.ray->tmax) return true;
+      }
+    }
+    if (hn::AllFalse(di8, triI)) continue;
+    L.tris += hn::CountTrue(di8, triI);
+    const auto v0x = hn::LoadU(d8, b + KX * count), v0y = hn::LoadU(d8, b + KY * count),
+               v0z = hn::LoadU(d8, b + KZ * count);
+    const auto v1x = hn::LoadU(d8, b + (3 + KX) * count), v1y = hn::LoadU(d8, b + (3 + KY) * count),
+               v1z = hn::LoadU(d8, b + (3 + KZ) * count);
+    const auto v2x = hn::LoadU(d8, b + (6 + KX) * count), v2y = hn::LoadU(d8, b + (6 + KY) * count),
+               v2z = hn::LoadU(d8, b + (6 + KZ) * count);
+    const auto az0 = hn::Sub(v0z, L.roz), bz0 = hn::Sub(v1z, L.roz), cz0 = hn::Sub(v2z, L.roz);
+    const auto ax = hn::Sub(hn::Sub(v0x, L.rox), hn::Mul(L.rsx, az0));
+    const auto ay = hn::Sub(hn::Sub(v0y, L.roy), hn::Mul(L.rsy, az0));
+    const auto bx = hn::Sub(hn::Sub(v1x, L.rox), hn::Mul(L.rsx, bz0));
+    const auto by = hn::Sub(hn::Sub(v1y, L.roy), hn::Mul(L.rsy, bz0));
+    const auto cx = hn::Sub(hn::Sub(v2x, L.rox), hn::Mul(L.rsx, cz0));
+    const auto cy = hn::Sub(hn::Sub(v2y, L.roy), hn::Mul(L.rsy, cz0));
+    const auto tri = hn::RebindMask(d8, triI);
+    hn::Vec<D8> u, v, w;
+    edgeFunctions(d8, ax, ay, bx, by, cx, cy, tri, u, v, w);
+    const auto neg = hn::Or(hn::Or(u < zero, v < zero), w < zero);
+    const auto pos = hn::Or(hn::Or(u > zero, v > zero), w > zero);
+    const auto det = hn::Add(hn::Add(u, v), w);
+    const auto inside = hn::And(tri, hn::AndNot(hn::And(neg, pos), det != zero));
+    if (hn::AllFalse(d8, inside)) continue;
+    const auto tt = hn::Add(hn::Add(hn::Mul(u, hn::Mul(L.rsz, az0)), hn::Mul(v, hn::Mul(L.rsz, bz0))),
+                            hn::Mul(w, hn::Mul(L.rsz, cz0)));
+    const auto t = hn::Div(tt, det);
+    if (!hn::AllFalse(d8, hn::And(hn::And(inside, t > zero), t < hn::Set(d8, L.ray->tmax)))) return true;
+  }
+  return false;
+}
+
+// One step of a lane: a leaf, or a node and its hit leaves; then the next entry. Sets done.
+template <int KZ>
+HWY_INLINE void anyHitStep(const Bvh8& bvh, AnyHitLane<KZ>& L) {
+  using D8 = hn::CappedTag<float, 8>;
+  const D8 d8;
+  const auto zero = hn::Zero(d8);
+  if (L.curCount > 0) {
+    if (anyHitLeaf(bvh, L, L.cur, L.curCount)) {
+      L.found = L.done = true;
+      L.lastFirst = L.cur;
+      L.lastCount = L.curCount;
+      return;
+    }
+  } else {
+    const Bvh8Node& nd = bvh.nodes()[L.cur];
+    ++L.visits;
+    const float* base = reinterpret_cast<const float*>(&nd);
+    const auto nx = hn::Mul(hn::Sub(hn::Load(d8, base + L.nearOff[0]), L.ox), L.ix);
+    const auto ny = hn::Mul(hn::Sub(hn::Load(d8, base + L.nearOff[1]), L.oy), L.iy);
+    const auto nz = hn::Mul(hn::Sub(hn::Load(d8, base + L.nearOff[2]), L.oz), L.iz);
+    const auto fx = hn::Mul(hn::Sub(hn::Load(d8, base + L.farOff[0]), L.ox), L.iwx);
+    const auto fy = hn::Mul(hn::Sub(hn::Load(d8, base + L.farOff[1]), L.oy), L.iwy);
+    const auto fz = hn::Mul(hn::Sub(hn::Load(d8, base + L.farOff[2]), L.oz), L.iwz);
+    const auto tn = hn::Max(hn::Max(nx, ny), hn::Max(nz, zero));
+    const auto tf = hn::Min(hn::Min(fx, fy), hn::Min(fz, L.tb));
+    alignas(8) uint8_t bits[8] = {0};
+    hn::StoreMaskBits(d8, tn <= tf, bits);
+    uint32_t mask = bits[0];
+    bool next = false;
+    for (; mask; mask &= mask - 1) {
+      const int ch = std::countr_zero(mask);
+      if (nd.count[ch] > 0) {
+        if (anyHitLeaf(bvh, L, nd.child[ch], nd.count[ch])) {
+          L.found = L.done = true;
+          L.lastFirst = nd.child[ch];
+          L.lastCount = nd.count[ch];
+          return;
+        }
+      } else if (!next) {
+        L.cur = nd.child[ch];
+        next = true;
+      } else {
+        prefetchEntry(bvh, nd.child[ch], 0);
+        L.stack[L.sp++] = {nd.child[ch], 0, 0.0f};
+      }
+    }
+    if (next) {
+      L.curCount = 0;
+      return;
+    }
+  }
+  if (L.sp == 0) {
+    L.done = true;
+    return;
+  }
+  const StackEntry e = L.stack[--L.sp];
+  L.cur = e.ref;
+  L.curCount = e.count;
+}
+
+// The leaf that occluded the lane's previous ray first (as traceSingle's lastLeaf): a hit
+// ends the lane, a miss clears the entry.
+template <int KZ>
+HWY_INLINE void anyHitLastLeaf(const Bvh8& bvh, AnyHitLane<KZ>& l) {
+  if (l.lastCount == 0) return;
+  if (anyHitLeaf(bvh, l, l.lastFirst, l.lastCount)) l.found = l.done = true;
+  else l.lastCount = 0;
+}
+
+template <int KZ>
+HWY_INLINE void occludedPair(const Bvh8& bvh, const Ray1* rays, uint8_t* occ, TraversalCounters& tc,
+                             AnyHitLane<KZ>* lanes) {
+  AnyHitLane<KZ>& a = lanes[0];
+  AnyHitLane<KZ>& b = lanes[1];
+  a.init(bvh, rays[0]);
+  b.init(bvh, rays[1]);
+  anyHitLastLeaf(bvh, a);
+  anyHitLastLeaf(bvh, b);
+  // one step each while both are live (measured against 3, 4 and 6 lanes stepped in a loop:
+  // two explicit lanes were the fastest), then the one left alone
+  while (!a.done && !b.done) {
+    anyHitStep(bvh, a);
+    anyHitStep(bvh, b);
+  }
+  while (!a.done) anyHitStep(bvh, a);
+  while (!b.done) anyHitStep(bvh, b);
+  for (int k = 0; k < 2; ++k) {
+    AnyHitLane<KZ>& l = lanes[k];
+    occ[k] = l.found ? 1 : 0;
+    tc.nodes += l.visits;
+    tc.triangles += l.tris;
+    tc.spheres += l.spheres;
+    l.visits = l.tris = l.spheres = 0;
+  }
+}
+
 template <bool kAnyHit>
 HWY_INLINE bool traceSingleAxis(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters& tc,
                                 LeafRef* lastLeaf = nullptr) {
@@ -890,6 +1089,30 @@ void IntersectRaysImpl(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n,
 void OccludedRaysImpl(const Bvh8& bvh, const Ray1* rays, uint8_t* occluded, size_t n,
                       TraversalCounters& tc) {
   Hit1 unused;
+  // two rays at a time where both suit the interleaved kernel (8-lane node tests, no zero
+  // direction component, the same dominant axis; neighbouring shadow rays nearly always do)
+  if constexpr (hn::MaxLanes(hn::CappedTag<float, 8>()) == 8) {
+    AnyHitLane<0> l0[2];
+    AnyHitLane<1> l1[2];
+    AnyHitLane<2> l2[2];
+    const auto plain = [](const Ray1& r) { return r.d[0] != 0.0f && r.d[1] != 0.0f && r.d[2] != 0.0f; };
+    size_t i = 0;
+    while (i < n) {
+      if (i + 1 < n && plain(rays[i]) && plain(rays[i + 1])) {
+        const int kz = dominantAxis(rays[i].d);
+        if (kz == dominantAxis(rays[i + 1].d)) {
+          if (kz == 0) occludedPair(bvh, rays + i, occluded + i, tc, l0);
+          else if (kz == 1) occludedPair(bvh, rays + i, occluded + i, tc, l1);
+          else occludedPair(bvh, rays + i, occluded + i, tc, l2);
+          i += 2;
+          continue;
+        }
+      }
+      occluded[i] = traceSingleAxis<true>(bvh, rays[i], unused, tc) ? 1 : 0;
+      ++i;
+    }
+    return;
+  }
   LeafRef last{0, 0};
   for (size_t i = 0; i < n; ++i) occluded[i] = traceSingleAxis<true>(bvh, rays[i], unused, tc, &last) ? 1 : 0;
 }

@@ -8,8 +8,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <random>
+#include <vector>
 
 namespace tegel {
 namespace {
@@ -145,6 +148,66 @@ TEST(Bvh, ClosestHitMatchesBruteForce) {
     EXPECT_GT(hits, 500);
     EXPECT_GT(tc.nodes, 0u);
   }
+}
+
+// Any hit over batches (occludedRays with n > 1: rays taken two at a time, interleaved, and
+// the leaf that occluded a lane's previous ray tested first) against brute force, at every
+// SIMD target: shadow-like runs of neighbouring rays toward one point (many occluded, and
+// occluded by the same leaf), mixed with random rays of every dominant axis, rays with a
+// zero direction component (the single-ray fallback), spheres, and odd batch lengths.
+TEST(Bvh, BatchedAnyHitMatchesBruteForceAtEveryTarget) {
+  const BvhInput in = randomSoup(11, 4000, 20);
+  Bvh8 bvh;
+  bvh.build(in, 16, 2);
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f);
+  std::vector<Ray1> rays;
+  std::vector<uint8_t> expect;
+  const float light[3] = {0.3f, 2.5f, -0.4f};
+  for (int i = 0; i < 4000; ++i) {
+    Ray1 r;
+    if (i % 5 == 4) {
+      r = randomRay(rng);
+      if (i % 15 == 4) r.d[i % 3] = 0.0f;
+      if (i % 10 == 9) r.tmax = 0.7f;
+    } else {  // from a jittered grid point toward the light, ending at it
+      const float o[3] = {float(i % 40) / 20.0f - 1.0f + 0.01f * u(rng), -1.2f, float(i / 40 % 40) / 20.0f - 1.0f};
+      float len = 0;
+      for (int a = 0; a < 3; ++a) {
+        r.o[a] = o[a];
+        r.d[a] = light[a] - o[a];
+        len += r.d[a] * r.d[a];
+      }
+      len = std::sqrt(len);
+      for (int a = 0; a < 3; ++a) r.d[a] /= len;
+      r.tmax = len;
+    }
+    rays.push_back(r);
+    expect.push_back(bruteForce(in, r).prim != kNoHit ? 1 : 0);
+  }
+  int occludedCount = 0;
+  for (uint8_t e : expect) occludedCount += e;
+  ASSERT_GT(occludedCount, 500);
+  ASSERT_LT(occludedCount, 3500);
+  for (const std::string& target : simdTargets()) {
+    ASSERT_TRUE(forceSimdTarget(target));
+    for (size_t batch : {size_t(1), size_t(2), size_t(7), size_t(64)}) {
+      std::vector<uint8_t> occ(rays.size(), 2);
+      TraversalCounters tc, tc2;
+      for (size_t i = 0; i < rays.size(); i += batch)
+        occludedRays(bvh, &rays[i], &occ[i], std::min(batch, rays.size() - i), tc);
+      for (size_t i = 0; i < rays.size(); ++i)
+        ASSERT_EQ(occ[i], expect[i]) << target << " batch " << batch << " ray " << i;
+      // the counters are a function of the batches alone
+      std::vector<uint8_t> occ2(rays.size(), 2);
+      for (size_t i = 0; i < rays.size(); i += batch)
+        occludedRays(bvh, &rays[i], &occ2[i], std::min(batch, rays.size() - i), tc2);
+      EXPECT_EQ(tc.nodes, tc2.nodes);
+      EXPECT_EQ(tc.triangles, tc2.triangles);
+      EXPECT_GT(tc.nodes, 0u);
+    }
+  }
+  forceSimdTarget("");
 }
 
 // Packets against single rays: same hit and bit-identical t, at every SIMD target, for
