@@ -867,24 +867,26 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
   return found;
 }
 
-// Any hit for two rays at once, interleaved node by node: each ray's traversal is one long
-// chain of dependent loads (node -> slab test -> child index -> next node) and branches, so
-// one ray leaves most of the core idle; two independent chains overlap their cache misses.
+// Two single rays at once, interleaved node by node: each ray's traversal is one long chain
+// of dependent loads (node -> slab test -> child index -> next node) and branches, so one
+// ray leaves most of the core idle; two independent chains overlap their cache misses.
 // Both rays have dominant axis KZ and no zero direction component. Per ray, the operations,
-// visits and results are those of traceSingle<true, KZ, false> (without the last-leaf cache).
-template <int KZ>
-struct AnyHitLane {
+// visits, order and results are those of traceSingle<kAnyHit, KZ, false>; any hit keeps a
+// last-occluding-leaf cache per lane (traceSingle's lastLeaf).
+template <int KZ, bool kAnyHit>
+struct SingleLane {
   using D8 = hn::CappedTag<float, 8>;
   using V = hn::Vec<D8>;
-  V ox, oy, oz, ix, iy, iz, iwx, iwy, iwz, rox, roy, roz, rsx, rsy, rsz, tb;
+  V ox, oy, oz, ix, iy, iz, iwx, iwy, iwz, rox, roy, roz, rsx, rsy, rsz;
   const Ray1* ray;
-  const float* base;  // nodes or leaf block being visited
   int nearOff[3], farOff[3];
+  float tbest, pad;
+  uint32_t best;
   uint32_t cur = 0, curCount = 0;
   int sp = 0;
   bool done = false, found = false;
   uint64_t visits = 0, tris = 0, spheres = 0;
-  uint32_t lastFirst = 0, lastCount = 0;  // the leaf that occluded the lane's previous ray
+  uint32_t lastFirst = 0, lastCount = 0;  // any hit: the leaf that occluded the lane's previous ray
   StackEntry stack[kTraversalStack];
 
   void init(const Bvh8& bvh, const Ray1& r) {
@@ -900,8 +902,9 @@ struct AnyHitLane {
     iwz = hn::Set(d8, invS[2] * kSlabWiden);
     rox = hn::Set(d8, r.o[KX]); roy = hn::Set(d8, r.o[KY]); roz = hn::Set(d8, r.o[KZ]);
     rsx = hn::Set(d8, sh.sx); rsy = hn::Set(d8, sh.sy); rsz = hn::Set(d8, sh.sz);
-    const float pad = r.tmax == kRayInf ? 0.0f : cullSlack(r.o, r.d, bvh.boundsLo(), bvh.boundsHi());
-    tb = hn::Set(d8, r.tmax * kSlabWiden + pad);
+    pad = kAnyHit && r.tmax == kRayInf ? 0.0f : cullSlack(r.o, r.d, bvh.boundsLo(), bvh.boundsHi());
+    tbest = r.tmax;
+    best = kNoHit;
     for (int a = 0; a < 3; ++a) {
       nearOff[a] = 16 * a + (r.d[a] >= 0.0f ? 0 : 8);
       farOff[a] = 16 * a + (r.d[a] >= 0.0f ? 8 : 0);
@@ -913,8 +916,10 @@ struct AnyHitLane {
   }
 };
 
-template <int KZ>
-HWY_INLINE bool anyHitLeaf(const Bvh8& bvh, AnyHitLane<KZ>& L, uint32_t first, uint32_t count) {
+// A leaf against a lane's ray (traceSingle's leaf()): any hit: true on a hit in (0, tmax);
+// closest: the lane's best hit updated, false.
+template <int KZ, bool kAnyHit>
+HWY_INLINE bool laneLeaf(const Bvh8& bvh, SingleLane<KZ, kAnyHit>& L, uint32_t first, uint32_t count) {
   using D8 = hn::CappedTag<float, 8>;
   using DI8 = hn::RebindToSigned<D8>;
   const D8 d8;
@@ -936,7 +941,14 @@ HWY_INLINE bool anyHitLeaf(const Bvh8& bvh, AnyHitLane<KZ>& L, uint32_t first, u
         const PrimRef& p = prims[first + k];
         if (p.id < nTri) continue;
         ++L.spheres;
-        if (intersectSphere(L.ray->o, L.ray->d, p.v0, p.v1[0]) < L.ray->tmax) return true;
+        const float t = intersectSphere(L.ray->o, L.ray->d, p.v0, p.v1[0]);
+        if (!(t < kRayInf)) continue;
+        if (kAnyHit) {
+          if (t < L.tbest) return true;
+        } else if (t < L.tbest || (t == L.tbest && L.best != kNoHit && p.id < L.best)) {
+          L.tbest = t;
+          L.best = p.id;
+        }
       }
     }
     if (hn::AllFalse(di8, triI)) continue;
@@ -965,19 +977,35 @@ HWY_INLINE bool anyHitLeaf(const Bvh8& bvh, AnyHitLane<KZ>& L, uint32_t first, u
     const auto tt = hn::Add(hn::Add(hn::Mul(u, hn::Mul(L.rsz, az0)), hn::Mul(v, hn::Mul(L.rsz, bz0))),
                             hn::Mul(w, hn::Mul(L.rsz, cz0)));
     const auto t = hn::Div(tt, det);
-    if (!hn::AllFalse(d8, hn::And(hn::And(inside, t > zero), t < hn::Set(d8, L.ray->tmax)))) return true;
+    const auto ok = hn::And(inside, t > zero);
+    if (kAnyHit) {
+      if (!hn::AllFalse(d8, hn::And(ok, t < hn::Set(d8, L.tbest)))) return true;
+      continue;
+    }
+    if (hn::AllFalse(d8, hn::And(ok, t <= hn::Set(d8, L.tbest)))) continue;
+    const auto tm = hn::IfThenElse(ok, t, hn::Set(d8, kRayInf));
+    const auto tmin = hn::MinOfLanes(d8, tm);
+    const auto cand = hn::RebindMask(di8, hn::And(ok, tm == tmin));
+    const int32_t idmin = hn::GetLane(hn::MinOfLanes(di8, hn::IfThenElse(cand, idv, hn::Set(di8, INT32_MAX))));
+    const float tminS = hn::GetLane(tmin);
+    if (tminS < L.tbest || (tminS == L.tbest && L.best != kNoHit && uint32_t(idmin) < L.best)) {
+      L.tbest = tminS;
+      L.best = uint32_t(idmin);
+    }
   }
   return false;
 }
 
-// One step of a lane: a leaf, or a node and its hit leaves; then the next entry. Sets done.
-template <int KZ>
-HWY_INLINE void anyHitStep(const Bvh8& bvh, AnyHitLane<KZ>& L) {
+// One step of a lane: a leaf, or a node (any hit: and its hit leaves); then the next entry
+// (closest: the nearest hit child, else the next stack entry that may hold a closer hit).
+// Sets done.
+template <int KZ, bool kAnyHit>
+HWY_INLINE void laneStep(const Bvh8& bvh, SingleLane<KZ, kAnyHit>& L) {
   using D8 = hn::CappedTag<float, 8>;
   const D8 d8;
   const auto zero = hn::Zero(d8);
   if (L.curCount > 0) {
-    if (anyHitLeaf(bvh, L, L.cur, L.curCount)) {
+    if (laneLeaf(bvh, L, L.cur, L.curCount)) {
       L.found = L.done = true;
       L.lastFirst = L.cur;
       L.lastCount = L.curCount;
@@ -987,6 +1015,7 @@ HWY_INLINE void anyHitStep(const Bvh8& bvh, AnyHitLane<KZ>& L) {
     const Bvh8Node& nd = bvh.nodes()[L.cur];
     ++L.visits;
     const float* base = reinterpret_cast<const float*>(&nd);
+    const auto tb = hn::Set(d8, L.tbest * kSlabWiden + L.pad);
     const auto nx = hn::Mul(hn::Sub(hn::Load(d8, base + L.nearOff[0]), L.ox), L.ix);
     const auto ny = hn::Mul(hn::Sub(hn::Load(d8, base + L.nearOff[1]), L.oy), L.iy);
     const auto nz = hn::Mul(hn::Sub(hn::Load(d8, base + L.nearOff[2]), L.oz), L.iz);
@@ -994,71 +1023,83 @@ HWY_INLINE void anyHitStep(const Bvh8& bvh, AnyHitLane<KZ>& L) {
     const auto fy = hn::Mul(hn::Sub(hn::Load(d8, base + L.farOff[1]), L.oy), L.iwy);
     const auto fz = hn::Mul(hn::Sub(hn::Load(d8, base + L.farOff[2]), L.oz), L.iwz);
     const auto tn = hn::Max(hn::Max(nx, ny), hn::Max(nz, zero));
-    const auto tf = hn::Min(hn::Min(fx, fy), hn::Min(fz, L.tb));
+    const auto tf = hn::Min(hn::Min(fx, fy), hn::Min(fz, tb));
     alignas(8) uint8_t bits[8] = {0};
     hn::StoreMaskBits(d8, tn <= tf, bits);
     uint32_t mask = bits[0];
-    bool next = false;
-    for (; mask; mask &= mask - 1) {
-      const int ch = std::countr_zero(mask);
-      if (nd.count[ch] > 0) {
-        if (anyHitLeaf(bvh, L, nd.child[ch], nd.count[ch])) {
-          L.found = L.done = true;
-          L.lastFirst = nd.child[ch];
-          L.lastCount = nd.count[ch];
-          return;
+    if constexpr (kAnyHit) {
+      bool next = false;
+      for (; mask; mask &= mask - 1) {
+        const int ch = std::countr_zero(mask);
+        if (nd.count[ch] > 0) {
+          if (laneLeaf(bvh, L, nd.child[ch], nd.count[ch])) {
+            L.found = L.done = true;
+            L.lastFirst = nd.child[ch];
+            L.lastCount = nd.count[ch];
+            return;
+          }
+        } else if (!next) {
+          L.cur = nd.child[ch];
+          next = true;
+        } else {
+          prefetchEntry(bvh, nd.child[ch], 0);
+          L.stack[L.sp++] = {nd.child[ch], 0, 0.0f};
         }
-      } else if (!next) {
-        L.cur = nd.child[ch];
-        next = true;
-      } else {
-        prefetchEntry(bvh, nd.child[ch], 0);
-        L.stack[L.sp++] = {nd.child[ch], 0, 0.0f};
       }
-    }
-    if (next) {
-      L.curCount = 0;
+      if (next) {
+        L.curCount = 0;
+        return;
+      }
+    } else if (mask) {
+      alignas(32) float tnear[8];
+      hn::Store(tn, d8, tnear);
+      descendNearest(bvh, nd, mask, tnear, L.stack, L.sp, L.cur, L.curCount);
       return;
     }
   }
-  if (L.sp == 0) {
-    L.done = true;
+  while (L.sp > 0) {
+    const StackEntry e = L.stack[--L.sp];
+    if (!kAnyHit && e.tnear > L.tbest * kSlabWiden + L.pad) continue;
+    L.cur = e.ref;
+    L.curCount = e.count;
     return;
   }
-  const StackEntry e = L.stack[--L.sp];
-  L.cur = e.ref;
-  L.curCount = e.count;
+  L.done = true;
 }
 
-// The leaf that occluded the lane's previous ray first (as traceSingle's lastLeaf): a hit
-// ends the lane, a miss clears the entry.
-template <int KZ>
-HWY_INLINE void anyHitLastLeaf(const Bvh8& bvh, AnyHitLane<KZ>& l) {
-  if (l.lastCount == 0) return;
-  if (anyHitLeaf(bvh, l, l.lastFirst, l.lastCount)) l.found = l.done = true;
+template <int KZ, bool kAnyHit>
+HWY_INLINE void traceLastLeaf(const Bvh8& bvh, SingleLane<KZ, kAnyHit>& l) {
+  if (!kAnyHit || l.lastCount == 0) return;
+  if (laneLeaf(bvh, l, l.lastFirst, l.lastCount)) l.found = l.done = true;
   else l.lastCount = 0;
 }
 
-template <int KZ>
-HWY_INLINE void occludedPair(const Bvh8& bvh, const Ray1* rays, uint8_t* occ, TraversalCounters& tc,
-                             AnyHitLane<KZ>* lanes) {
-  AnyHitLane<KZ>& a = lanes[0];
-  AnyHitLane<KZ>& b = lanes[1];
+// Rays r[0] and r[1]: any hit writes occ[0..1], closest hit hits[0..1].
+template <int KZ, bool kAnyHit>
+HWY_INLINE void tracePair(const Bvh8& bvh, const Ray1* rays, uint8_t* occ, Hit1* hits, TraversalCounters& tc,
+                          SingleLane<KZ, kAnyHit>* lanes) {
+  SingleLane<KZ, kAnyHit>& a = lanes[0];
+  SingleLane<KZ, kAnyHit>& b = lanes[1];
   a.init(bvh, rays[0]);
   b.init(bvh, rays[1]);
-  anyHitLastLeaf(bvh, a);
-  anyHitLastLeaf(bvh, b);
+  traceLastLeaf(bvh, a);
+  traceLastLeaf(bvh, b);
   // one step each while both are live (measured against 3, 4 and 6 lanes stepped in a loop:
   // two explicit lanes were the fastest), then the one left alone
   while (!a.done && !b.done) {
-    anyHitStep(bvh, a);
-    anyHitStep(bvh, b);
+    laneStep(bvh, a);
+    laneStep(bvh, b);
   }
-  while (!a.done) anyHitStep(bvh, a);
-  while (!b.done) anyHitStep(bvh, b);
+  while (!a.done) laneStep(bvh, a);
+  while (!b.done) laneStep(bvh, b);
   for (int k = 0; k < 2; ++k) {
-    AnyHitLane<KZ>& l = lanes[k];
-    occ[k] = l.found ? 1 : 0;
+    SingleLane<KZ, kAnyHit>& l = lanes[k];
+    if (kAnyHit) {
+      occ[k] = l.found ? 1 : 0;
+    } else {
+      hits[k].t = l.best == kNoHit ? kRayInf : l.tbest;
+      hits[k].prim = l.best;
+    }
     tc.nodes += l.visits;
     tc.triangles += l.tris;
     tc.spheres += l.spheres;
@@ -1081,38 +1122,52 @@ HWY_INLINE bool traceSingleAxis(const Bvh8& bvh, const Ray1& ray, Hit1& hit, Tra
   return traceSingle<kAnyHit, 2, false>(bvh, ray, hit, tc, lastLeaf);
 }
 
-void IntersectRaysImpl(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n,
-                       TraversalCounters& tc) {
-  for (size_t i = 0; i < n; ++i) traceSingleAxis<false>(bvh, rays[i], hits[i], tc);
-}
-
-void OccludedRaysImpl(const Bvh8& bvh, const Ray1* rays, uint8_t* occluded, size_t n,
-                      TraversalCounters& tc) {
-  Hit1 unused;
-  // two rays at a time where both suit the interleaved kernel (8-lane node tests, no zero
-  // direction component, the same dominant axis; neighbouring shadow rays nearly always do)
-  if constexpr (hn::MaxLanes(hn::CappedTag<float, 8>()) == 8) {
-    AnyHitLane<0> l0[2];
-    AnyHitLane<1> l1[2];
-    AnyHitLane<2> l2[2];
+// A batch two rays at a time where both suit tracePair (8-lane node tests, no zero
+// direction component, the same dominant axis: neighbouring rays nearly always do), the
+// others one by one. Returns false (nothing traced) on targets with narrower node tests.
+template <bool kAnyHit>
+HWY_INLINE bool tracePairs(const Bvh8& bvh, const Ray1* rays, uint8_t* occ, Hit1* hits, size_t n,
+                           TraversalCounters& tc) {
+  if constexpr (hn::MaxLanes(hn::CappedTag<float, 8>()) != 8) {
+    return false;
+  } else {
+    SingleLane<0, kAnyHit> l0[2];
+    SingleLane<1, kAnyHit> l1[2];
+    SingleLane<2, kAnyHit> l2[2];
     const auto plain = [](const Ray1& r) { return r.d[0] != 0.0f && r.d[1] != 0.0f && r.d[2] != 0.0f; };
+    Hit1 unused;
     size_t i = 0;
     while (i < n) {
       if (i + 1 < n && plain(rays[i]) && plain(rays[i + 1])) {
         const int kz = dominantAxis(rays[i].d);
         if (kz == dominantAxis(rays[i + 1].d)) {
-          if (kz == 0) occludedPair(bvh, rays + i, occluded + i, tc, l0);
-          else if (kz == 1) occludedPair(bvh, rays + i, occluded + i, tc, l1);
-          else occludedPair(bvh, rays + i, occluded + i, tc, l2);
+          uint8_t* o = kAnyHit ? occ + i : nullptr;
+          Hit1* h = kAnyHit ? nullptr : hits + i;
+          if (kz == 0) tracePair(bvh, rays + i, o, h, tc, l0);
+          else if (kz == 1) tracePair(bvh, rays + i, o, h, tc, l1);
+          else tracePair(bvh, rays + i, o, h, tc, l2);
           i += 2;
           continue;
         }
       }
-      occluded[i] = traceSingleAxis<true>(bvh, rays[i], unused, tc) ? 1 : 0;
+      if (kAnyHit) occ[i] = traceSingleAxis<true>(bvh, rays[i], unused, tc) ? 1 : 0;
+      else traceSingleAxis<false>(bvh, rays[i], hits[i], tc);
       ++i;
     }
-    return;
+    return true;
   }
+}
+
+void IntersectRaysImpl(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n,
+                       TraversalCounters& tc) {
+  if (tracePairs<false>(bvh, rays, nullptr, hits, n, tc)) return;
+  for (size_t i = 0; i < n; ++i) traceSingleAxis<false>(bvh, rays[i], hits[i], tc);
+}
+
+void OccludedRaysImpl(const Bvh8& bvh, const Ray1* rays, uint8_t* occluded, size_t n,
+                      TraversalCounters& tc) {
+  if (tracePairs<true>(bvh, rays, occluded, nullptr, n, tc)) return;
+  Hit1 unused;
   LeafRef last{0, 0};
   for (size_t i = 0; i < n; ++i) occluded[i] = traceSingleAxis<true>(bvh, rays[i], unused, tc, &last) ? 1 : 0;
 }

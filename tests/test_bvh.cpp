@@ -150,12 +150,12 @@ TEST(Bvh, ClosestHitMatchesBruteForce) {
   }
 }
 
-// Any hit over batches (occludedRays with n > 1: rays taken two at a time, interleaved, and
-// the leaf that occluded a lane's previous ray tested first) against brute force, at every
-// SIMD target: shadow-like runs of neighbouring rays toward one point (many occluded, and
+// Single rays in batches (intersectRays / occludedRays with n > 1: rays taken two at a time,
+// interleaved; any hit tests the leaf that occluded a lane's previous ray first) against
+// brute force (closest hit: the same primitive and bit-identical t), at every SIMD target: shadow-like runs of neighbouring rays toward one point (many occluded, and
 // occluded by the same leaf), mixed with random rays of every dominant axis, rays with a
 // zero direction component (the single-ray fallback), spheres, and odd batch lengths.
-TEST(Bvh, BatchedAnyHitMatchesBruteForceAtEveryTarget) {
+TEST(Bvh, BatchedSingleRaysMatchBruteForceAtEveryTarget) {
   const BvhInput in = randomSoup(11, 4000, 20);
   Bvh8 bvh;
   bvh.build(in, 16, 2);
@@ -163,6 +163,7 @@ TEST(Bvh, BatchedAnyHitMatchesBruteForceAtEveryTarget) {
   std::uniform_real_distribution<float> u(-1.0f, 1.0f);
   std::vector<Ray1> rays;
   std::vector<uint8_t> expect;
+  std::vector<Hit1> expectHit;
   const float light[3] = {0.3f, 2.5f, -0.4f};
   for (int i = 0; i < 4000; ++i) {
     Ray1 r;
@@ -183,7 +184,8 @@ TEST(Bvh, BatchedAnyHitMatchesBruteForceAtEveryTarget) {
       r.tmax = len;
     }
     rays.push_back(r);
-    expect.push_back(bruteForce(in, r).prim != kNoHit ? 1 : 0);
+    expectHit.push_back(bruteForce(in, r));
+    expect.push_back(expectHit.back().prim != kNoHit ? 1 : 0);
   }
   int occludedCount = 0;
   for (uint8_t e : expect) occludedCount += e;
@@ -205,6 +207,13 @@ TEST(Bvh, BatchedAnyHitMatchesBruteForceAtEveryTarget) {
       EXPECT_EQ(tc.nodes, tc2.nodes);
       EXPECT_EQ(tc.triangles, tc2.triangles);
       EXPECT_GT(tc.nodes, 0u);
+      std::vector<Hit1> hits(rays.size());
+      for (size_t i = 0; i < rays.size(); i += batch)
+        intersectRays(bvh, &rays[i], &hits[i], std::min(batch, rays.size() - i), tc);
+      for (size_t i = 0; i < rays.size(); ++i) {
+        ASSERT_EQ(hits[i].prim, expectHit[i].prim) << target << " batch " << batch << " ray " << i;
+        ASSERT_EQ(hits[i].t, expectHit[i].t) << target << " batch " << batch << " ray " << i;
+      }
     }
   }
   forceSimdTarget("");
