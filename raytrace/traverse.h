@@ -20,10 +20,11 @@
 // dominant axis (rare: a line across the image) is traced ray by ray, which gives the same
 // result bit for bit.
 // Single rays: one 8-lane slab test per node over the SoA child boxes (near and far planes
-// picked by the direction signs, see traceSingle()), the nearest hit child next without a
-// stack round trip, the others pushed far to near (and prefetched); any-hit rays of one batch
-// (occludedRays(), the lanes of a packet traced ray by ray) start with the leaf that occluded
-// the previous ray.
+// picked by the direction signs, see SingleLane in traverse_simd.cpp), the nearest hit child
+// next without a stack round trip, the others pushed far to near (and prefetched). A batch
+// (intersectRays(), occludedRays()) is traced two rays of the same dominant axis at a time,
+// their traversals interleaved node by node so that their cache misses overlap; any-hit rays
+// start with the leaf that occluded the previous ray of their lane.
 // Results never depend on the path: distances are computed by the same operations
 // (raytrace/intersect.h), ties go to the lower primitive id, and node culling is
 // conservative (tnear <= tbest * kSlabWiden + cullSlack(), not <: the slack covers the

@@ -614,270 +614,24 @@ uint32_t OccludedPacketImpl(const Bvh8& bvh, const RayPacket& rp, uint32_t activ
 }
 
 // ---------------------------------------------------------------------------------------
-// Single rays: one 8-lane slab test per node.
+// Single rays: one 8-lane slab test per node, one 8-lane watertight test per leaf.
+//
+// A ray's traversal is one long chain of dependent loads (node -> slab test -> child index
+// -> next node) and branches, so one ray leaves most of the core idle. A batch is therefore
+// traced two rays at a time where it can (tracePair): the two traversals are interleaved
+// node by node, so their cache misses overlap. A ray's state lives in a SingleLane; per ray,
+// the operations, visits, order and results are the same whether it is traced alone or
+// paired.
 
-// The watertight test with the shear axis as a template constant (same operations as
-// intersectTriangle(), which the packet kernel and the tests compare against).
-template <int KZ>
-HWY_INLINE float intersectTriangleKz(const float* o, const Shear& s, const float* v0, const float* v1,
-                                     const float* v2) {
-  constexpr int KX = KZ == 2 ? 0 : KZ + 1;
-  constexpr int KY = KX == 2 ? 0 : KX + 1;
-  const float az0 = v0[KZ] - o[KZ], bz0 = v1[KZ] - o[KZ], cz0 = v2[KZ] - o[KZ];
-  const float ax = (v0[KX] - o[KX]) - s.sx * az0;
-  const float ay = (v0[KY] - o[KY]) - s.sy * az0;
-  const float bx = (v1[KX] - o[KX]) - s.sx * bz0;
-  const float by = (v1[KY] - o[KY]) - s.sy * bz0;
-  const float cx = (v2[KX] - o[KX]) - s.sx * cz0;
-  const float cy = (v2[KY] - o[KY]) - s.sy * cz0;
-  float u = cx * by - cy * bx;
-  float v = ax * cy - ay * cx;
-  float w = bx * ay - by * ax;
-  if (HWY_UNLIKELY(u == 0.0f || v == 0.0f || w == 0.0f)) edgeFunctionsDouble(ax, ay, bx, by, cx, cy, u, v, w);
-  if ((u < 0.0f || v < 0.0f || w < 0.0f) && (u > 0.0f || v > 0.0f || w > 0.0f)) return kRayInf;
-  const float det = u + v + w;
-  if (det == 0.0f) return kRayInf;
-  const float tt = u * (s.sz * az0) + v * (s.sz * bz0) + w * (s.sz * cz0);
-  const float t = tt / det;
-  return t > 0.0f ? t : kRayInf;
-}
-
-template <bool kAnyHit, int KZ, bool kZero>
-bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters& tc, LeafRef* lastLeaf) {
-  using D8 = hn::CappedTag<float, 8>;
-  using DI8 = hn::RebindToSigned<D8>;
-  const D8 d8;
-  const DI8 di8;
-  constexpr size_t N = hn::MaxLanes(d8);
-  constexpr int KX = KZ == 2 ? 0 : KZ + 1;
-  constexpr int KY = KX == 2 ? 0 : KX + 1;
-  const Bvh8Node* nodes = bvh.nodes().data();
-  const PrimRef* prims = bvh.prims().data();
-  const uint32_t nTri = bvh.triangleCount();
-  const Shear sh = makeShear(ray.d);
-  const float invS[3] = {slabInv(ray.d[0]), slabInv(ray.d[1]), slabInv(ray.d[2])};
-  const auto ix = hn::Set(d8, invS[0]), iy = hn::Set(d8, invS[1]), iz = hn::Set(d8, invS[2]);
-  const auto ox = hn::Set(d8, ray.o[0]), oy = hn::Set(d8, ray.o[1]), oz = hn::Set(d8, ray.o[2]);
-  const auto zero = hn::Zero(d8);
-  const auto widen = hn::Set(d8, kSlabWiden);
-  const auto zx = hn::Set(d8, ray.d[0]) == zero, zy = hn::Set(d8, ray.d[1]) == zero,
-             zz = hn::Set(d8, ray.d[2]) == zero;
-  const auto rox = hn::Set(d8, ray.o[KX]), roy = hn::Set(d8, ray.o[KY]), roz = hn::Set(d8, ray.o[KZ]);
-  const auto rsx = hn::Set(d8, sh.sx), rsy = hn::Set(d8, sh.sy), rsz = hn::Set(d8, sh.sz);
-  const auto vnTri = hn::Set(di8, int32_t(nTri));
-  const auto inf8 = hn::Set(d8, kRayInf);
-  float tbest = ray.tmax;
-  uint32_t best = kNoHit;
-  uint64_t visits = 0, tris = 0, spheres = 0;
-  // The slack only matters against a finite bound: an any-hit ray with tmax = inf (toward a
-  // directional light) culls nothing (inf * kSlabWiden + slack = inf), so it skips the setup.
-  const float pad = kAnyHit && ray.tmax == kRayInf ? 0.0f : cullSlack(ray.o, ray.d, bvh.boundsLo(), bvh.boundsHi());
-  // Rays without zero direction components take the near and far plane of each axis by the
-  // direction's sign (Embree's nearX/farX): for a valid box (lo <= hi) the near distance is
-  // bit for bit min((lo - o) inv, (hi - o) inv), and the far one is computed as
-  // (far - o) * fl(inv * kSlabWiden): the same four roundings and widening factor as
-  // fl(fl((far - o) * inv) * kSlabWiden), so it bounds the exact far distance as
-  // conservatively (Ize 2013), with one multiplication less on the node's critical path.
-  const auto iwx = hn::Set(d8, invS[0] * kSlabWiden), iwy = hn::Set(d8, invS[1] * kSlabWiden),
-             iwz = hn::Set(d8, invS[2] * kSlabWiden);
-  const int nearOff[3] = {ray.d[0] >= 0.0f ? 0 : 8, ray.d[1] >= 0.0f ? 16 : 24, ray.d[2] >= 0.0f ? 32 : 40};
-  const int farOff[3] = {ray.d[0] >= 0.0f ? 8 : 0, ray.d[1] >= 0.0f ? 24 : 16, ray.d[2] >= 0.0f ? 40 : 32};
-
-  // Intersects a leaf, all its triangles at once (8 lanes of the leaf's SoA block, the same
-  // operations per ray/triangle pair as the packet kernel); any hit: true on the first hit
-  // in (0, tmax).
-  auto leaf = [&](uint32_t first, uint32_t count) HWY_ATTR __attribute__((always_inline)) {
-    const float* blk = bvh.leafBlock(first);
-    for (uint32_t c = 0; c < count; c += uint32_t(N)) {
-      const float* b = blk + c;
-      const auto idv = hn::BitCast(di8, hn::LoadU(d8, b + 9 * count));
-      const auto liveI = hn::FirstN(di8, count - c);
-      const auto triI = hn::And(liveI, idv < vnTri);
-      // spheres (rare): scalar, double precision
-      if (HWY_UNLIKELY(!hn::AllTrue(di8, hn::Or(triI, hn::Not(liveI))))) {
-        for (uint32_t k = c; k < std::min(count, c + uint32_t(N)); ++k) {
-          const PrimRef& p = prims[first + k];
-          if (p.id < nTri) continue;
-          ++spheres;
-          const float t = intersectSphere(ray.o, ray.d, p.v0, p.v1[0]);
-          if (!(t < kRayInf)) continue;
-          if (kAnyHit) {
-            if (t < tbest) return true;
-          } else if (t < tbest || (t == tbest && best != kNoHit && p.id < best)) {
-            tbest = t;
-            best = p.id;
-          }
-        }
-      }
-      if (hn::AllFalse(di8, triI)) continue;
-      tris += hn::CountTrue(di8, triI);
-      const auto v0x = hn::LoadU(d8, b + KX * count), v0y = hn::LoadU(d8, b + KY * count),
-                 v0z = hn::LoadU(d8, b + KZ * count);
-      const auto v1x = hn::LoadU(d8, b + (3 + KX) * count), v1y = hn::LoadU(d8, b + (3 + KY) * count),
-                 v1z = hn::LoadU(d8, b + (3 + KZ) * count);
-      const auto v2x = hn::LoadU(d8, b + (6 + KX) * count), v2y = hn::LoadU(d8, b + (6 + KY) * count),
-                 v2z = hn::LoadU(d8, b + (6 + KZ) * count);
-      const auto az0 = hn::Sub(v0z, roz), bz0 = hn::Sub(v1z, roz), cz0 = hn::Sub(v2z, roz);
-      const auto ax = hn::Sub(hn::Sub(v0x, rox), hn::Mul(rsx, az0));
-      const auto ay = hn::Sub(hn::Sub(v0y, roy), hn::Mul(rsy, az0));
-      const auto bx = hn::Sub(hn::Sub(v1x, rox), hn::Mul(rsx, bz0));
-      const auto by = hn::Sub(hn::Sub(v1y, roy), hn::Mul(rsy, bz0));
-      const auto cx = hn::Sub(hn::Sub(v2x, rox), hn::Mul(rsx, cz0));
-      const auto cy = hn::Sub(hn::Sub(v2y, roy), hn::Mul(rsy, cz0));
-      const auto tri = hn::RebindMask(d8, triI);
-      hn::Vec<D8> u, v, w;
-      edgeFunctions(d8, ax, ay, bx, by, cx, cy, tri, u, v, w);
-      const auto neg = hn::Or(hn::Or(u < zero, v < zero), w < zero);
-      const auto pos = hn::Or(hn::Or(u > zero, v > zero), w > zero);
-      const auto det = hn::Add(hn::Add(u, v), w);
-      const auto inside = hn::And(tri, hn::AndNot(hn::And(neg, pos), det != zero));
-      if (hn::AllFalse(d8, inside)) continue;  // no division when every edge test fails
-      const auto tt = hn::Add(hn::Add(hn::Mul(u, hn::Mul(rsz, az0)), hn::Mul(v, hn::Mul(rsz, bz0))),
-                              hn::Mul(w, hn::Mul(rsz, cz0)));
-      const auto t = hn::Div(tt, det);
-      const auto ok = hn::And(inside, t > zero);
-      if (kAnyHit) {
-        if (!hn::AllFalse(d8, hn::And(ok, t < hn::Set(d8, tbest)))) return true;
-        continue;
-      }
-      // only hits at or before the best so far can win (ties: by id below)
-      if (hn::AllFalse(d8, hn::And(ok, t <= hn::Set(d8, tbest)))) continue;
-      // lexicographic minimum (t, id) of the hits, then against the best so far
-      const auto tm = hn::IfThenElse(ok, t, inf8);
-      const auto tmin = hn::MinOfLanes(d8, tm);
-      const auto cand = hn::RebindMask(di8, hn::And(ok, tm == tmin));
-      const int32_t idmin = hn::GetLane(hn::MinOfLanes(di8, hn::IfThenElse(cand, idv, hn::Set(di8, INT32_MAX))));
-      const float tminS = hn::GetLane(tmin);
-      if (tminS < tbest || (tminS == tbest && best != kNoHit && uint32_t(idmin) < best)) {
-        tbest = tminS;
-        best = uint32_t(idmin);
-      }
-    }
-    return false;
-  };
-
-  // Any hit in a batch of rays (occludedRays()): the leaf that occluded the batch's previous
-  // ray is tested first. Neighbouring shadow rays of a tile often end in the same leaf; the
-  // test is exact like any other (a hit found is a real hit in (0, tmax)), and a miss clears
-  // the entry and goes on with the full traversal from the root. The work counters depend
-  // only on the batch's rays and their order, never on threads or tiles.
-  if (kAnyHit && lastLeaf && lastLeaf->count > 0) {
-    if (leaf(lastLeaf->first, lastLeaf->count)) {
-      tc.triangles += tris;
-      tc.spheres += spheres;
-      return true;
-    }
-    lastLeaf->count = 0;
-  }
-  // Depth first with a small stack: the nearest hit child is visited next without a stack
-  // round trip, the others are pushed far to near; popped entries that start beyond the
-  // (widened) best hit are skipped.
-  StackEntry stack[kTraversalStack];
-  int sp = 0;
-  uint32_t cur = 0, curCount = 0;  // nodes_[0]: the root, an inner node
-  bool found = false;
-  while (true) {
-    if (curCount > 0) {
-      if (leaf(cur, curCount)) {
-        found = true;
-        if (kAnyHit && lastLeaf) *lastLeaf = {cur, curCount};
-        break;
-      }
-    } else {
-      const Bvh8Node& nd = nodes[cur];
-      ++visits;
-      alignas(32) float tnear[8];
-      uint32_t mask = 0;
-      // culling against the best hit is widened like the far distance: a box entered at the
-      // best hit's distance may hold a tie with a lower id (the entry is not rounded down)
-      const auto tb = hn::Set(d8, tbest * kSlabWiden + pad);
-      for (size_t c = 0; c < 8; c += N) {
-        if (c >= nd.numChildren) break;
-        hn::Vec<D8> tn, tf;
-        if constexpr (kZero) {
-          auto a0 = zero, a1 = zero, b0 = zero, b1 = zero, c0 = zero, c1 = zero;
-          slabAxis<kZero>(d8, hn::Load(d8, nd.loX + c), hn::Load(d8, nd.hiX + c), ox, ix, zx, a0, a1);
-          slabAxis<kZero>(d8, hn::Load(d8, nd.loY + c), hn::Load(d8, nd.hiY + c), oy, iy, zy, b0, b1);
-          slabAxis<kZero>(d8, hn::Load(d8, nd.loZ + c), hn::Load(d8, nd.hiZ + c), oz, iz, zz, c0, c1);
-          tn = hn::Max(hn::Max(a0, b0), hn::Max(c0, zero));
-          tf = hn::Min(hn::Mul(hn::Min(hn::Min(a1, b1), c1), widen), tb);
-        } else {
-          const float* base = reinterpret_cast<const float*>(&nd) + c;  // Bvh8Node: loX hiX loY hiY loZ hiZ
-          const auto nx = hn::Mul(hn::Sub(hn::Load(d8, base + nearOff[0]), ox), ix);
-          const auto ny = hn::Mul(hn::Sub(hn::Load(d8, base + nearOff[1]), oy), iy);
-          const auto nz = hn::Mul(hn::Sub(hn::Load(d8, base + nearOff[2]), oz), iz);
-          const auto fx = hn::Mul(hn::Sub(hn::Load(d8, base + farOff[0]), ox), iwx);
-          const auto fy = hn::Mul(hn::Sub(hn::Load(d8, base + farOff[1]), oy), iwy);
-          const auto fz = hn::Mul(hn::Sub(hn::Load(d8, base + farOff[2]), oz), iwz);
-          tn = hn::Max(hn::Max(nx, ny), hn::Max(nz, zero));
-          tf = hn::Min(hn::Min(fx, fy), hn::Min(fz, tb));
-        }
-        // the sign-picked test rejects unused slots by their empty box (near +inf, far -inf,
-        // see Bvh8Node); the per-axis min/max of slabAxis() does not, so it masks them
-        const auto m = kZero ? hn::And(tn <= tf, hn::FirstN(d8, nd.numChildren - c)) : (tn <= tf);
-        hn::Store(tn, d8, tnear + c);
-        alignas(8) uint8_t bits[8] = {0};
-        hn::StoreMaskBits(d8, m, bits);
-        mask |= uint32_t(bits[0]) << c;
-      }
-      // any hit: no order needed; leaves at once (no stack round trip). (Nearest first, as
-      // for closest hits, measured 10-15% slower on shadow rays.)
-      if (kAnyHit) {
-        bool next = false;
-        for (; mask && !found; mask &= mask - 1) {
-          const int ch = std::countr_zero(mask);
-          if (nd.count[ch] > 0) {
-            found = leaf(nd.child[ch], nd.count[ch]);
-            if (found && lastLeaf) *lastLeaf = {nd.child[ch], nd.count[ch]};
-          } else if (!next) {
-            cur = nd.child[ch];
-            curCount = 0;
-            next = true;
-          } else {
-            prefetchEntry(bvh, nd.child[ch], 0);
-            stack[sp++] = {nd.child[ch], 0, 0.0f};
-          }
-        }
-        if (found) break;
-        if (next) continue;
-      } else if (mask) {
-        descendNearest(bvh, nd, mask, tnear, stack, sp, cur, curCount);
-        continue;
-      }
-    }
-    // pop the next entry that may still hold a closer hit
-    bool popped = false;
-    while (sp > 0) {
-      const StackEntry e = stack[--sp];
-      if (e.tnear > tbest * kSlabWiden + pad) continue;
-      cur = e.ref;
-      curCount = e.count;
-      popped = true;
-      break;
-    }
-    if (!popped) break;
-  }
-  tc.nodes += visits;
-  tc.triangles += tris;
-  tc.spheres += spheres;
-  if (!kAnyHit) {
-    hit.t = best == kNoHit ? kRayInf : tbest;
-    hit.prim = best;
-  }
-  return found;
-}
-
-// Two single rays at once, interleaved node by node: each ray's traversal is one long chain
-// of dependent loads (node -> slab test -> child index -> next node) and branches, so one
-// ray leaves most of the core idle; two independent chains overlap their cache misses.
-// Both rays have dominant axis KZ and no zero direction component. Per ray, the operations,
-// visits, order and results are those of traceSingle<kAnyHit, KZ, false>; any hit keeps a
-// last-occluding-leaf cache per lane (traceSingle's lastLeaf).
-template <int KZ, bool kAnyHit>
+// Per-ray constants and traversal state. KZ: the dominant axis (shear of the watertight
+// test); kZero: some direction component is exactly +-0 (slab test that handles it).
+template <int KZ, bool kAnyHit, bool kZero>
 struct SingleLane {
   using D8 = hn::CappedTag<float, 8>;
   using V = hn::Vec<D8>;
+  using M = hn::Mask<D8>;
   V ox, oy, oz, ix, iy, iz, iwx, iwy, iwz, rox, roy, roz, rsx, rsy, rsz;
+  M zx, zy, zz;  // kZero: the zero direction components
   const Ray1* ray;
   int nearOff[3], farOff[3];
   float tbest, pad;
@@ -886,7 +640,8 @@ struct SingleLane {
   int sp = 0;
   bool done = false, found = false;
   uint64_t visits = 0, tris = 0, spheres = 0;
-  uint32_t lastFirst = 0, lastCount = 0;  // any hit: the leaf that occluded the lane's previous ray
+  // any hit: the leaf that occluded the previous ray of this cache, tested first (null: none)
+  LeafRef* last = nullptr;
   StackEntry stack[kTraversalStack];
 
   void init(const Bvh8& bvh, const Ray1& r) {
@@ -898,28 +653,39 @@ struct SingleLane {
     const float invS[3] = {slabInv(r.d[0]), slabInv(r.d[1]), slabInv(r.d[2])};
     ix = hn::Set(d8, invS[0]); iy = hn::Set(d8, invS[1]); iz = hn::Set(d8, invS[2]);
     ox = hn::Set(d8, r.o[0]); oy = hn::Set(d8, r.o[1]); oz = hn::Set(d8, r.o[2]);
+    // Rays without zero direction components take the near and far plane of each axis by
+    // the direction's sign (Embree's nearX/farX): for a valid box (lo <= hi) the near
+    // distance is bit for bit min((lo - o) inv, (hi - o) inv), and the far one is computed as
+    // (far - o) * fl(inv * kSlabWiden): the same four roundings and widening factor as
+    // fl(fl((far - o) * inv) * kSlabWiden), so it bounds the exact far distance as
+    // conservatively (Ize 2013), with one multiplication less on the node's critical path.
     iwx = hn::Set(d8, invS[0] * kSlabWiden); iwy = hn::Set(d8, invS[1] * kSlabWiden);
     iwz = hn::Set(d8, invS[2] * kSlabWiden);
+    const auto zero = hn::Zero(d8);
+    zx = hn::Set(d8, r.d[0]) == zero; zy = hn::Set(d8, r.d[1]) == zero; zz = hn::Set(d8, r.d[2]) == zero;
     rox = hn::Set(d8, r.o[KX]); roy = hn::Set(d8, r.o[KY]); roz = hn::Set(d8, r.o[KZ]);
     rsx = hn::Set(d8, sh.sx); rsy = hn::Set(d8, sh.sy); rsz = hn::Set(d8, sh.sz);
+    // The slack only matters against a finite bound: an any-hit ray with tmax = inf (toward
+    // a directional light) culls nothing (inf * kSlabWiden + slack = inf): no setup.
     pad = kAnyHit && r.tmax == kRayInf ? 0.0f : cullSlack(r.o, r.d, bvh.boundsLo(), bvh.boundsHi());
     tbest = r.tmax;
     best = kNoHit;
-    for (int a = 0; a < 3; ++a) {
+    for (int a = 0; a < 3; ++a) {  // Bvh8Node: loX hiX loY hiY loZ hiZ, 8 floats each
       nearOff[a] = 16 * a + (r.d[a] >= 0.0f ? 0 : 8);
       farOff[a] = 16 * a + (r.d[a] >= 0.0f ? 8 : 0);
     }
-    cur = 0;
+    cur = 0;  // nodes_[0]: the root, an inner node
     curCount = 0;
     sp = 0;
     done = found = false;
   }
 };
 
-// A leaf against a lane's ray (traceSingle's leaf()): any hit: true on a hit in (0, tmax);
+// A leaf, all its triangles at once (8 lanes of the leaf's SoA block, the same operations
+// per ray/triangle pair as the packet kernel). Any hit: true on the first hit in (0, tmax);
 // closest: the lane's best hit updated, false.
-template <int KZ, bool kAnyHit>
-HWY_INLINE bool laneLeaf(const Bvh8& bvh, SingleLane<KZ, kAnyHit>& L, uint32_t first, uint32_t count) {
+template <int KZ, bool kAnyHit, bool kZero>
+HWY_INLINE bool laneLeaf(const Bvh8& bvh, SingleLane<KZ, kAnyHit, kZero>& L, uint32_t first, uint32_t count) {
   using D8 = hn::CappedTag<float, 8>;
   using DI8 = hn::RebindToSigned<D8>;
   const D8 d8;
@@ -935,7 +701,8 @@ HWY_INLINE bool laneLeaf(const Bvh8& bvh, SingleLane<KZ, kAnyHit>& L, uint32_t f
     const auto idv = hn::BitCast(di8, hn::LoadU(d8, b + 9 * count));
     const auto liveI = hn::FirstN(di8, count - c);
     const auto triI = hn::And(liveI, idv < hn::Set(di8, int32_t(nTri)));
-    if (HWY_UNLIKELY(!hn::AllTrue(di8, hn::Or(triI, hn::Not(liveI))))) {  // spheres
+    // spheres (rare): scalar, double precision
+    if (HWY_UNLIKELY(!hn::AllTrue(di8, hn::Or(triI, hn::Not(liveI))))) {
       const PrimRef* prims = bvh.prims().data();
       for (uint32_t k = c; k < std::min(count, c + uint32_t(N)); ++k) {
         const PrimRef& p = prims[first + k];
@@ -973,7 +740,7 @@ HWY_INLINE bool laneLeaf(const Bvh8& bvh, SingleLane<KZ, kAnyHit>& L, uint32_t f
     const auto pos = hn::Or(hn::Or(u > zero, v > zero), w > zero);
     const auto det = hn::Add(hn::Add(u, v), w);
     const auto inside = hn::And(tri, hn::AndNot(hn::And(neg, pos), det != zero));
-    if (hn::AllFalse(d8, inside)) continue;
+    if (hn::AllFalse(d8, inside)) continue;  // no division when every edge test fails
     const auto tt = hn::Add(hn::Add(hn::Mul(u, hn::Mul(L.rsz, az0)), hn::Mul(v, hn::Mul(L.rsz, bz0))),
                             hn::Mul(w, hn::Mul(L.rsz, cz0)));
     const auto t = hn::Div(tt, det);
@@ -982,7 +749,9 @@ HWY_INLINE bool laneLeaf(const Bvh8& bvh, SingleLane<KZ, kAnyHit>& L, uint32_t f
       if (!hn::AllFalse(d8, hn::And(ok, t < hn::Set(d8, L.tbest)))) return true;
       continue;
     }
+    // only hits at or before the best so far can win (ties: by id below)
     if (hn::AllFalse(d8, hn::And(ok, t <= hn::Set(d8, L.tbest)))) continue;
+    // lexicographic minimum (t, id) of the hits, then against the best so far
     const auto tm = hn::IfThenElse(ok, t, hn::Set(d8, kRayInf));
     const auto tmin = hn::MinOfLanes(d8, tm);
     const auto cand = hn::RebindMask(di8, hn::And(ok, tm == tmin));
@@ -996,48 +765,72 @@ HWY_INLINE bool laneLeaf(const Bvh8& bvh, SingleLane<KZ, kAnyHit>& L, uint32_t f
   return false;
 }
 
-// One step of a lane: a leaf, or a node (any hit: and its hit leaves); then the next entry
-// (closest: the nearest hit child, else the next stack entry that may hold a closer hit).
-// Sets done.
-template <int KZ, bool kAnyHit>
-HWY_INLINE void laneStep(const Bvh8& bvh, SingleLane<KZ, kAnyHit>& L) {
+// Any hit: a hit ends the lane and becomes its cache's leaf.
+template <int KZ, bool kAnyHit, bool kZero>
+HWY_INLINE bool laneLeafEnds(const Bvh8& bvh, SingleLane<KZ, kAnyHit, kZero>& L, uint32_t first, uint32_t count) {
+  if (!laneLeaf(bvh, L, first, count)) return false;
+  L.found = L.done = true;
+  if (L.last) *L.last = {first, count};
+  return true;
+}
+
+// One step of a lane: a leaf, or a node (any hit: and the leaves hit among its children);
+// then the next entry. Depth first with a small stack: the nearest hit child is visited
+// next without a stack round trip, the others are pushed far to near; popped entries that
+// start beyond the (widened) best hit are skipped. Sets done.
+template <int KZ, bool kAnyHit, bool kZero>
+HWY_INLINE void laneStep(const Bvh8& bvh, SingleLane<KZ, kAnyHit, kZero>& L) {
   using D8 = hn::CappedTag<float, 8>;
   const D8 d8;
+  constexpr size_t N = hn::MaxLanes(d8);
   const auto zero = hn::Zero(d8);
   if (L.curCount > 0) {
-    if (laneLeaf(bvh, L, L.cur, L.curCount)) {
-      L.found = L.done = true;
-      L.lastFirst = L.cur;
-      L.lastCount = L.curCount;
-      return;
-    }
+    if (laneLeafEnds(bvh, L, L.cur, L.curCount)) return;
   } else {
     const Bvh8Node& nd = bvh.nodes()[L.cur];
     ++L.visits;
-    const float* base = reinterpret_cast<const float*>(&nd);
+    alignas(32) float tnear[8];
+    uint32_t mask = 0;
+    // culling against the best hit is widened like the far distance: a box entered at the
+    // best hit's distance may hold a tie with a lower id (the entry is not rounded down)
     const auto tb = hn::Set(d8, L.tbest * kSlabWiden + L.pad);
-    const auto nx = hn::Mul(hn::Sub(hn::Load(d8, base + L.nearOff[0]), L.ox), L.ix);
-    const auto ny = hn::Mul(hn::Sub(hn::Load(d8, base + L.nearOff[1]), L.oy), L.iy);
-    const auto nz = hn::Mul(hn::Sub(hn::Load(d8, base + L.nearOff[2]), L.oz), L.iz);
-    const auto fx = hn::Mul(hn::Sub(hn::Load(d8, base + L.farOff[0]), L.ox), L.iwx);
-    const auto fy = hn::Mul(hn::Sub(hn::Load(d8, base + L.farOff[1]), L.oy), L.iwy);
-    const auto fz = hn::Mul(hn::Sub(hn::Load(d8, base + L.farOff[2]), L.oz), L.iwz);
-    const auto tn = hn::Max(hn::Max(nx, ny), hn::Max(nz, zero));
-    const auto tf = hn::Min(hn::Min(fx, fy), hn::Min(fz, tb));
-    alignas(8) uint8_t bits[8] = {0};
-    hn::StoreMaskBits(d8, tn <= tf, bits);
-    uint32_t mask = bits[0];
+    for (size_t c = 0; c < 8; c += N) {
+      if (c >= nd.numChildren) break;
+      hn::Vec<D8> tn, tf;
+      if constexpr (kZero) {
+        auto a0 = zero, a1 = zero, b0 = zero, b1 = zero, c0 = zero, c1 = zero;
+        slabAxis<kZero>(d8, hn::Load(d8, nd.loX + c), hn::Load(d8, nd.hiX + c), L.ox, L.ix, L.zx, a0, a1);
+        slabAxis<kZero>(d8, hn::Load(d8, nd.loY + c), hn::Load(d8, nd.hiY + c), L.oy, L.iy, L.zy, b0, b1);
+        slabAxis<kZero>(d8, hn::Load(d8, nd.loZ + c), hn::Load(d8, nd.hiZ + c), L.oz, L.iz, L.zz, c0, c1);
+        tn = hn::Max(hn::Max(a0, b0), hn::Max(c0, zero));
+        tf = hn::Min(hn::Mul(hn::Min(hn::Min(a1, b1), c1), hn::Set(d8, kSlabWiden)), tb);
+      } else {
+        const float* base = reinterpret_cast<const float*>(&nd) + c;
+        const auto nx = hn::Mul(hn::Sub(hn::Load(d8, base + L.nearOff[0]), L.ox), L.ix);
+        const auto ny = hn::Mul(hn::Sub(hn::Load(d8, base + L.nearOff[1]), L.oy), L.iy);
+        const auto nz = hn::Mul(hn::Sub(hn::Load(d8, base + L.nearOff[2]), L.oz), L.iz);
+        const auto fx = hn::Mul(hn::Sub(hn::Load(d8, base + L.farOff[0]), L.ox), L.iwx);
+        const auto fy = hn::Mul(hn::Sub(hn::Load(d8, base + L.farOff[1]), L.oy), L.iwy);
+        const auto fz = hn::Mul(hn::Sub(hn::Load(d8, base + L.farOff[2]), L.oz), L.iwz);
+        tn = hn::Max(hn::Max(nx, ny), hn::Max(nz, zero));
+        tf = hn::Min(hn::Min(fx, fy), hn::Min(fz, tb));
+      }
+      // the sign-picked test rejects unused slots by their empty box (near +inf, far -inf,
+      // see Bvh8Node); the per-axis min/max of slabAxis() does not, so it masks them
+      const auto m = kZero ? hn::And(tn <= tf, hn::FirstN(d8, nd.numChildren - c)) : (tn <= tf);
+      if constexpr (!kAnyHit) hn::Store(tn, d8, tnear + c);
+      alignas(8) uint8_t bits[8] = {0};
+      hn::StoreMaskBits(d8, m, bits);
+      mask |= uint32_t(bits[0]) << c;
+    }
     if constexpr (kAnyHit) {
+      // any hit: no order needed; leaves at once (no stack round trip). (Nearest first, as
+      // for closest hits, measured 10-15% slower on shadow rays.)
       bool next = false;
       for (; mask; mask &= mask - 1) {
         const int ch = std::countr_zero(mask);
         if (nd.count[ch] > 0) {
-          if (laneLeaf(bvh, L, nd.child[ch], nd.count[ch])) {
-            L.found = L.done = true;
-            L.lastFirst = nd.child[ch];
-            L.lastCount = nd.count[ch];
-            return;
-          }
+          if (laneLeafEnds(bvh, L, nd.child[ch], nd.count[ch])) return;
         } else if (!next) {
           L.cur = nd.child[ch];
           next = true;
@@ -1051,12 +844,11 @@ HWY_INLINE void laneStep(const Bvh8& bvh, SingleLane<KZ, kAnyHit>& L) {
         return;
       }
     } else if (mask) {
-      alignas(32) float tnear[8];
-      hn::Store(tn, d8, tnear);
       descendNearest(bvh, nd, mask, tnear, L.stack, L.sp, L.cur, L.curCount);
       return;
     }
   }
+  // pop the next entry that may still hold a closer hit
   while (L.sp > 0) {
     const StackEntry e = L.stack[--L.sp];
     if (!kAnyHit && e.tnear > L.tbest * kSlabWiden + L.pad) continue;
@@ -1067,23 +859,54 @@ HWY_INLINE void laneStep(const Bvh8& bvh, SingleLane<KZ, kAnyHit>& L) {
   L.done = true;
 }
 
-template <int KZ, bool kAnyHit>
-HWY_INLINE void traceLastLeaf(const Bvh8& bvh, SingleLane<KZ, kAnyHit>& l) {
-  if (!kAnyHit || l.lastCount == 0) return;
-  if (laneLeaf(bvh, l, l.lastFirst, l.lastCount)) l.found = l.done = true;
-  else l.lastCount = 0;
+// Any hit in a batch: the leaf that occluded the cache's previous ray is tested first.
+// Neighbouring shadow rays of a tile often end in the same leaf; the test is exact like any
+// other (a hit found is a real hit in (0, tmax)), and a miss clears the entry and goes on
+// with the full traversal from the root. The work counters depend only on the batch's rays
+// and their order, never on threads or tiles.
+template <int KZ, bool kAnyHit, bool kZero>
+HWY_INLINE void laneStart(const Bvh8& bvh, SingleLane<KZ, kAnyHit, kZero>& L, const Ray1& r, LeafRef* last) {
+  L.init(bvh, r);
+  L.last = last;
+  if (!kAnyHit || !last || last->count == 0) return;
+  if (!laneLeafEnds(bvh, L, last->first, last->count)) last->count = 0;
 }
 
-// Rays r[0] and r[1]: any hit writes occ[0..1], closest hit hits[0..1].
+// A finished lane's result (any hit: occ[i]; closest: hits[i]) and counters.
+template <int KZ, bool kAnyHit, bool kZero>
+HWY_INLINE void laneFinish(SingleLane<KZ, kAnyHit, kZero>& L, size_t i, uint8_t* occ, Hit1* hits,
+                           TraversalCounters& tc) {
+  if (kAnyHit) {
+    occ[i] = L.found ? 1 : 0;
+  } else {
+    hits[i].t = L.best == kNoHit ? kRayInf : L.tbest;
+    hits[i].prim = L.best;
+  }
+  tc.nodes += L.visits;
+  tc.triangles += L.tris;
+  tc.spheres += L.spheres;
+  L.visits = L.tris = L.spheres = 0;
+}
+
+// Not inlined: six inlined copies, each with its lane and stack, made traceBatch's frame
+// ~90 KB, and the pairs 7% slower.
+template <int KZ, bool kAnyHit, bool kZero>
+HWY_NOINLINE void traceOne(const Bvh8& bvh, const Ray1* rays, size_t i, uint8_t* occ, Hit1* hits,
+                         TraversalCounters& tc, LeafRef* last) {
+  SingleLane<KZ, kAnyHit, kZero> L;
+  laneStart(bvh, L, rays[i], last);
+  while (!L.done) laneStep(bvh, L);
+  laneFinish(L, i, occ, hits, tc);
+}
+
+// Rays i and j of a batch, interleaved; last[0..1]: the two lanes' leaf caches.
 template <int KZ, bool kAnyHit>
-HWY_INLINE void tracePair(const Bvh8& bvh, const Ray1* rays, uint8_t* occ, Hit1* hits, TraversalCounters& tc,
-                          SingleLane<KZ, kAnyHit>* lanes) {
-  SingleLane<KZ, kAnyHit>& a = lanes[0];
-  SingleLane<KZ, kAnyHit>& b = lanes[1];
-  a.init(bvh, rays[0]);
-  b.init(bvh, rays[1]);
-  traceLastLeaf(bvh, a);
-  traceLastLeaf(bvh, b);
+HWY_INLINE void tracePair(const Bvh8& bvh, const Ray1* rays, size_t i, size_t j, uint8_t* occ, Hit1* hits,
+                          TraversalCounters& tc, SingleLane<KZ, kAnyHit, false>* lanes, LeafRef* last) {
+  SingleLane<KZ, kAnyHit, false>& a = lanes[0];
+  SingleLane<KZ, kAnyHit, false>& b = lanes[1];
+  laneStart(bvh, a, rays[i], last);
+  laneStart(bvh, b, rays[j], last + 1);
   // one step each while both are live (measured against 3, 4 and 6 lanes stepped in a loop:
   // two explicit lanes were the fastest), then the one left alone
   while (!a.done && !b.done) {
@@ -1092,84 +915,74 @@ HWY_INLINE void tracePair(const Bvh8& bvh, const Ray1* rays, uint8_t* occ, Hit1*
   }
   while (!a.done) laneStep(bvh, a);
   while (!b.done) laneStep(bvh, b);
-  for (int k = 0; k < 2; ++k) {
-    SingleLane<KZ, kAnyHit>& l = lanes[k];
-    if (kAnyHit) {
-      occ[k] = l.found ? 1 : 0;
-    } else {
-      hits[k].t = l.best == kNoHit ? kRayInf : l.tbest;
-      hits[k].prim = l.best;
-    }
-    tc.nodes += l.visits;
-    tc.triangles += l.tris;
-    tc.spheres += l.spheres;
-    l.visits = l.tris = l.spheres = 0;
-  }
+  laneFinish(a, i, occ, hits, tc);
+  laneFinish(b, j, occ, hits, tc);
 }
 
+// One ray alone, by its dominant axis and whether a direction component is exactly +-0.
 template <bool kAnyHit>
-HWY_INLINE bool traceSingleAxis(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters& tc,
-                                LeafRef* lastLeaf = nullptr) {
-  const int kz = dominantAxis(ray.d);
-  // a direction component of exactly +-0 takes the slab variant that handles it
-  if (HWY_UNLIKELY(ray.d[0] == 0.0f || ray.d[1] == 0.0f || ray.d[2] == 0.0f)) {
-    if (kz == 0) return traceSingle<kAnyHit, 0, true>(bvh, ray, hit, tc, lastLeaf);
-    if (kz == 1) return traceSingle<kAnyHit, 1, true>(bvh, ray, hit, tc, lastLeaf);
-    return traceSingle<kAnyHit, 2, true>(bvh, ray, hit, tc, lastLeaf);
-  }
-  if (kz == 0) return traceSingle<kAnyHit, 0, false>(bvh, ray, hit, tc, lastLeaf);
-  if (kz == 1) return traceSingle<kAnyHit, 1, false>(bvh, ray, hit, tc, lastLeaf);
-  return traceSingle<kAnyHit, 2, false>(bvh, ray, hit, tc, lastLeaf);
-}
-
-// A batch two rays at a time where both suit tracePair (8-lane node tests, no zero
-// direction component, the same dominant axis: neighbouring rays nearly always do), the
-// others one by one. Returns false (nothing traced) on targets with narrower node tests.
-template <bool kAnyHit>
-HWY_INLINE bool tracePairs(const Bvh8& bvh, const Ray1* rays, uint8_t* occ, Hit1* hits, size_t n,
-                           TraversalCounters& tc) {
-  if constexpr (hn::MaxLanes(hn::CappedTag<float, 8>()) != 8) {
-    return false;
+HWY_INLINE void traceOneAxis(const Bvh8& bvh, const Ray1* rays, size_t i, uint8_t* occ, Hit1* hits,
+                             TraversalCounters& tc, LeafRef* last) {
+  const float* d = rays[i].d;
+  const int kz = dominantAxis(d);
+  if (HWY_UNLIKELY(d[0] == 0.0f || d[1] == 0.0f || d[2] == 0.0f)) {
+    if (kz == 0) traceOne<0, kAnyHit, true>(bvh, rays, i, occ, hits, tc, last);
+    else if (kz == 1) traceOne<1, kAnyHit, true>(bvh, rays, i, occ, hits, tc, last);
+    else traceOne<2, kAnyHit, true>(bvh, rays, i, occ, hits, tc, last);
+  } else if (kz == 0) {
+    traceOne<0, kAnyHit, false>(bvh, rays, i, occ, hits, tc, last);
+  } else if (kz == 1) {
+    traceOne<1, kAnyHit, false>(bvh, rays, i, occ, hits, tc, last);
   } else {
-    SingleLane<0, kAnyHit> l0[2];
-    SingleLane<1, kAnyHit> l1[2];
-    SingleLane<2, kAnyHit> l2[2];
-    const auto plain = [](const Ray1& r) { return r.d[0] != 0.0f && r.d[1] != 0.0f && r.d[2] != 0.0f; };
-    Hit1 unused;
-    size_t i = 0;
-    while (i < n) {
-      if (i + 1 < n && plain(rays[i]) && plain(rays[i + 1])) {
-        const int kz = dominantAxis(rays[i].d);
-        if (kz == dominantAxis(rays[i + 1].d)) {
-          uint8_t* o = kAnyHit ? occ + i : nullptr;
-          Hit1* h = kAnyHit ? nullptr : hits + i;
-          if (kz == 0) tracePair(bvh, rays + i, o, h, tc, l0);
-          else if (kz == 1) tracePair(bvh, rays + i, o, h, tc, l1);
-          else tracePair(bvh, rays + i, o, h, tc, l2);
-          i += 2;
-          continue;
-        }
-      }
-      if (kAnyHit) occ[i] = traceSingleAxis<true>(bvh, rays[i], unused, tc) ? 1 : 0;
-      else traceSingleAxis<false>(bvh, rays[i], hits[i], tc);
-      ++i;
-    }
-    return true;
+    traceOne<2, kAnyHit, false>(bvh, rays, i, occ, hits, tc, last);
   }
+}
+
+// A batch two rays at a time where both suit tracePair (no zero direction component, the
+// same dominant axis): each such ray waits for the next one of its axis (neighbouring
+// coherent rays pair at once; incoherent ones, as reflections, still find partners); the
+// others go one by one. Any hit: the pairs of each axis keep two leaf caches, the lone rays
+// one. Results never depend on the pairing; the counters depend only on the batch.
+template <bool kAnyHit>
+HWY_INLINE void traceBatch(const Bvh8& bvh, const Ray1* rays, uint8_t* occ, Hit1* hits, size_t n,
+                           TraversalCounters& tc) {
+  SingleLane<0, kAnyHit, false> l0[2];
+  SingleLane<1, kAnyHit, false> l1[2];
+  SingleLane<2, kAnyHit, false> l2[2];
+  LeafRef last[3][2] = {}, lone{0, 0};
+  LeafRef* cache = kAnyHit ? &last[0][0] : nullptr;
+  LeafRef* loneCache = kAnyHit ? &lone : nullptr;
+  constexpr size_t kNone = ~size_t(0);
+  size_t waiting[3] = {kNone, kNone, kNone};
+  for (size_t i = 0; i < n; ++i) {
+    const float* d = rays[i].d;
+    if (d[0] == 0.0f || d[1] == 0.0f || d[2] == 0.0f) {
+      traceOneAxis<kAnyHit>(bvh, rays, i, occ, hits, tc, loneCache);
+      continue;
+    }
+    const int kz = dominantAxis(d);
+    if (waiting[kz] == kNone) {
+      waiting[kz] = i;
+      continue;
+    }
+    LeafRef* c = cache ? cache + 2 * kz : nullptr;
+    if (kz == 0) tracePair(bvh, rays, waiting[kz], i, occ, hits, tc, l0, c);
+    else if (kz == 1) tracePair(bvh, rays, waiting[kz], i, occ, hits, tc, l1, c);
+    else tracePair(bvh, rays, waiting[kz], i, occ, hits, tc, l2, c);
+    waiting[kz] = kNone;
+  }
+  for (size_t w : waiting)
+    if (w != kNone) traceOneAxis<kAnyHit>(bvh, rays, w, occ, hits, tc, loneCache);
 }
 
 void IntersectRaysImpl(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n,
                        TraversalCounters& tc) {
-  if (tracePairs<false>(bvh, rays, nullptr, hits, n, tc)) return;
-  for (size_t i = 0; i < n; ++i) traceSingleAxis<false>(bvh, rays[i], hits[i], tc);
+  traceBatch<false>(bvh, rays, nullptr, hits, n, tc);
 }
 
 void OccludedRaysImpl(const Bvh8& bvh, const Ray1* rays, uint8_t* occluded, size_t n,
                       TraversalCounters& tc) {
-  if (tracePairs<true>(bvh, rays, occluded, nullptr, n, tc)) return;
-  Hit1 unused;
-  LeafRef last{0, 0};
-  for (size_t i = 0; i < n; ++i) occluded[i] = traceSingleAxis<true>(bvh, rays[i], unused, tc, &last) ? 1 : 0;
+  traceBatch<true>(bvh, rays, occluded, nullptr, n, tc);
 }
 
 }  // namespace HWY_NAMESPACE
