@@ -60,6 +60,12 @@ struct alignas(64) HitPacket {
   uint32_t prim[kPacketSize];  // kNoHit on a miss
 };
 
+// Whether intersectRays() / occludedRays() trace two rays at a time (see traverse_simd.cpp):
+// Auto pairs on BVHs larger than the cache (16 MB of nodes and leaves), where traversal
+// waits on memory. Always / Never are for tests and measurements; results are the same.
+enum class RayPairing { Auto, Always, Never };
+void setRayPairing(RayPairing mode);
+
 // Closest hits of n single rays.
 void intersectRays(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n, TraversalCounters& tc);
 // Any hit in (0, tmax) of n single rays: occluded[i] = 1 or 0. Each ray first tests the

@@ -10,6 +10,8 @@
 #include <hwy/foreach_target.h>  // IWYU pragma: keep
 #include <hwy/highway.h>
 
+#include <atomic>
+
 #include "raytrace/traverse.h"
 
 #include <algorithm>
@@ -614,78 +616,49 @@ uint32_t OccludedPacketImpl(const Bvh8& bvh, const RayPacket& rp, uint32_t activ
 }
 
 // ---------------------------------------------------------------------------------------
-// Single rays: one 8-lane slab test per node, one 8-lane watertight test per leaf.
-//
-// A ray's traversal is one long chain of dependent loads (node -> slab test -> child index
-// -> next node) and branches, so one ray leaves most of the core idle. A batch is therefore
-// traced two rays at a time where it can (tracePair): the two traversals are interleaved
-// node by node, so their cache misses overlap. A ray's state lives in a SingleLane; per ray,
-// the operations, visits, order and results are the same whether it is traced alone or
-// paired.
+// Single rays: one 8-lane slab test per node.
 
-// Per-ray constants and traversal state. KZ: the dominant axis (shear of the watertight
-// test); kZero: some direction component is exactly +-0 (slab test that handles it).
-template <int KZ, bool kAnyHit, bool kZero>
-struct SingleLane {
-  using D8 = hn::CappedTag<float, 8>;
-  using V = hn::Vec<D8>;
-  using M = hn::Mask<D8>;
-  V ox, oy, oz, ix, iy, iz, iwx, iwy, iwz, rox, roy, roz, rsx, rsy, rsz;
-  M zx, zy, zz;  // kZero: the zero direction components
+// The watertight test with the shear axis as a template constant (same operations as
+// intersectTriangle(), which the packet kernel and the tests compare against).
+template <int KZ>
+HWY_INLINE float intersectTriangleKz(const float* o, const Shear& s, const float* v0, const float* v1,
+                                     const float* v2) {
+  constexpr int KX = KZ == 2 ? 0 : KZ + 1;
+  constexpr int KY = KX == 2 ? 0 : KX + 1;
+  const float az0 = v0[KZ] - o[KZ], bz0 = v1[KZ] - o[KZ], cz0 = v2[KZ] - o[KZ];
+  const float ax = (v0[KX] - o[KX]) - s.sx * az0;
+  const float ay = (v0[KY] - o[KY]) - s.sy * az0;
+  const float bx = (v1[KX] - o[KX]) - s.sx * bz0;
+  const float by = (v1[KY] - o[KY]) - s.sy * bz0;
+  const float cx = (v2[KX] - o[KX]) - s.sx * cz0;
+  const float cy = (v2[KY] - o[KY]) - s.sy * cz0;
+  float u = cx * by - cy * bx;
+  float v = ax * cy - ay * cx;
+  float w = bx * ay - by * ax;
+  if (HWY_UNLIKELY(u == 0.0f || v == 0.0f || w == 0.0f)) edgeFunctionsDouble(ax, ay, bx, by, cx, cy, u, v, w);
+  if ((u < 0.0f || v < 0.0f || w < 0.0f) && (u > 0.0f || v > 0.0f || w > 0.0f)) return kRayInf;
+  const float det = u + v + w;
+  if (det == 0.0f) return kRayInf;
+  const float tt = u * (s.sz * az0) + v * (s.sz * bz0) + w * (s.sz * cz0);
+  const float t = tt / det;
+  return t > 0.0f ? t : kRayInf;
+}
+
+// What a single ray's leaf test reads (the watertight test's per-ray constants) and updates.
+template <class V>
+struct LeafRay {
+  V rox, roy, roz, rsx, rsy, rsz;
   const Ray1* ray;
-  int nearOff[3], farOff[3];
-  float tbest, pad;
+  float tbest;
   uint32_t best;
-  uint32_t cur = 0, curCount = 0;
-  int sp = 0;
-  bool done = false, found = false;
-  uint64_t visits = 0, tris = 0, spheres = 0;
-  // any hit: the leaf that occluded the previous ray of this cache, tested first (null: none)
-  LeafRef* last = nullptr;
-  StackEntry stack[kTraversalStack];
-
-  void init(const Bvh8& bvh, const Ray1& r) {
-    constexpr int KX = KZ == 2 ? 0 : KZ + 1;
-    constexpr int KY = KX == 2 ? 0 : KX + 1;
-    const D8 d8;
-    ray = &r;
-    const Shear sh = makeShear(r.d);
-    const float invS[3] = {slabInv(r.d[0]), slabInv(r.d[1]), slabInv(r.d[2])};
-    ix = hn::Set(d8, invS[0]); iy = hn::Set(d8, invS[1]); iz = hn::Set(d8, invS[2]);
-    ox = hn::Set(d8, r.o[0]); oy = hn::Set(d8, r.o[1]); oz = hn::Set(d8, r.o[2]);
-    // Rays without zero direction components take the near and far plane of each axis by
-    // the direction's sign (Embree's nearX/farX): for a valid box (lo <= hi) the near
-    // distance is bit for bit min((lo - o) inv, (hi - o) inv), and the far one is computed as
-    // (far - o) * fl(inv * kSlabWiden): the same four roundings and widening factor as
-    // fl(fl((far - o) * inv) * kSlabWiden), so it bounds the exact far distance as
-    // conservatively (Ize 2013), with one multiplication less on the node's critical path.
-    iwx = hn::Set(d8, invS[0] * kSlabWiden); iwy = hn::Set(d8, invS[1] * kSlabWiden);
-    iwz = hn::Set(d8, invS[2] * kSlabWiden);
-    const auto zero = hn::Zero(d8);
-    zx = hn::Set(d8, r.d[0]) == zero; zy = hn::Set(d8, r.d[1]) == zero; zz = hn::Set(d8, r.d[2]) == zero;
-    rox = hn::Set(d8, r.o[KX]); roy = hn::Set(d8, r.o[KY]); roz = hn::Set(d8, r.o[KZ]);
-    rsx = hn::Set(d8, sh.sx); rsy = hn::Set(d8, sh.sy); rsz = hn::Set(d8, sh.sz);
-    // The slack only matters against a finite bound: an any-hit ray with tmax = inf (toward
-    // a directional light) culls nothing (inf * kSlabWiden + slack = inf): no setup.
-    pad = kAnyHit && r.tmax == kRayInf ? 0.0f : cullSlack(r.o, r.d, bvh.boundsLo(), bvh.boundsHi());
-    tbest = r.tmax;
-    best = kNoHit;
-    for (int a = 0; a < 3; ++a) {  // Bvh8Node: loX hiX loY hiY loZ hiZ, 8 floats each
-      nearOff[a] = 16 * a + (r.d[a] >= 0.0f ? 0 : 8);
-      farOff[a] = 16 * a + (r.d[a] >= 0.0f ? 8 : 0);
-    }
-    cur = 0;  // nodes_[0]: the root, an inner node
-    curCount = 0;
-    sp = 0;
-    done = found = false;
-  }
+  uint64_t tris = 0, spheres = 0;
 };
 
-// A leaf, all its triangles at once (8 lanes of the leaf's SoA block, the same operations
-// per ray/triangle pair as the packet kernel). Any hit: true on the first hit in (0, tmax);
-// closest: the lane's best hit updated, false.
-template <int KZ, bool kAnyHit, bool kZero>
-HWY_INLINE bool laneLeaf(const Bvh8& bvh, SingleLane<KZ, kAnyHit, kZero>& L, uint32_t first, uint32_t count) {
+// Intersects a leaf, all its triangles at once (8 lanes of the leaf's SoA block, the same
+// operations per ray/triangle pair as the packet kernel). Any hit: true on the first hit in
+// (0, tmax); closest: the best hit updated, false.
+template <int KZ, bool kAnyHit, class V>
+HWY_INLINE bool leafTest(const Bvh8& bvh, LeafRay<V>& L, uint32_t first, uint32_t count) {
   using D8 = hn::CappedTag<float, 8>;
   using DI8 = hn::RebindToSigned<D8>;
   const D8 d8;
@@ -701,8 +674,7 @@ HWY_INLINE bool laneLeaf(const Bvh8& bvh, SingleLane<KZ, kAnyHit, kZero>& L, uin
     const auto idv = hn::BitCast(di8, hn::LoadU(d8, b + 9 * count));
     const auto liveI = hn::FirstN(di8, count - c);
     const auto triI = hn::And(liveI, idv < hn::Set(di8, int32_t(nTri)));
-    // spheres (rare): scalar, double precision
-    if (HWY_UNLIKELY(!hn::AllTrue(di8, hn::Or(triI, hn::Not(liveI))))) {
+    if (HWY_UNLIKELY(!hn::AllTrue(di8, hn::Or(triI, hn::Not(liveI))))) {  // spheres
       const PrimRef* prims = bvh.prims().data();
       for (uint32_t k = c; k < std::min(count, c + uint32_t(N)); ++k) {
         const PrimRef& p = prims[first + k];
@@ -740,7 +712,7 @@ HWY_INLINE bool laneLeaf(const Bvh8& bvh, SingleLane<KZ, kAnyHit, kZero>& L, uin
     const auto pos = hn::Or(hn::Or(u > zero, v > zero), w > zero);
     const auto det = hn::Add(hn::Add(u, v), w);
     const auto inside = hn::And(tri, hn::AndNot(hn::And(neg, pos), det != zero));
-    if (hn::AllFalse(d8, inside)) continue;  // no division when every edge test fails
+    if (hn::AllFalse(d8, inside)) continue;
     const auto tt = hn::Add(hn::Add(hn::Mul(u, hn::Mul(L.rsz, az0)), hn::Mul(v, hn::Mul(L.rsz, bz0))),
                             hn::Mul(w, hn::Mul(L.rsz, cz0)));
     const auto t = hn::Div(tt, det);
@@ -749,9 +721,7 @@ HWY_INLINE bool laneLeaf(const Bvh8& bvh, SingleLane<KZ, kAnyHit, kZero>& L, uin
       if (!hn::AllFalse(d8, hn::And(ok, t < hn::Set(d8, L.tbest)))) return true;
       continue;
     }
-    // only hits at or before the best so far can win (ties: by id below)
     if (hn::AllFalse(d8, hn::And(ok, t <= hn::Set(d8, L.tbest)))) continue;
-    // lexicographic minimum (t, id) of the hits, then against the best so far
     const auto tm = hn::IfThenElse(ok, t, hn::Set(d8, kRayInf));
     const auto tmin = hn::MinOfLanes(d8, tm);
     const auto cand = hn::RebindMask(di8, hn::And(ok, tm == tmin));
@@ -765,72 +735,241 @@ HWY_INLINE bool laneLeaf(const Bvh8& bvh, SingleLane<KZ, kAnyHit, kZero>& L, uin
   return false;
 }
 
-// Any hit: a hit ends the lane and becomes its cache's leaf.
-template <int KZ, bool kAnyHit, bool kZero>
-HWY_INLINE bool laneLeafEnds(const Bvh8& bvh, SingleLane<KZ, kAnyHit, kZero>& L, uint32_t first, uint32_t count) {
-  if (!laneLeaf(bvh, L, first, count)) return false;
-  L.found = L.done = true;
-  if (L.last) *L.last = {first, count};
-  return true;
-}
-
-// One step of a lane: a leaf, or a node (any hit: and the leaves hit among its children);
-// then the next entry. Depth first with a small stack: the nearest hit child is visited
-// next without a stack round trip, the others are pushed far to near; popped entries that
-// start beyond the (widened) best hit are skipped. Sets done.
-template <int KZ, bool kAnyHit, bool kZero>
-HWY_INLINE void laneStep(const Bvh8& bvh, SingleLane<KZ, kAnyHit, kZero>& L) {
+template <bool kAnyHit, int KZ, bool kZero>
+bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters& tc, LeafRef* lastLeaf) {
   using D8 = hn::CappedTag<float, 8>;
   const D8 d8;
   constexpr size_t N = hn::MaxLanes(d8);
+  constexpr int KX = KZ == 2 ? 0 : KZ + 1;
+  constexpr int KY = KX == 2 ? 0 : KX + 1;
+  const Bvh8Node* nodes = bvh.nodes().data();
+  const Shear sh = makeShear(ray.d);
+  const float invS[3] = {slabInv(ray.d[0]), slabInv(ray.d[1]), slabInv(ray.d[2])};
+  const auto ix = hn::Set(d8, invS[0]), iy = hn::Set(d8, invS[1]), iz = hn::Set(d8, invS[2]);
+  const auto ox = hn::Set(d8, ray.o[0]), oy = hn::Set(d8, ray.o[1]), oz = hn::Set(d8, ray.o[2]);
+  const auto zero = hn::Zero(d8);
+  const auto widen = hn::Set(d8, kSlabWiden);
+  const auto zx = hn::Set(d8, ray.d[0]) == zero, zy = hn::Set(d8, ray.d[1]) == zero,
+             zz = hn::Set(d8, ray.d[2]) == zero;
+  const auto rox = hn::Set(d8, ray.o[KX]), roy = hn::Set(d8, ray.o[KY]), roz = hn::Set(d8, ray.o[KZ]);
+  const auto rsx = hn::Set(d8, sh.sx), rsy = hn::Set(d8, sh.sy), rsz = hn::Set(d8, sh.sz);
+  uint64_t visits = 0;
+  // The slack only matters against a finite bound: an any-hit ray with tmax = inf (toward a
+  // directional light) culls nothing (inf * kSlabWiden + slack = inf), so it skips the setup.
+  const float pad = kAnyHit && ray.tmax == kRayInf ? 0.0f : cullSlack(ray.o, ray.d, bvh.boundsLo(), bvh.boundsHi());
+  // Rays without zero direction components take the near and far plane of each axis by the
+  // direction's sign (Embree's nearX/farX): for a valid box (lo <= hi) the near distance is
+  // bit for bit min((lo - o) inv, (hi - o) inv), and the far one is computed as
+  // (far - o) * fl(inv * kSlabWiden): the same four roundings and widening factor as
+  // fl(fl((far - o) * inv) * kSlabWiden), so it bounds the exact far distance as
+  // conservatively (Ize 2013), with one multiplication less on the node's critical path.
+  const auto iwx = hn::Set(d8, invS[0] * kSlabWiden), iwy = hn::Set(d8, invS[1] * kSlabWiden),
+             iwz = hn::Set(d8, invS[2] * kSlabWiden);
+  const int nearOff[3] = {ray.d[0] >= 0.0f ? 0 : 8, ray.d[1] >= 0.0f ? 16 : 24, ray.d[2] >= 0.0f ? 32 : 40};
+  const int farOff[3] = {ray.d[0] >= 0.0f ? 8 : 0, ray.d[1] >= 0.0f ? 24 : 16, ray.d[2] >= 0.0f ? 40 : 32};
+  LeafRay<hn::Vec<D8>> lr{rox, roy, roz, rsx, rsy, rsz, &ray, ray.tmax, kNoHit};
+
+  // Any hit in a batch of rays (occludedRays()): the leaf that occluded the batch's previous
+  // ray is tested first. Neighbouring shadow rays of a tile often end in the same leaf; the
+  // test is exact like any other (a hit found is a real hit in (0, tmax)), and a miss clears
+  // the entry and goes on with the full traversal from the root. The work counters depend
+  // only on the batch's rays and their order, never on threads or tiles.
+  if (kAnyHit && lastLeaf && lastLeaf->count > 0) {
+    if (leafTest<KZ, kAnyHit>(bvh, lr, lastLeaf->first, lastLeaf->count)) {
+      tc.triangles += lr.tris;
+      tc.spheres += lr.spheres;
+      return true;
+    }
+    lastLeaf->count = 0;
+  }
+  // Depth first with a small stack: the nearest hit child is visited next without a stack
+  // round trip, the others are pushed far to near; popped entries that start beyond the
+  // (widened) best hit are skipped.
+  StackEntry stack[kTraversalStack];
+  int sp = 0;
+  uint32_t cur = 0, curCount = 0;  // nodes_[0]: the root, an inner node
+  bool found = false;
+  while (true) {
+    if (curCount > 0) {
+      if (leafTest<KZ, kAnyHit>(bvh, lr, cur, curCount)) {
+        found = true;
+        if (kAnyHit && lastLeaf) *lastLeaf = {cur, curCount};
+        break;
+      }
+    } else {
+      const Bvh8Node& nd = nodes[cur];
+      ++visits;
+      alignas(32) float tnear[8];
+      uint32_t mask = 0;
+      // culling against the best hit is widened like the far distance: a box entered at the
+      // best hit's distance may hold a tie with a lower id (the entry is not rounded down)
+      const auto tb = hn::Set(d8, lr.tbest * kSlabWiden + pad);
+      for (size_t c = 0; c < 8; c += N) {
+        if (c >= nd.numChildren) break;
+        hn::Vec<D8> tn, tf;
+        if constexpr (kZero) {
+          auto a0 = zero, a1 = zero, b0 = zero, b1 = zero, c0 = zero, c1 = zero;
+          slabAxis<kZero>(d8, hn::Load(d8, nd.loX + c), hn::Load(d8, nd.hiX + c), ox, ix, zx, a0, a1);
+          slabAxis<kZero>(d8, hn::Load(d8, nd.loY + c), hn::Load(d8, nd.hiY + c), oy, iy, zy, b0, b1);
+          slabAxis<kZero>(d8, hn::Load(d8, nd.loZ + c), hn::Load(d8, nd.hiZ + c), oz, iz, zz, c0, c1);
+          tn = hn::Max(hn::Max(a0, b0), hn::Max(c0, zero));
+          tf = hn::Min(hn::Mul(hn::Min(hn::Min(a1, b1), c1), widen), tb);
+        } else {
+          const float* base = reinterpret_cast<const float*>(&nd) + c;  // Bvh8Node: loX hiX loY hiY loZ hiZ
+          const auto nx = hn::Mul(hn::Sub(hn::Load(d8, base + nearOff[0]), ox), ix);
+          const auto ny = hn::Mul(hn::Sub(hn::Load(d8, base + nearOff[1]), oy), iy);
+          const auto nz = hn::Mul(hn::Sub(hn::Load(d8, base + nearOff[2]), oz), iz);
+          const auto fx = hn::Mul(hn::Sub(hn::Load(d8, base + farOff[0]), ox), iwx);
+          const auto fy = hn::Mul(hn::Sub(hn::Load(d8, base + farOff[1]), oy), iwy);
+          const auto fz = hn::Mul(hn::Sub(hn::Load(d8, base + farOff[2]), oz), iwz);
+          tn = hn::Max(hn::Max(nx, ny), hn::Max(nz, zero));
+          tf = hn::Min(hn::Min(fx, fy), hn::Min(fz, tb));
+        }
+        // the sign-picked test rejects unused slots by their empty box (near +inf, far -inf,
+        // see Bvh8Node); the per-axis min/max of slabAxis() does not, so it masks them
+        const auto m = kZero ? hn::And(tn <= tf, hn::FirstN(d8, nd.numChildren - c)) : (tn <= tf);
+        hn::Store(tn, d8, tnear + c);
+        alignas(8) uint8_t bits[8] = {0};
+        hn::StoreMaskBits(d8, m, bits);
+        mask |= uint32_t(bits[0]) << c;
+      }
+      // any hit: no order needed; leaves at once (no stack round trip). (Nearest first, as
+      // for closest hits, measured 10-15% slower on shadow rays.)
+      if (kAnyHit) {
+        bool next = false;
+        for (; mask && !found; mask &= mask - 1) {
+          const int ch = std::countr_zero(mask);
+          if (nd.count[ch] > 0) {
+            found = leafTest<KZ, kAnyHit>(bvh, lr, nd.child[ch], nd.count[ch]);
+            if (found && lastLeaf) *lastLeaf = {nd.child[ch], nd.count[ch]};
+          } else if (!next) {
+            cur = nd.child[ch];
+            curCount = 0;
+            next = true;
+          } else {
+            prefetchEntry(bvh, nd.child[ch], 0);
+            stack[sp++] = {nd.child[ch], 0, 0.0f};
+          }
+        }
+        if (found) break;
+        if (next) continue;
+      } else if (mask) {
+        descendNearest(bvh, nd, mask, tnear, stack, sp, cur, curCount);
+        continue;
+      }
+    }
+    // pop the next entry that may still hold a closer hit
+    bool popped = false;
+    while (sp > 0) {
+      const StackEntry e = stack[--sp];
+      if (e.tnear > lr.tbest * kSlabWiden + pad) continue;
+      cur = e.ref;
+      curCount = e.count;
+      popped = true;
+      break;
+    }
+    if (!popped) break;
+  }
+  tc.nodes += visits;
+  tc.triangles += lr.tris;
+  tc.spheres += lr.spheres;
+  if (!kAnyHit) {
+    hit.t = lr.best == kNoHit ? kRayInf : lr.tbest;
+    hit.prim = lr.best;
+  }
+  return found;
+}
+
+// Two single rays at once, interleaved node by node: each ray's traversal is one long chain
+// of dependent loads (node -> slab test -> child index -> next node) and branches, so one
+// ray leaves most of the core idle; two independent chains overlap their cache misses.
+// Both rays have dominant axis KZ and no zero direction component. Per ray, the operations,
+// visits, order and results are those of traceSingle<kAnyHit, KZ, false>; any hit keeps a
+// last-occluding-leaf cache per lane (traceSingle's lastLeaf).
+template <int KZ, bool kAnyHit>
+struct SingleLane : LeafRay<hn::Vec<hn::CappedTag<float, 8>>> {
+  using D8 = hn::CappedTag<float, 8>;
+  using V = hn::Vec<D8>;
+  V ox, oy, oz, ix, iy, iz, iwx, iwy, iwz;
+  int nearOff[3], farOff[3];
+  float pad;
+  uint32_t cur = 0, curCount = 0;
+  int sp = 0;
+  bool done = false, found = false;
+  uint64_t visits = 0;
+  uint32_t lastFirst = 0, lastCount = 0;  // any hit: the leaf that occluded the lane's previous ray
+  StackEntry stack[kTraversalStack];
+
+  void init(const Bvh8& bvh, const Ray1& r) {
+    constexpr int KX = KZ == 2 ? 0 : KZ + 1;
+    constexpr int KY = KX == 2 ? 0 : KX + 1;
+    const D8 d8;
+    ray = &r;
+    const Shear sh = makeShear(r.d);
+    const float invS[3] = {slabInv(r.d[0]), slabInv(r.d[1]), slabInv(r.d[2])};
+    ix = hn::Set(d8, invS[0]); iy = hn::Set(d8, invS[1]); iz = hn::Set(d8, invS[2]);
+    ox = hn::Set(d8, r.o[0]); oy = hn::Set(d8, r.o[1]); oz = hn::Set(d8, r.o[2]);
+    iwx = hn::Set(d8, invS[0] * kSlabWiden); iwy = hn::Set(d8, invS[1] * kSlabWiden);
+    iwz = hn::Set(d8, invS[2] * kSlabWiden);
+    rox = hn::Set(d8, r.o[KX]); roy = hn::Set(d8, r.o[KY]); roz = hn::Set(d8, r.o[KZ]);
+    rsx = hn::Set(d8, sh.sx); rsy = hn::Set(d8, sh.sy); rsz = hn::Set(d8, sh.sz);
+    pad = kAnyHit && r.tmax == kRayInf ? 0.0f : cullSlack(r.o, r.d, bvh.boundsLo(), bvh.boundsHi());
+    tbest = r.tmax;
+    best = kNoHit;
+    for (int a = 0; a < 3; ++a) {
+      nearOff[a] = 16 * a + (r.d[a] >= 0.0f ? 0 : 8);
+      farOff[a] = 16 * a + (r.d[a] >= 0.0f ? 8 : 0);
+    }
+    cur = 0;
+    curCount = 0;
+    sp = 0;
+    done = found = false;
+  }
+};
+
+
+// One step of a lane: a leaf, or a node (any hit: and its hit leaves); then the next entry
+// (closest: the nearest hit child, else the next stack entry that may hold a closer hit).
+// Sets done.
+template <int KZ, bool kAnyHit>
+HWY_INLINE void laneStep(const Bvh8& bvh, SingleLane<KZ, kAnyHit>& L) {
+  using D8 = hn::CappedTag<float, 8>;
+  const D8 d8;
   const auto zero = hn::Zero(d8);
   if (L.curCount > 0) {
-    if (laneLeafEnds(bvh, L, L.cur, L.curCount)) return;
+    if (leafTest<KZ, kAnyHit>(bvh, L, L.cur, L.curCount)) {
+      L.found = L.done = true;
+      L.lastFirst = L.cur;
+      L.lastCount = L.curCount;
+      return;
+    }
   } else {
     const Bvh8Node& nd = bvh.nodes()[L.cur];
     ++L.visits;
-    alignas(32) float tnear[8];
-    uint32_t mask = 0;
-    // culling against the best hit is widened like the far distance: a box entered at the
-    // best hit's distance may hold a tie with a lower id (the entry is not rounded down)
+    const float* base = reinterpret_cast<const float*>(&nd);
     const auto tb = hn::Set(d8, L.tbest * kSlabWiden + L.pad);
-    for (size_t c = 0; c < 8; c += N) {
-      if (c >= nd.numChildren) break;
-      hn::Vec<D8> tn, tf;
-      if constexpr (kZero) {
-        auto a0 = zero, a1 = zero, b0 = zero, b1 = zero, c0 = zero, c1 = zero;
-        slabAxis<kZero>(d8, hn::Load(d8, nd.loX + c), hn::Load(d8, nd.hiX + c), L.ox, L.ix, L.zx, a0, a1);
-        slabAxis<kZero>(d8, hn::Load(d8, nd.loY + c), hn::Load(d8, nd.hiY + c), L.oy, L.iy, L.zy, b0, b1);
-        slabAxis<kZero>(d8, hn::Load(d8, nd.loZ + c), hn::Load(d8, nd.hiZ + c), L.oz, L.iz, L.zz, c0, c1);
-        tn = hn::Max(hn::Max(a0, b0), hn::Max(c0, zero));
-        tf = hn::Min(hn::Mul(hn::Min(hn::Min(a1, b1), c1), hn::Set(d8, kSlabWiden)), tb);
-      } else {
-        const float* base = reinterpret_cast<const float*>(&nd) + c;
-        const auto nx = hn::Mul(hn::Sub(hn::Load(d8, base + L.nearOff[0]), L.ox), L.ix);
-        const auto ny = hn::Mul(hn::Sub(hn::Load(d8, base + L.nearOff[1]), L.oy), L.iy);
-        const auto nz = hn::Mul(hn::Sub(hn::Load(d8, base + L.nearOff[2]), L.oz), L.iz);
-        const auto fx = hn::Mul(hn::Sub(hn::Load(d8, base + L.farOff[0]), L.ox), L.iwx);
-        const auto fy = hn::Mul(hn::Sub(hn::Load(d8, base + L.farOff[1]), L.oy), L.iwy);
-        const auto fz = hn::Mul(hn::Sub(hn::Load(d8, base + L.farOff[2]), L.oz), L.iwz);
-        tn = hn::Max(hn::Max(nx, ny), hn::Max(nz, zero));
-        tf = hn::Min(hn::Min(fx, fy), hn::Min(fz, tb));
-      }
-      // the sign-picked test rejects unused slots by their empty box (near +inf, far -inf,
-      // see Bvh8Node); the per-axis min/max of slabAxis() does not, so it masks them
-      const auto m = kZero ? hn::And(tn <= tf, hn::FirstN(d8, nd.numChildren - c)) : (tn <= tf);
-      if constexpr (!kAnyHit) hn::Store(tn, d8, tnear + c);
-      alignas(8) uint8_t bits[8] = {0};
-      hn::StoreMaskBits(d8, m, bits);
-      mask |= uint32_t(bits[0]) << c;
-    }
+    const auto nx = hn::Mul(hn::Sub(hn::Load(d8, base + L.nearOff[0]), L.ox), L.ix);
+    const auto ny = hn::Mul(hn::Sub(hn::Load(d8, base + L.nearOff[1]), L.oy), L.iy);
+    const auto nz = hn::Mul(hn::Sub(hn::Load(d8, base + L.nearOff[2]), L.oz), L.iz);
+    const auto fx = hn::Mul(hn::Sub(hn::Load(d8, base + L.farOff[0]), L.ox), L.iwx);
+    const auto fy = hn::Mul(hn::Sub(hn::Load(d8, base + L.farOff[1]), L.oy), L.iwy);
+    const auto fz = hn::Mul(hn::Sub(hn::Load(d8, base + L.farOff[2]), L.oz), L.iwz);
+    const auto tn = hn::Max(hn::Max(nx, ny), hn::Max(nz, zero));
+    const auto tf = hn::Min(hn::Min(fx, fy), hn::Min(fz, tb));
+    alignas(8) uint8_t bits[8] = {0};
+    hn::StoreMaskBits(d8, tn <= tf, bits);
+    uint32_t mask = bits[0];
     if constexpr (kAnyHit) {
-      // any hit: no order needed; leaves at once (no stack round trip). (Nearest first, as
-      // for closest hits, measured 10-15% slower on shadow rays.)
       bool next = false;
       for (; mask; mask &= mask - 1) {
         const int ch = std::countr_zero(mask);
         if (nd.count[ch] > 0) {
-          if (laneLeafEnds(bvh, L, nd.child[ch], nd.count[ch])) return;
+          if (leafTest<KZ, kAnyHit>(bvh, L, nd.child[ch], nd.count[ch])) {
+            L.found = L.done = true;
+            L.lastFirst = nd.child[ch];
+            L.lastCount = nd.count[ch];
+            return;
+          }
         } else if (!next) {
           L.cur = nd.child[ch];
           next = true;
@@ -844,11 +983,12 @@ HWY_INLINE void laneStep(const Bvh8& bvh, SingleLane<KZ, kAnyHit, kZero>& L) {
         return;
       }
     } else if (mask) {
+      alignas(32) float tnear[8];
+      hn::Store(tn, d8, tnear);
       descendNearest(bvh, nd, mask, tnear, L.stack, L.sp, L.cur, L.curCount);
       return;
     }
   }
-  // pop the next entry that may still hold a closer hit
   while (L.sp > 0) {
     const StackEntry e = L.stack[--L.sp];
     if (!kAnyHit && e.tnear > L.tbest * kSlabWiden + L.pad) continue;
@@ -859,54 +999,23 @@ HWY_INLINE void laneStep(const Bvh8& bvh, SingleLane<KZ, kAnyHit, kZero>& L) {
   L.done = true;
 }
 
-// Any hit in a batch: the leaf that occluded the cache's previous ray is tested first.
-// Neighbouring shadow rays of a tile often end in the same leaf; the test is exact like any
-// other (a hit found is a real hit in (0, tmax)), and a miss clears the entry and goes on
-// with the full traversal from the root. The work counters depend only on the batch's rays
-// and their order, never on threads or tiles.
-template <int KZ, bool kAnyHit, bool kZero>
-HWY_INLINE void laneStart(const Bvh8& bvh, SingleLane<KZ, kAnyHit, kZero>& L, const Ray1& r, LeafRef* last) {
-  L.init(bvh, r);
-  L.last = last;
-  if (!kAnyHit || !last || last->count == 0) return;
-  if (!laneLeafEnds(bvh, L, last->first, last->count)) last->count = 0;
+template <int KZ, bool kAnyHit>
+HWY_INLINE void traceLastLeaf(const Bvh8& bvh, SingleLane<KZ, kAnyHit>& l) {
+  if (!kAnyHit || l.lastCount == 0) return;
+  if (leafTest<KZ, kAnyHit>(bvh, l, l.lastFirst, l.lastCount)) l.found = l.done = true;
+  else l.lastCount = 0;
 }
 
-// A finished lane's result (any hit: occ[i]; closest: hits[i]) and counters.
-template <int KZ, bool kAnyHit, bool kZero>
-HWY_INLINE void laneFinish(SingleLane<KZ, kAnyHit, kZero>& L, size_t i, uint8_t* occ, Hit1* hits,
-                           TraversalCounters& tc) {
-  if (kAnyHit) {
-    occ[i] = L.found ? 1 : 0;
-  } else {
-    hits[i].t = L.best == kNoHit ? kRayInf : L.tbest;
-    hits[i].prim = L.best;
-  }
-  tc.nodes += L.visits;
-  tc.triangles += L.tris;
-  tc.spheres += L.spheres;
-  L.visits = L.tris = L.spheres = 0;
-}
-
-// Not inlined: six inlined copies, each with its lane and stack, made traceBatch's frame
-// ~90 KB, and the pairs 7% slower.
-template <int KZ, bool kAnyHit, bool kZero>
-HWY_NOINLINE void traceOne(const Bvh8& bvh, const Ray1* rays, size_t i, uint8_t* occ, Hit1* hits,
-                         TraversalCounters& tc, LeafRef* last) {
-  SingleLane<KZ, kAnyHit, kZero> L;
-  laneStart(bvh, L, rays[i], last);
-  while (!L.done) laneStep(bvh, L);
-  laneFinish(L, i, occ, hits, tc);
-}
-
-// Rays i and j of a batch, interleaved; last[0..1]: the two lanes' leaf caches.
+// Rays i and j of a batch: any hit writes occ[i] and occ[j], closest hit hits[i] and hits[j].
 template <int KZ, bool kAnyHit>
 HWY_INLINE void tracePair(const Bvh8& bvh, const Ray1* rays, size_t i, size_t j, uint8_t* occ, Hit1* hits,
-                          TraversalCounters& tc, SingleLane<KZ, kAnyHit, false>* lanes, LeafRef* last) {
-  SingleLane<KZ, kAnyHit, false>& a = lanes[0];
-  SingleLane<KZ, kAnyHit, false>& b = lanes[1];
-  laneStart(bvh, a, rays[i], last);
-  laneStart(bvh, b, rays[j], last + 1);
+                          TraversalCounters& tc, SingleLane<KZ, kAnyHit>* lanes) {
+  SingleLane<KZ, kAnyHit>& a = lanes[0];
+  SingleLane<KZ, kAnyHit>& b = lanes[1];
+  a.init(bvh, rays[i]);
+  b.init(bvh, rays[j]);
+  traceLastLeaf(bvh, a);
+  traceLastLeaf(bvh, b);
   // one step each while both are live (measured against 3, 4 and 6 lanes stepped in a loop:
   // two explicit lanes were the fastest), then the one left alone
   while (!a.done && !b.done) {
@@ -915,74 +1024,94 @@ HWY_INLINE void tracePair(const Bvh8& bvh, const Ray1* rays, size_t i, size_t j,
   }
   while (!a.done) laneStep(bvh, a);
   while (!b.done) laneStep(bvh, b);
-  laneFinish(a, i, occ, hits, tc);
-  laneFinish(b, j, occ, hits, tc);
+  for (int k = 0; k < 2; ++k) {
+    SingleLane<KZ, kAnyHit>& l = lanes[k];
+    const size_t at = k == 0 ? i : j;
+    if (kAnyHit) {
+      occ[at] = l.found ? 1 : 0;
+    } else {
+      hits[at].t = l.best == kNoHit ? kRayInf : l.tbest;
+      hits[at].prim = l.best;
+    }
+    tc.nodes += l.visits;
+    tc.triangles += l.tris;
+    tc.spheres += l.spheres;
+    l.visits = l.tris = l.spheres = 0;
+  }
 }
 
-// One ray alone, by its dominant axis and whether a direction component is exactly +-0.
 template <bool kAnyHit>
-HWY_INLINE void traceOneAxis(const Bvh8& bvh, const Ray1* rays, size_t i, uint8_t* occ, Hit1* hits,
-                             TraversalCounters& tc, LeafRef* last) {
-  const float* d = rays[i].d;
-  const int kz = dominantAxis(d);
-  if (HWY_UNLIKELY(d[0] == 0.0f || d[1] == 0.0f || d[2] == 0.0f)) {
-    if (kz == 0) traceOne<0, kAnyHit, true>(bvh, rays, i, occ, hits, tc, last);
-    else if (kz == 1) traceOne<1, kAnyHit, true>(bvh, rays, i, occ, hits, tc, last);
-    else traceOne<2, kAnyHit, true>(bvh, rays, i, occ, hits, tc, last);
-  } else if (kz == 0) {
-    traceOne<0, kAnyHit, false>(bvh, rays, i, occ, hits, tc, last);
-  } else if (kz == 1) {
-    traceOne<1, kAnyHit, false>(bvh, rays, i, occ, hits, tc, last);
+HWY_INLINE bool traceSingleAxis(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters& tc,
+                                LeafRef* lastLeaf = nullptr) {
+  const int kz = dominantAxis(ray.d);
+  // a direction component of exactly +-0 takes the slab variant that handles it
+  if (HWY_UNLIKELY(ray.d[0] == 0.0f || ray.d[1] == 0.0f || ray.d[2] == 0.0f)) {
+    if (kz == 0) return traceSingle<kAnyHit, 0, true>(bvh, ray, hit, tc, lastLeaf);
+    if (kz == 1) return traceSingle<kAnyHit, 1, true>(bvh, ray, hit, tc, lastLeaf);
+    return traceSingle<kAnyHit, 2, true>(bvh, ray, hit, tc, lastLeaf);
+  }
+  if (kz == 0) return traceSingle<kAnyHit, 0, false>(bvh, ray, hit, tc, lastLeaf);
+  if (kz == 1) return traceSingle<kAnyHit, 1, false>(bvh, ray, hit, tc, lastLeaf);
+  return traceSingle<kAnyHit, 2, false>(bvh, ray, hit, tc, lastLeaf);
+}
+
+// A batch two rays at a time where both suit tracePair (8-lane node tests, no zero
+// direction component, the same dominant axis): each such ray waits for the next one of its
+// axis (neighbouring coherent rays pair at once; incoherent ones, as reflections, still find
+// partners), the others go one by one. Returns false (nothing traced) on targets with
+// narrower node tests. Results do not depend on the pairing; the counters depend only on
+// the batch.
+template <bool kAnyHit>
+HWY_INLINE bool tracePairs(const Bvh8& bvh, const Ray1* rays, uint8_t* occ, Hit1* hits, size_t n,
+                           TraversalCounters& tc, bool pair) {
+  if constexpr (hn::MaxLanes(hn::CappedTag<float, 8>()) != 8) {
+    return false;
   } else {
-    traceOne<2, kAnyHit, false>(bvh, rays, i, occ, hits, tc, last);
-  }
-}
-
-// A batch two rays at a time where both suit tracePair (no zero direction component, the
-// same dominant axis): each such ray waits for the next one of its axis (neighbouring
-// coherent rays pair at once; incoherent ones, as reflections, still find partners); the
-// others go one by one. Any hit: the pairs of each axis keep two leaf caches, the lone rays
-// one. Results never depend on the pairing; the counters depend only on the batch.
-template <bool kAnyHit>
-HWY_INLINE void traceBatch(const Bvh8& bvh, const Ray1* rays, uint8_t* occ, Hit1* hits, size_t n,
-                           TraversalCounters& tc) {
-  SingleLane<0, kAnyHit, false> l0[2];
-  SingleLane<1, kAnyHit, false> l1[2];
-  SingleLane<2, kAnyHit, false> l2[2];
-  LeafRef last[3][2] = {}, lone{0, 0};
-  LeafRef* cache = kAnyHit ? &last[0][0] : nullptr;
-  LeafRef* loneCache = kAnyHit ? &lone : nullptr;
-  constexpr size_t kNone = ~size_t(0);
-  size_t waiting[3] = {kNone, kNone, kNone};
-  for (size_t i = 0; i < n; ++i) {
-    const float* d = rays[i].d;
-    if (d[0] == 0.0f || d[1] == 0.0f || d[2] == 0.0f) {
-      traceOneAxis<kAnyHit>(bvh, rays, i, occ, hits, tc, loneCache);
-      continue;
+    if (!pair) return false;
+    SingleLane<0, kAnyHit> l0[2];
+    SingleLane<1, kAnyHit> l1[2];
+    SingleLane<2, kAnyHit> l2[2];
+    Hit1 unused;
+    const auto one = [&](size_t i) {
+      if (kAnyHit) occ[i] = traceSingleAxis<true>(bvh, rays[i], unused, tc) ? 1 : 0;
+      else traceSingleAxis<false>(bvh, rays[i], hits[i], tc);
+    };
+    constexpr size_t kNone = ~size_t(0);
+    size_t waiting[3] = {kNone, kNone, kNone};
+    for (size_t i = 0; i < n; ++i) {
+      const float* d = rays[i].d;
+      if (d[0] == 0.0f || d[1] == 0.0f || d[2] == 0.0f) {
+        one(i);
+        continue;
+      }
+      const int kz = dominantAxis(d);
+      if (waiting[kz] == kNone) {
+        waiting[kz] = i;
+        continue;
+      }
+      if (kz == 0) tracePair(bvh, rays, waiting[kz], i, occ, hits, tc, l0);
+      else if (kz == 1) tracePair(bvh, rays, waiting[kz], i, occ, hits, tc, l1);
+      else tracePair(bvh, rays, waiting[kz], i, occ, hits, tc, l2);
+      waiting[kz] = kNone;
     }
-    const int kz = dominantAxis(d);
-    if (waiting[kz] == kNone) {
-      waiting[kz] = i;
-      continue;
-    }
-    LeafRef* c = cache ? cache + 2 * kz : nullptr;
-    if (kz == 0) tracePair(bvh, rays, waiting[kz], i, occ, hits, tc, l0, c);
-    else if (kz == 1) tracePair(bvh, rays, waiting[kz], i, occ, hits, tc, l1, c);
-    else tracePair(bvh, rays, waiting[kz], i, occ, hits, tc, l2, c);
-    waiting[kz] = kNone;
+    for (size_t w : waiting)
+      if (w != kNone) one(w);
+    return true;
   }
-  for (size_t w : waiting)
-    if (w != kNone) traceOneAxis<kAnyHit>(bvh, rays, w, occ, hits, tc, loneCache);
 }
 
 void IntersectRaysImpl(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n,
-                       TraversalCounters& tc) {
-  traceBatch<false>(bvh, rays, nullptr, hits, n, tc);
+                       TraversalCounters& tc, bool pair) {
+  if (tracePairs<false>(bvh, rays, nullptr, hits, n, tc, pair)) return;
+  for (size_t i = 0; i < n; ++i) traceSingleAxis<false>(bvh, rays[i], hits[i], tc);
 }
 
 void OccludedRaysImpl(const Bvh8& bvh, const Ray1* rays, uint8_t* occluded, size_t n,
-                      TraversalCounters& tc) {
-  traceBatch<true>(bvh, rays, occluded, nullptr, n, tc);
+                      TraversalCounters& tc, bool pair) {
+  if (tracePairs<true>(bvh, rays, occluded, nullptr, n, tc, pair)) return;
+  Hit1 unused;
+  LeafRef last{0, 0};
+  for (size_t i = 0; i < n; ++i) occluded[i] = traceSingleAxis<true>(bvh, rays[i], unused, tc, &last) ? 1 : 0;
 }
 
 }  // namespace HWY_NAMESPACE
@@ -996,6 +1125,26 @@ HWY_EXPORT(IntersectPacketImpl);
 HWY_EXPORT(OccludedPacketImpl);
 HWY_EXPORT(IntersectRaysImpl);
 HWY_EXPORT(OccludedRaysImpl);
+
+std::atomic<int> gRayPairing{int(RayPairing::Auto)};
+
+void setRayPairing(RayPairing mode) { gRayPairing.store(int(mode), std::memory_order_relaxed); }
+
+namespace {
+// Only a BVH larger than a core's share of the last-level cache makes single-ray traversal
+// wait on memory; below that a pair's bookkeeping (its state in memory instead of registers)
+// costs more than the overlap saves. bench_ray, 2 threads, against one ray at a time: terrain
+// (55 MB of nodes and leaf blocks) 0.92 / 0.94x the time (primary / shadow), bunny (3.8 MB)
+// 1.02-1.05x when paired.
+constexpr size_t kPairBvhBytes = size_t(16) << 20;
+
+bool pairRays(const Bvh8& bvh) {
+  const auto mode = RayPairing(gRayPairing.load(std::memory_order_relaxed));
+  if (mode != RayPairing::Auto) return mode == RayPairing::Always;
+  return bvh.nodes().size() * sizeof(Bvh8Node) + size_t(Bvh8::kLeafFloats) * sizeof(float) * bvh.prims().size() >=
+         kPairBvhBytes;
+}
+}  // namespace
 
 namespace {
 // Packets with fewer live rays than this go ray by ray (packet overhead per node is fixed).
@@ -1090,11 +1239,11 @@ void intersectRays(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n, Trav
     for (size_t i = 0; i < n; ++i) {
       hits[i] = Hit1();
       if (finiteRay(rays[i].o, rays[i].d, rays[i].tmax))
-        HWY_DYNAMIC_DISPATCH(IntersectRaysImpl)(bvh, &rays[i], &hits[i], 1, tc);
+        HWY_DYNAMIC_DISPATCH(IntersectRaysImpl)(bvh, &rays[i], &hits[i], 1, tc, false);
     }
     return;
   }
-  HWY_DYNAMIC_DISPATCH(IntersectRaysImpl)(bvh, rays, hits, n, tc);
+  HWY_DYNAMIC_DISPATCH(IntersectRaysImpl)(bvh, rays, hits, n, tc, pairRays(bvh));
 }
 
 void occludedRays(const Bvh8& bvh, const Ray1* rays, uint8_t* occluded, size_t n,
@@ -1107,11 +1256,11 @@ void occludedRays(const Bvh8& bvh, const Ray1* rays, uint8_t* occluded, size_t n
     for (size_t i = 0; i < n; ++i) {
       occluded[i] = 0;
       if (finiteRay(rays[i].o, rays[i].d, rays[i].tmax))
-        HWY_DYNAMIC_DISPATCH(OccludedRaysImpl)(bvh, &rays[i], &occluded[i], 1, tc);
+        HWY_DYNAMIC_DISPATCH(OccludedRaysImpl)(bvh, &rays[i], &occluded[i], 1, tc, false);
     }
     return;
   }
-  HWY_DYNAMIC_DISPATCH(OccludedRaysImpl)(bvh, rays, occluded, n, tc);
+  HWY_DYNAMIC_DISPATCH(OccludedRaysImpl)(bvh, rays, occluded, n, tc, pairRays(bvh));
 }
 
 void intersectPacket(const Bvh8& bvh, const RayPacket& rp, uint32_t active, HitPacket& hp,
@@ -1129,7 +1278,7 @@ void intersectPacket(const Bvh8& bvh, const RayPacket& rp, uint32_t active, HitP
       const int i = std::countr_zero(m);
       const Ray1 r = laneRay(rp, i);
       Hit1 h;
-      HWY_DYNAMIC_DISPATCH(IntersectRaysImpl)(bvh, &r, &h, 1, tc);
+      HWY_DYNAMIC_DISPATCH(IntersectRaysImpl)(bvh, &r, &h, 1, tc, false);
       hp.t[i] = h.t;
       hp.prim[i] = h.prim;
     }
@@ -1150,7 +1299,7 @@ uint32_t occludedPacket(const Bvh8& bvh, const RayPacket& rp, uint32_t active,
     uint8_t occ[kPacketSize];
     int n = 0;
     for (uint32_t m = active; m; m &= m - 1) r[n++] = laneRay(rp, std::countr_zero(m));
-    HWY_DYNAMIC_DISPATCH(OccludedRaysImpl)(bvh, r, occ, size_t(n), tc);
+    HWY_DYNAMIC_DISPATCH(OccludedRaysImpl)(bvh, r, occ, size_t(n), tc, pairRays(bvh));
     uint32_t out = 0;
     n = 0;
     for (uint32_t m = active; m; m &= m - 1)

@@ -191,15 +191,17 @@ TEST(Bvh, BatchedSingleRaysMatchBruteForceAtEveryTarget) {
   for (uint8_t e : expect) occludedCount += e;
   ASSERT_GT(occludedCount, 500);
   ASSERT_LT(occludedCount, 3500);
-  for (const std::string& target : simdTargets()) {
+  for (const std::string& target : simdTargets())
+  for (const RayPairing pairing : {RayPairing::Always, RayPairing::Never, RayPairing::Auto}) {
     ASSERT_TRUE(forceSimdTarget(target));
+    setRayPairing(pairing);
     for (size_t batch : {size_t(1), size_t(2), size_t(7), size_t(64)}) {
       std::vector<uint8_t> occ(rays.size(), 2);
       TraversalCounters tc, tc2;
       for (size_t i = 0; i < rays.size(); i += batch)
         occludedRays(bvh, &rays[i], &occ[i], std::min(batch, rays.size() - i), tc);
       for (size_t i = 0; i < rays.size(); ++i)
-        ASSERT_EQ(occ[i], expect[i]) << target << " batch " << batch << " ray " << i;
+        ASSERT_EQ(occ[i], expect[i]) << target << " pairing " << int(pairing) << " batch " << batch << " ray " << i;
       // the counters are a function of the batches alone
       std::vector<uint8_t> occ2(rays.size(), 2);
       for (size_t i = 0; i < rays.size(); i += batch)
@@ -211,11 +213,12 @@ TEST(Bvh, BatchedSingleRaysMatchBruteForceAtEveryTarget) {
       for (size_t i = 0; i < rays.size(); i += batch)
         intersectRays(bvh, &rays[i], &hits[i], std::min(batch, rays.size() - i), tc);
       for (size_t i = 0; i < rays.size(); ++i) {
-        ASSERT_EQ(hits[i].prim, expectHit[i].prim) << target << " batch " << batch << " ray " << i;
+        ASSERT_EQ(hits[i].prim, expectHit[i].prim) << target << " pairing " << int(pairing) << " batch " << batch << " ray " << i;
         ASSERT_EQ(hits[i].t, expectHit[i].t) << target << " batch " << batch << " ray " << i;
       }
     }
   }
+  setRayPairing(RayPairing::Auto);
   forceSimdTarget("");
 }
 
