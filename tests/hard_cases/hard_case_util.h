@@ -22,6 +22,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -246,7 +247,8 @@ inline Hit1 bruteForce(const BvhInput& in, const Ray1& r) {
 }
 
 // Traces n rays as single rays and as 16-ray packets; returns the single-ray hits and
-// counts packet/single disagreements into `packetMismatch`.
+// counts packet/single disagreements (and those between single rays traced two at a time
+// and one at a time) into `packetMismatch`.
 inline void traceBoth(const Bvh8& bvh, const std::vector<Ray1>& rays, std::vector<Hit1>& hits,
                       size_t& packetMismatch, int threads) {
   hits.assign(rays.size(), Hit1{});
@@ -276,7 +278,19 @@ inline void traceBoth(const Bvh8& bvh, const std::vector<Ray1>& rays, std::vecto
   TraversalCounters tc;
   const size_t done = (rays.size() / kPacketSize) * kPacketSize;
   if (done < rays.size()) intersectRays(bvh, &rays[done], &hits[done], rays.size() - done, tc);
-  packetMismatch = mism.load();
+  // single rays again with two at a time forced on and off (automatic pairing depends on
+  // the BVH's size): every disagreement with the hits above counts as well
+  size_t pairMismatch = 0;
+  for (const RayPairing mode : {RayPairing::Always, RayPairing::Never}) {
+    setRayPairing(mode);
+    std::vector<Hit1> again(rays.size());
+    for (size_t i = 0; i < rays.size(); i += kPacketSize)
+      intersectRays(bvh, &rays[i], &again[i], std::min<size_t>(kPacketSize, rays.size() - i), tc);
+    for (size_t i = 0; i < rays.size(); ++i)
+      if (again[i].prim != hits[i].prim || again[i].t != hits[i].t) ++pairMismatch;
+  }
+  setRayPairing(RayPairing::Auto);
+  packetMismatch = mism.load() + pairMismatch;
 }
 
 }  // namespace tegel::hc
