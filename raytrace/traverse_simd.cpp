@@ -893,11 +893,11 @@ struct SingleLane : LeafRay<hn::Vec<hn::CappedTag<float, 8>>> {
   V ox, oy, oz, ix, iy, iz, iwx, iwy, iwz;
   int nearOff[3], farOff[3];
   float pad;
-  uint32_t cur = 0, curCount = 0;
-  int sp = 0;
-  bool done = false, found = false;
-  uint64_t visits = 0;
-  uint32_t lastFirst = 0, lastCount = 0;  // any hit: the leaf that occluded the lane's previous ray
+  uint32_t cur, curCount;  // set by init()
+  int sp;
+  bool done, found;
+  uint64_t visits = 0;  // counters: added to the caller's and cleared by tracePair
+  LeafRef last{0, 0};   // any hit: the leaf that occluded the lane's previous ray
   StackEntry stack[kTraversalStack];
 
   void init(const Bvh8& bvh, const Ray1& r) {
@@ -931,18 +931,22 @@ struct SingleLane : LeafRay<hn::Vec<hn::CappedTag<float, 8>>> {
 // One step of a lane: a leaf, or a node (any hit: and its hit leaves); then the next entry
 // (closest: the nearest hit child, else the next stack entry that may hold a closer hit).
 // Sets done.
+// A leaf test that ends the lane on a (any-hit) hit; the leaf becomes the lane's cache.
+template <int KZ, bool kAnyHit>
+HWY_INLINE bool laneLeafEnds(const Bvh8& bvh, SingleLane<KZ, kAnyHit>& L, uint32_t first, uint32_t count) {
+  if (!leafTest<KZ, kAnyHit>(bvh, L, first, count)) return false;
+  L.found = L.done = true;
+  L.last = {first, count};
+  return true;
+}
+
 template <int KZ, bool kAnyHit>
 HWY_INLINE void laneStep(const Bvh8& bvh, SingleLane<KZ, kAnyHit>& L) {
   using D8 = hn::CappedTag<float, 8>;
   const D8 d8;
   const auto zero = hn::Zero(d8);
   if (L.curCount > 0) {
-    if (leafTest<KZ, kAnyHit>(bvh, L, L.cur, L.curCount)) {
-      L.found = L.done = true;
-      L.lastFirst = L.cur;
-      L.lastCount = L.curCount;
-      return;
-    }
+    if (laneLeafEnds(bvh, L, L.cur, L.curCount)) return;
   } else {
     const Bvh8Node& nd = bvh.nodes()[L.cur];
     ++L.visits;
@@ -964,12 +968,7 @@ HWY_INLINE void laneStep(const Bvh8& bvh, SingleLane<KZ, kAnyHit>& L) {
       for (; mask; mask &= mask - 1) {
         const int ch = std::countr_zero(mask);
         if (nd.count[ch] > 0) {
-          if (leafTest<KZ, kAnyHit>(bvh, L, nd.child[ch], nd.count[ch])) {
-            L.found = L.done = true;
-            L.lastFirst = nd.child[ch];
-            L.lastCount = nd.count[ch];
-            return;
-          }
+          if (laneLeafEnds(bvh, L, nd.child[ch], nd.count[ch])) return;
         } else if (!next) {
           L.cur = nd.child[ch];
           next = true;
@@ -1001,9 +1000,8 @@ HWY_INLINE void laneStep(const Bvh8& bvh, SingleLane<KZ, kAnyHit>& L) {
 
 template <int KZ, bool kAnyHit>
 HWY_INLINE void traceLastLeaf(const Bvh8& bvh, SingleLane<KZ, kAnyHit>& l) {
-  if (!kAnyHit || l.lastCount == 0) return;
-  if (leafTest<KZ, kAnyHit>(bvh, l, l.lastFirst, l.lastCount)) l.found = l.done = true;
-  else l.lastCount = 0;
+  if (!kAnyHit || l.last.count == 0) return;
+  if (!laneLeafEnds(bvh, l, l.last.first, l.last.count)) l.last.count = 0;
 }
 
 // Rays i and j of a batch: any hit writes occ[i] and occ[j], closest hit hits[i] and hits[j].
