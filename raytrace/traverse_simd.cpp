@@ -466,8 +466,7 @@ struct PacketTraverser {
               next = true;
             } else {
               prefetchEntry(bvh, nd.child[ch], 0);
-              prefetchEntry(bvh, nd.child[ch], 0);
-            stack[sp++] = {nd.child[ch], 0, 0.0f};
+              stack[sp++] = {nd.child[ch], 0, 0.0f};
             }
           }
           if (live == 0) break;
