@@ -600,6 +600,53 @@ uint32_t occludedPacketKz(const Bvh8& bvh, const RayPacket& rp, uint32_t active,
   return tr.occluded;
 }
 
+// A packet's lanes before traversal, in SIMD over the 16 lanes (the scalar loops over the
+// lanes were 4% of a terrain shadow packet's time): `active` loses the lanes with a NaN/Inf
+// origin or direction or a NaN tmax (finiteRay() by the floats' bits); the result is the
+// live lanes' common dominant axis (dominantAxis()'s comparisons), or -1 when they
+// disagree, when some live ray has a direction component of exactly +-0 (the single-ray
+// slab test handles those), or when fewer than kMinPacketRays lanes are live: such
+// packets go ray by ray.
+template <class D, class M>
+HWY_INLINE uint32_t laneBits(D d, M m) {
+  alignas(8) uint8_t bits[8] = {0};
+  hn::StoreMaskBits(d, m, bits);
+  uint32_t b = 0;
+  for (size_t k = 0; k < (hn::MaxLanes(d) + 7) / 8; ++k) b |= uint32_t(bits[k]) << (8 * k);
+  return hn::MaxLanes(d) >= 32 ? b : b & ((1u << hn::MaxLanes(d)) - 1u);
+}
+
+int PacketLanesImpl(const RayPacket& rp, uint32_t& active, int minRays) {
+  using DF = hn::CappedTag<float, kPacketSize>;
+  const DF df;
+  const hn::RebindToSigned<DF> di;
+  constexpr size_t N = hn::MaxLanes(df);
+  const auto expBits = hn::Set(di, 0x7f800000), absBits = hn::Set(di, 0x7fffffff);
+  const auto zero = hn::Zero(df);
+  uint32_t bad = 0, zeroDir = 0, axisX = 0, axisY = 0;
+  for (size_t c = 0; c < size_t(kPacketSize); c += N) {
+    auto nonFinite = hn::Gt(hn::And(hn::BitCast(di, hn::Load(df, &rp.tmax[c])), absBits), expBits);  // NaN
+    for (int a = 0; a < 3; ++a) {
+      nonFinite = hn::Or(nonFinite, hn::Eq(hn::And(hn::BitCast(di, hn::Load(df, &rp.o[a][c])), expBits), expBits));
+      nonFinite = hn::Or(nonFinite, hn::Eq(hn::And(hn::BitCast(di, hn::Load(df, &rp.d[a][c])), expBits), expBits));
+    }
+    const auto dx = hn::Load(df, &rp.d[0][c]), dy = hn::Load(df, &rp.d[1][c]), dz = hn::Load(df, &rp.d[2][c]);
+    const auto ax = hn::Abs(dx), ay = hn::Abs(dy), az = hn::Abs(dz);
+    const auto isX = hn::And(hn::Ge(ax, ay), hn::Ge(ax, az));
+    const auto isY = hn::AndNot(isX, hn::Ge(ay, az));
+    bad |= laneBits(di, nonFinite) << c;
+    zeroDir |= laneBits(df, hn::Or(hn::Or(hn::Eq(dx, zero), hn::Eq(dy, zero)), hn::Eq(dz, zero))) << c;
+    axisX |= laneBits(df, isX) << c;
+    axisY |= laneBits(df, isY) << c;
+  }
+  active &= ~bad;
+  if ((active & zeroDir) || hwy::PopCount(active) < uint64_t(minRays)) return -1;
+  const uint32_t inX = active & axisX, inY = active & axisY, inZ = active & ~(axisX | axisY);
+  const int seen = int(inX != 0) + int(inY != 0) + int(inZ != 0);
+  if (seen != 1) return -1;
+  return inX ? 0 : (inY ? 1 : 2);
+}
+
 void IntersectPacketImpl(const Bvh8& bvh, const RayPacket& rp, uint32_t active, int kz,
                          HitPacket& hp, TraversalCounters& tc) {
   if (kz == 0) intersectPacketKz<0>(bvh, rp, active, hp, tc);
@@ -1120,6 +1167,7 @@ namespace tegel {
 
 HWY_EXPORT(IntersectPacketImpl);
 HWY_EXPORT(OccludedPacketImpl);
+HWY_EXPORT(PacketLanesImpl);
 HWY_EXPORT(IntersectRaysImpl);
 HWY_EXPORT(OccludedRaysImpl);
 
@@ -1147,59 +1195,17 @@ namespace {
 // Packets with fewer live rays than this go ray by ray (packet overhead per node is fixed).
 constexpr int kMinPacketRays = 4;
 
-// The common dominant axis of the active lanes, or -1 when they disagree or some ray has a
-// direction component of exactly +-0 (rare; the single-ray slab test handles those).
-// Branch-free over all lanes (dominantAxis()'s comparisons per lane, then one check over
-// the active lanes): the per-lane loop with early exits cost 5-10% of a packet's time.
-int packetAxis(const RayPacket& rp, uint32_t active) {
-  uint32_t zero[kPacketSize], axis[kPacketSize];
-  for (int i = 0; i < kPacketSize; ++i) {
-    const float ax = std::fabs(rp.d[0][i]), ay = std::fabs(rp.d[1][i]), az = std::fabs(rp.d[2][i]);
-    zero[i] = uint32_t(rp.d[0][i] == 0.0f) | uint32_t(rp.d[1][i] == 0.0f) | uint32_t(rp.d[2][i] == 0.0f);
-    const uint32_t isX = uint32_t(ax >= ay) & uint32_t(ax >= az);
-    const uint32_t isY = uint32_t(ay >= az);
-    axis[i] = isX ? 0u : (isY ? 1u : 2u);
-  }
-  uint32_t anyZero = 0, seen = 0;  // seen: bit k set when some active lane has axis k
-  for (int i = 0; i < kPacketSize; ++i) {
-    const uint32_t on = (active >> i) & 1u;
-    anyZero |= zero[i] & on;
-    seen |= (on << axis[i]);
-  }
-  if (anyZero || std::popcount(seen) != 1) return -1;
-  return std::countr_zero(seen);
-}
-
 // A ray with a NaN/Inf origin or direction (or NaN tmax) misses everything; it is dropped
 // before traversal, because NaN slab distances do not reject boxes and such a ray would
-// visit the whole BVH (HARD-CASES H8: 9-1000x the time of a clean ray).
+// visit the whole BVH (HARD-CASES H8: 9-1000x the time of a clean ray). Packets drop such
+// lanes in PacketLanesImpl.
 bool finiteRay(const float o[3], const float d[3], float tmax) {
   return std::isfinite(o[0]) && std::isfinite(o[1]) && std::isfinite(o[2]) && std::isfinite(d[0]) &&
          std::isfinite(d[1]) && std::isfinite(d[2]) && !std::isnan(tmax);
 }
 
-// finiteRay() of every lane by the floats' bits (exponent all ones: inf or NaN; tmax: NaN
-// only), branch-free over all lanes, then masked by `active`.
+// finiteRay() by the floats' bits (exponent all ones: inf or NaN).
 HWY_INLINE uint32_t nonFiniteBits(uint32_t b) { return uint32_t((b & 0x7f800000u) == 0x7f800000u); }
-
-uint32_t finiteLanes(const RayPacket& rp, uint32_t active) {
-  uint32_t bad[kPacketSize];
-  for (int i = 0; i < kPacketSize; ++i) {
-    uint32_t t;
-    std::memcpy(&t, &rp.tmax[i], sizeof(t));
-    bad[i] = uint32_t((t & 0x7fffffffu) > 0x7f800000u);
-  }
-  for (int a = 0; a < 3; ++a)
-    for (int i = 0; i < kPacketSize; ++i) {
-      uint32_t o, d;
-      std::memcpy(&o, &rp.o[a][i], sizeof(o));
-      std::memcpy(&d, &rp.d[a][i], sizeof(d));
-      bad[i] |= nonFiniteBits(o) | nonFiniteBits(d);
-    }
-  uint32_t m = 0;
-  for (int i = 0; i < kPacketSize; ++i) m |= bad[i] << i;
-  return active & ~m;
-}
 
 // finiteRay() of a whole batch by the floats' bits, branch-free (the early-exit loop of
 // finiteRay() calls was 2% of a single-ray trace).
@@ -1267,10 +1273,10 @@ void intersectPacket(const Bvh8& bvh, const RayPacket& rp, uint32_t active, HitP
     hp.t[i] = kRayInf;
     hp.prim[i] = kNoHit;
   }
-  active = finiteLanes(rp, active);
-  if (bvh.empty() || active == 0) return;
-  const int kz = packetAxis(rp, active);
-  if (kz < 0 || std::popcount(active) < kMinPacketRays) {
+  if (bvh.empty()) return;
+  const int kz = HWY_DYNAMIC_DISPATCH(PacketLanesImpl)(rp, active, kMinPacketRays);
+  if (active == 0) return;
+  if (kz < 0) {
     for (uint32_t m = active; m; m &= m - 1) {
       const int i = std::countr_zero(m);
       const Ray1 r = laneRay(rp, i);
@@ -1286,10 +1292,11 @@ void intersectPacket(const Bvh8& bvh, const RayPacket& rp, uint32_t active, HitP
 
 uint32_t occludedPacket(const Bvh8& bvh, const RayPacket& rp, uint32_t active,
                         TraversalCounters& tc) {
-  active = finiteLanes(rp, active & ((1u << kPacketSize) - 1u));
-  if (bvh.empty() || active == 0) return 0;
-  const int kz = packetAxis(rp, active);
-  if (kz < 0 || std::popcount(active) < kMinPacketRays) {
+  active &= (1u << kPacketSize) - 1u;
+  if (bvh.empty()) return 0;
+  const int kz = HWY_DYNAMIC_DISPATCH(PacketLanesImpl)(rp, active, kMinPacketRays);
+  if (active == 0) return 0;
+  if (kz < 0) {
     // the lanes as one batch of single rays (which tests each ray first against the leaf
     // that occluded the previous one)
     Ray1 r[kPacketSize];

@@ -223,7 +223,8 @@ TEST(Bvh, BatchedSingleRaysMatchBruteForceAtEveryTarget) {
 }
 
 // Packets against single rays: same hit and bit-identical t, at every SIMD target, for
-// coherent packets (pinhole bundles) and incoherent ones (mixed dominant axes).
+// coherent packets (pinhole bundles) and incoherent ones (mixed dominant axes), with NaN/Inf
+// lanes, zero direction components and nearly empty packets among them.
 TEST(Bvh, PacketsEqualSingleRaysAtEveryTarget) {
   const BvhInput in = randomSoup(3, 4000, 10);
   Bvh8 bvh;
@@ -246,7 +247,20 @@ TEST(Bvh, PacketsEqualSingleRaysAtEveryTarget) {
         }
         rp.tmax[i] = (p % 5 == 0) ? 0.7f : kRayInf;
       }
-      const uint32_t active = (p % 7 == 0) ? 0x5a5au : 0xffffu;
+      // lanes the packet kernel must drop or hand to single rays (see PacketLanesImpl):
+      // NaN/Inf origins and directions, NaN tmax, direction components of +-0, and packets
+      // with fewer than 4 live lanes
+      if (p % 3 == 1) {
+        const float specials[] = {NAN, INFINITY, -INFINITY};
+        // every kind in coherent (p % 6 == 4) and incoherent packets, every special value
+        const int lane = p % kPacketSize, kind = (p / 6) % 5, axis = (p / 2) % 3;
+        const float special = specials[(p / 30) % 3];
+        if (kind == 0) rp.o[axis][lane] = special;
+        else if (kind == 1) rp.d[axis][lane] = special;
+        else if (kind == 2) rp.tmax[lane] = NAN;
+        else rp.d[axis][lane] = kind == 3 ? 0.0f : -0.0f;
+      }
+      const uint32_t active = (p % 7 == 0) ? 0x5a5au : (p % 11 == 0) ? 0x0421u : 0xffffu;
       HitPacket hp;
       TraversalCounters tc;
       intersectPacket(bvh, rp, active, hp, tc);
