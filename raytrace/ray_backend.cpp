@@ -35,6 +35,7 @@
 //  - Outputs: fb.depth = view depth of the nearest primary hit over the pixel's samples,
 //    fb.cost = rays traced for the pixel (primary + shadow + secondary).
 #include "raytrace/ray_backend.h"
+#include "raytrace/ray_surface.h"
 
 #include "core/shading.h"
 #include "raytrace/bvh.h"
@@ -77,6 +78,9 @@ inline void normalize3(float* v) {
   }
 }
 
+// Wavefronts with fewer triangle hits than this compute their surfaces one by one.
+constexpr size_t kMinSurfaceBatch = 4;
+
 // A ray of the wavefront: where it came from and how much it counts.
 struct PathRay {
   Ray1 ray;
@@ -89,6 +93,7 @@ struct PathRay {
 struct Surface {
   float p[3], ng[3], ns[3];
   float b[3];
+  float shadowFrom[3];  // triangles: where shadow rays start before the offset (terminator fix)
   uint32_t prim;
   uint32_t material;
   ShadingModel model;
@@ -114,6 +119,8 @@ struct Scratch {
   std::vector<uint32_t> lightMask;
   std::vector<uint32_t> sampleOf;  // first batch entry of each surface
   SampleBuffer samples;
+  SurfaceBatch surfaces;             // the triangle hits' surfaces, in SIMD
+  std::vector<uint32_t> surfaceOf;   // hit -> entry of `surfaces`
 };
 
 class RayBackend final : public Backend {
@@ -144,6 +151,19 @@ class RayBackend final : public Backend {
                       Counters& c, TraversalCounters& tc);
 
   void surfaceAt(const Ray1& r, const Hit1& h, Surface& s) const;
+  SurfaceGeometry geometry() const { return {pos_.data(), nrm_.data(), tris_.data(), triMaterial_.data()}; }
+  void setTriangleSurface(const TriangleSurface& ts, Surface& s) const {
+    for (int a = 0; a < 3; ++a) {
+      s.p[a] = ts.p[a];
+      s.ng[a] = ts.ng[a];
+      s.ns[a] = ts.ns[a];
+      s.b[a] = ts.b[a];
+      s.shadowFrom[a] = ts.shadowFrom[a];
+    }
+    s.material = ts.material;
+    s.model = model_[s.material];
+    s.triangle = true;
+  }
   const float* vertex(uint32_t i) const { return &pos_[3 * size_t(i)]; }
   // unit vertex normal k of triangle `tri`, or the face normal where undefined
   const float* vertexNormal(uint32_t tri, int k, const float* ng) const {
@@ -303,33 +323,9 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
 void RayBackend::surfaceAt(const Ray1& r, const Hit1& h, Surface& s) const {
   s.prim = h.prim;
   if (h.prim < nTri_) {
-    const uint32_t* ix = &tris_[3 * size_t(h.prim)];
-    const float *v0 = vertex(ix[0]), *v1 = vertex(ix[1]), *v2 = vertex(ix[2]);
-    // the traversal's own test again, for the barycentrics (same t, bit for bit)
-    float uvwd[4] = {1, 1, 1, 3};
-    intersectTriangle(r.o, makeShear(r.d), v0, v1, v2, uvwd);
-    for (int k = 0; k < 3; ++k) s.b[k] = uvwd[k] / uvwd[3];
-    for (int a = 0; a < 3; ++a) s.p[a] = s.b[0] * v0[a] + s.b[1] * v1[a] + s.b[2] * v2[a];
-    const float e1[3] = {v1[0] - v0[0], v1[1] - v0[1], v1[2] - v0[2]};
-    const float e2[3] = {v2[0] - v0[0], v2[1] - v0[1], v2[2] - v0[2]};
-    s.ng[0] = e1[1] * e2[2] - e1[2] * e2[1];
-    s.ng[1] = e1[2] * e2[0] - e1[0] * e2[2];
-    s.ng[2] = e1[0] * e2[1] - e1[1] * e2[0];
-    normalize3(s.ng);
-    s.material = triMaterial_[h.prim];
-    s.model = model_[s.material];
-    s.triangle = true;
-    const float *n0 = &nrm_[3 * size_t(ix[0])], *n1 = &nrm_[3 * size_t(ix[1])],
-                *n2 = &nrm_[3 * size_t(ix[2])];
-    float n[3];
-    for (int a = 0; a < 3; ++a) n[a] = s.b[0] * n0[a] + s.b[1] * n1[a] + s.b[2] * n2[a];
-    const float len2 = dot3(n, n);
-    if (len2 > 1e-20f) {
-      const float l = std::sqrt(len2);
-      for (int a = 0; a < 3; ++a) s.ns[a] = n[a] / l;
-    } else {
-      for (int a = 0; a < 3; ++a) s.ns[a] = s.ng[a];
-    }
+    TriangleSurface ts;
+    triangleSurface(geometry(), r, h.prim, ts);
+    setTriangleSurface(ts, s);
   } else {
     const uint32_t si = h.prim - nTri_;
     const float* c = &sphere_[4 * size_t(si)];
@@ -357,7 +353,22 @@ void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
   sc.surf.resize(n);
   sc.lightMask.assign(n, ~0u);
   sc.sampleOf.resize(n);
-  // surfaces of the hits; misses see the background
+  // surfaces of the hits (triangles as one SIMD batch); misses see the background
+  // (a few triangle hits, as secondary wavefronts often have, go one by one: same bits)
+  size_t nt = 0;
+  for (size_t i = 0; i < n; ++i) nt += hits[i].prim < nTri_ ? 1 : 0;
+  const bool batch = nt >= kMinSurfaceBatch;
+  if (batch) {
+    sc.surfaces.resize(nt);
+    sc.surfaceOf.resize(n);
+    nt = 0;
+    for (size_t i = 0; i < n; ++i)
+      if (hits[i].prim < nTri_) {
+        sc.surfaceOf[i] = uint32_t(nt);
+        sc.surfaces.set(nt++, rays[i].ray, hits[i].prim);
+      }
+    triangleSurfaces(geometry(), sc.surfaces);
+  }
   size_t entries = 0;
   for (size_t i = 0; i < n; ++i) {
     const PathRay& pr = rays[i];
@@ -366,7 +377,14 @@ void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
       continue;
     }
     Surface& s = sc.surf[i];
-    surfaceAt(pr.ray, hits[i], s);
+    if (batch && hits[i].prim < nTri_) {
+      TriangleSurface ts;
+      sc.surfaces.get(sc.surfaceOf[i], ts);
+      s.prim = hits[i].prim;
+      setTriangleSurface(ts, s);
+    } else {
+      surfaceAt(pr.ray, hits[i], s);
+    }
     sc.sampleOf[i] = uint32_t(entries);
     entries += (s.model == ShadingModel::Gouraud && s.triangle) ? 3 : 1;
     if (primary) {
@@ -400,14 +418,7 @@ void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
       for (size_t i = 0; i < n; ++i) {
         if (hits[i].prim == kNoHit || sc.surf[i].model != ShadingModel::Phong) continue;
         const Surface& s = sc.surf[i];
-        float from[3] = {s.p[0], s.p[1], s.p[2]};
-        if (s.triangle && opt_.terminatorFix) {
-          const uint32_t* ix = &tris_[3 * size_t(s.prim)];
-          const float* v[3] = {vertex(ix[0]), vertex(ix[1]), vertex(ix[2])};
-          const float* nv[3] = {vertexNormal(s.prim, 0, s.ng), vertexNormal(s.prim, 1, s.ng),
-                                vertexNormal(s.prim, 2, s.ng)};
-          shadingPosition(s.p, v, nv, s.b, from);
-        }
+        const float* from = s.triangle && opt_.terminatorFix ? s.shadowFrom : s.p;
         float dir[3];
         if (L.point) {
           for (int a = 0; a < 3; ++a) dir[a] = L.pos[a] - from[a];

@@ -10,12 +10,14 @@
 #include "core/shading.h"
 #include "raytrace/bvh.h"
 #include "raytrace/ray_backend.h"
+#include "raytrace/ray_surface.h"
 #include "raytrace/reference_backend.h"
 #include "raytrace/traverse.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <random>
 
@@ -462,6 +464,75 @@ TEST(RaySimd, EveryTargetAgrees) {
     EXPECT_EQ(r.fb.depth, best.fb.depth) << t;  // geometry is exact at every width
   }
   forceSimdTarget("");
+}
+
+
+// The SIMD surface batch (triangleSurfaces) against the scalar triangleSurface, bit for bit,
+// at every SIMD target: rays at random points inside random triangles, at their vertices
+// and edge midpoints (where an edge function comes out exactly 0 and the double fallback
+// runs), from every side, along every dominant axis; vertex normals that are missing (zero)
+// on some vertices; batch sizes that leave partial vectors.
+TEST(RaySurfaces, SimdBatchEqualsScalarAtEveryTarget) {
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<float> u(-2.0f, 2.0f), w01(0.0f, 1.0f);
+  const uint32_t nTri = 300;
+  std::vector<float> pos, nrm;
+  std::vector<uint32_t> tris, mat;
+  for (uint32_t t = 0; t < nTri; ++t) {
+    for (int k = 0; k < 3; ++k) {
+      for (int a = 0; a < 3; ++a) pos.push_back(u(rng));
+      for (int a = 0; a < 3; ++a) nrm.push_back(t % 7 == 0 && k == 1 ? 0.0f : u(rng));
+      tris.push_back(3 * t + uint32_t(k));
+    }
+    mat.push_back(t % 5);
+  }
+  const SurfaceGeometry g{pos.data(), nrm.data(), tris.data(), mat.data()};
+  std::vector<Ray1> rays;
+  std::vector<uint32_t> prims;
+  for (int i = 0; i < 3000; ++i) {
+    const uint32_t t = uint32_t(rng() % nTri);
+    const float* v[3] = {&pos[9 * t], &pos[9 * t + 3], &pos[9 * t + 6]};
+    float b[3];
+    const int kind = i % 4;
+    if (kind == 0) {  // a vertex
+      b[0] = b[1] = b[2] = 0.0f;
+      b[rng() % 3] = 1.0f;
+    } else if (kind == 1) {  // an edge midpoint
+      b[0] = b[1] = b[2] = 0.5f;
+      b[rng() % 3] = 0.0f;
+    } else {
+      b[0] = w01(rng);
+      b[1] = (1.0f - b[0]) * w01(rng);
+      b[2] = 1.0f - b[0] - b[1];
+    }
+    Ray1 r;
+    float target[3];
+    for (int a = 0; a < 3; ++a) target[a] = b[0] * v[0][a] + b[1] * v[1][a] + b[2] * v[2][a];
+    for (int a = 0; a < 3; ++a) r.o[a] = target[a] + 3.0f * u(rng);
+    if (i % 9 == 0) r.o[i % 3] = target[i % 3];  // a zero direction component
+    for (int a = 0; a < 3; ++a) r.d[a] = target[a] - r.o[a];
+    rays.push_back(r);
+    prims.push_back(t);
+  }
+  int fallbacks = 0;
+  for (const std::string& target : simdTargets()) {
+    ASSERT_TRUE(forceSimdTarget(target));
+    for (const size_t n : {size_t(1), size_t(7), size_t(17), rays.size()}) {
+      SurfaceBatch sb;
+      sb.resize(n);
+      for (size_t i = 0; i < n; ++i) sb.set(i, rays[i], prims[i]);
+      triangleSurfaces(g, sb);
+      for (size_t i = 0; i < n; ++i) {
+        TriangleSurface a, b;
+        triangleSurface(g, rays[i], prims[i], a);
+        sb.get(i, b);
+        ASSERT_EQ(std::memcmp(&a, &b, sizeof(a)), 0) << target << " ray " << i << " of " << n;
+        if (n == rays.size() && a.b[0] * a.b[1] * a.b[2] == 0.0f) ++fallbacks;
+      }
+    }
+  }
+  forceSimdTarget("");
+  EXPECT_GT(fallbacks, 0) << "no ray reached an edge or vertex exactly";
 }
 
 }  // namespace

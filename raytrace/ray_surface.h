@@ -1,0 +1,64 @@
+// Surfaces of triangle hits (the ray backend's shading inputs): the hit's barycentrics
+// (the traversal's watertight test again, so the same weights bit for bit), its position,
+// unit face normal and interpolated unit vertex normal, the point its shadow rays start from
+// (the terminator fix; before the offset along the normal) and its material.
+// triangleSurface() is one hit in scalar code; triangleSurfaces() is a batch in SIMD
+// (Highway, dispatched per target), lane by lane the same IEEE operations in the same order,
+// so the two give the same bits (tests/test_ray.cpp checks every target).
+#pragma once
+
+#include "raytrace/intersect.h"
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace tegel {
+
+// Geometry in BVH space, as the backend keeps it.
+struct SurfaceGeometry {
+  const float* pos = nullptr;          // 3 per vertex
+  const float* nrm = nullptr;          // 3 per vertex, zero where undefined
+  const uint32_t* tris = nullptr;      // 3 vertex indices per triangle
+  const uint32_t* triMaterial = nullptr;
+};
+
+struct TriangleSurface {
+  float p[3], ng[3], ns[3], b[3];
+  float shadowFrom[3];  // Hanika's shading position (shadingPosition() in ray_offset.h)
+  uint32_t material;
+};
+
+void triangleSurface(const SurfaceGeometry& g, const Ray1& r, uint32_t prim, TriangleSurface& s);
+
+// A batch in SoA: the caller sets count, the rays' o and d and the (triangle) prims with
+// resize() and set(); triangleSurfaces() fills the outputs.
+struct SurfaceBatch {
+  size_t count = 0;
+  std::vector<float> o[3], d[3];
+  std::vector<uint32_t> prim;
+  std::vector<float> p[3], ng[3], ns[3], b[3], from[3];
+  std::vector<uint32_t> material;
+  void resize(size_t n);  // count = n; arrays padded to whole SIMD vectors
+  void set(size_t i, const Ray1& r, uint32_t triangle) {
+    for (int a = 0; a < 3; ++a) {
+      o[a][i] = r.o[a];
+      d[a][i] = r.d[a];
+    }
+    prim[i] = triangle;
+  }
+  void get(size_t i, TriangleSurface& s) const {
+    for (int a = 0; a < 3; ++a) {
+      s.p[a] = p[a][i];
+      s.ng[a] = ng[a][i];
+      s.ns[a] = ns[a][i];
+      s.b[a] = b[a][i];
+      s.shadowFrom[a] = from[a][i];
+    }
+    s.material = material[i];
+  }
+};
+
+void triangleSurfaces(const SurfaceGeometry& g, SurfaceBatch& batch);
+
+}  // namespace tegel

@@ -1,0 +1,219 @@
+// Triangle hit surfaces in SIMD (see ray_surface.h), compiled per target by Highway's
+// foreach_target and dispatched at run time, as the traversal kernels are. Compiled without
+// fused multiply-add contraction (raytrace/CMakeLists.txt): every lane performs the scalar
+// triangleSurface()'s float operations in its order, so the results are the same bits.
+#ifndef HWY_DISABLED_TARGETS
+#define HWY_DISABLED_TARGETS HWY_AVX3_DL
+#endif
+
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "raytrace/ray_surface_simd.cpp"
+#include <hwy/foreach_target.h>  // IWYU pragma: keep
+#include <hwy/highway.h>
+
+#include "raytrace/ray_offset.h"
+#include "raytrace/ray_surface.h"
+
+#include <cmath>
+
+HWY_BEFORE_NAMESPACE();
+namespace tegel {
+namespace HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+void TriangleSurfacesImpl(const SurfaceGeometry& g, SurfaceBatch& sb) {
+  const hn::ScalableTag<float> df;
+  const hn::RebindToSigned<decltype(df)> di;
+  const size_t N = hn::Lanes(df);
+  const auto zero = hn::Zero(df), one = hn::Set(df, 1.0f), three = hn::Set(df, 3.0f);
+  const auto three32 = hn::Set(di, 3);
+  const int32_t* tris = reinterpret_cast<const int32_t*>(g.tris);
+  const int32_t* mats = reinterpret_cast<const int32_t*>(g.triMaterial);
+  for (size_t i = 0; i < sb.count; i += N) {
+    const auto prim = hn::BitCast(di, hn::LoadU(hn::RebindToUnsigned<decltype(df)>(), sb.prim.data() + i));
+    const auto t3 = hn::Mul(prim, three32);
+    hn::Vec<decltype(di)> vi[3];
+    for (int k = 0; k < 3; ++k) vi[k] = hn::Mul(hn::GatherIndex(di, tris + k, t3), three32);
+    hn::Vec<decltype(df)> v[3][3], o[3], d[3];  // v[vertex][axis]
+    for (int k = 0; k < 3; ++k)
+      for (int a = 0; a < 3; ++a) v[k][a] = hn::GatherIndex(df, g.pos + a, vi[k]);
+    for (int a = 0; a < 3; ++a) {
+      o[a] = hn::LoadU(df, sb.o[a].data() + i);
+      d[a] = hn::LoadU(df, sb.d[a].data() + i);
+    }
+    // makeShear(): kz the largest |d| (ties: the lower axis), kx and ky cyclic after it
+    const auto ax = hn::Abs(d[0]), ay = hn::Abs(d[1]), az = hn::Abs(d[2]);
+    const auto isX = hn::And(hn::Ge(ax, ay), hn::Ge(ax, az));
+    const auto isY = hn::AndNot(isX, hn::Ge(ay, az));
+    // component kz, kx, ky of a vector per lane: (kz, kx, ky) = (0,1,2), (1,2,0) or (2,0,1)
+    const auto pickZ = [&](const hn::Vec<decltype(df)>* c) {
+      return hn::IfThenElse(isX, c[0], hn::IfThenElse(isY, c[1], c[2]));
+    };
+    const auto pickX = [&](const hn::Vec<decltype(df)>* c) {
+      return hn::IfThenElse(isX, c[1], hn::IfThenElse(isY, c[2], c[0]));
+    };
+    const auto pickY = [&](const hn::Vec<decltype(df)>* c) {
+      return hn::IfThenElse(isX, c[2], hn::IfThenElse(isY, c[0], c[1]));
+    };
+    const auto dz = pickZ(d);
+    const auto sx = hn::Div(pickX(d), dz), sy = hn::Div(pickY(d), dz), sz = hn::Div(one, dz);
+    const auto oz = pickZ(o), ox = pickX(o), oy = pickY(o);
+    // intersectTriangle()
+    const auto az0 = hn::Sub(pickZ(v[0]), oz), bz0 = hn::Sub(pickZ(v[1]), oz), cz0 = hn::Sub(pickZ(v[2]), oz);
+    const auto axs = hn::Sub(hn::Sub(pickX(v[0]), ox), hn::Mul(sx, az0));
+    const auto ays = hn::Sub(hn::Sub(pickY(v[0]), oy), hn::Mul(sy, az0));
+    const auto bxs = hn::Sub(hn::Sub(pickX(v[1]), ox), hn::Mul(sx, bz0));
+    const auto bys = hn::Sub(hn::Sub(pickY(v[1]), oy), hn::Mul(sy, bz0));
+    const auto cxs = hn::Sub(hn::Sub(pickX(v[2]), ox), hn::Mul(sx, cz0));
+    const auto cys = hn::Sub(hn::Sub(pickY(v[2]), oy), hn::Mul(sy, cz0));
+    auto u = hn::Sub(hn::Mul(cxs, bys), hn::Mul(cys, bxs));
+    auto w1 = hn::Sub(hn::Mul(axs, cys), hn::Mul(ays, cxs));
+    auto w2 = hn::Sub(hn::Mul(bxs, ays), hn::Mul(bys, axs));
+    const auto anyZero = hn::Or(hn::Or(hn::Eq(u, zero), hn::Eq(w1, zero)), hn::Eq(w2, zero));
+    if (HWY_UNLIKELY(!hn::AllFalse(df, anyZero))) {  // the double fallback, lane by lane
+      alignas(64) float e[6][16], uvw[3][16];
+      hn::Store(axs, df, e[0]); hn::Store(ays, df, e[1]); hn::Store(bxs, df, e[2]);
+      hn::Store(bys, df, e[3]); hn::Store(cxs, df, e[4]); hn::Store(cys, df, e[5]);
+      hn::Store(u, df, uvw[0]); hn::Store(w1, df, uvw[1]); hn::Store(w2, df, uvw[2]);
+      for (size_t l = 0; l < N; ++l)
+        if (uvw[0][l] == 0.0f || uvw[1][l] == 0.0f || uvw[2][l] == 0.0f)
+          edgeFunctionsDouble(e[0][l], e[1][l], e[2][l], e[3][l], e[4][l], e[5][l], uvw[0][l], uvw[1][l], uvw[2][l]);
+      u = hn::Load(df, uvw[0]);
+      w1 = hn::Load(df, uvw[1]);
+      w2 = hn::Load(df, uvw[2]);
+    }
+    const auto neg = hn::Or(hn::Or(hn::Lt(u, zero), hn::Lt(w1, zero)), hn::Lt(w2, zero));
+    const auto pos = hn::Or(hn::Or(hn::Gt(u, zero), hn::Gt(w1, zero)), hn::Gt(w2, zero));
+    const auto det = hn::Add(hn::Add(u, w1), w2);
+    const auto tt = hn::Add(hn::Add(hn::Mul(u, hn::Mul(sz, az0)), hn::Mul(w1, hn::Mul(sz, bz0))),
+                            hn::Mul(w2, hn::Mul(sz, cz0)));
+    // lanes where the test misses (not expected for a traversal's hit) keep surfaceAt's
+    // defaults: weights 1, 1, 1 over 3
+    const auto hit = hn::And(hn::AndNot(hn::And(neg, pos), hn::Ne(det, zero)),
+                             hn::Gt(hn::Div(tt, hn::IfThenElse(hn::Eq(det, zero), one, det)), zero));
+    const auto uu = hn::IfThenElse(hit, u, one), vv = hn::IfThenElse(hit, w1, one),
+               ww = hn::IfThenElse(hit, w2, one), dd = hn::IfThenElse(hit, det, three);
+    const hn::Vec<decltype(df)> b[3] = {hn::Div(uu, dd), hn::Div(vv, dd), hn::Div(ww, dd)};
+    hn::Vec<decltype(df)> ng[3], p[3];
+    for (int a = 0; a < 3; ++a) {
+      hn::StoreU(b[a], df, sb.b[a].data() + i);
+      p[a] = hn::Add(hn::Add(hn::Mul(b[0], v[0][a]), hn::Mul(b[1], v[1][a])), hn::Mul(b[2], v[2][a]));
+      hn::StoreU(p[a], df, sb.p[a].data() + i);
+    }
+    {
+      hn::Vec<decltype(df)> e1[3], e2[3];
+      for (int a = 0; a < 3; ++a) {
+        e1[a] = hn::Sub(v[1][a], v[0][a]);
+        e2[a] = hn::Sub(v[2][a], v[0][a]);
+      }
+      ng[0] = hn::Sub(hn::Mul(e1[1], e2[2]), hn::Mul(e1[2], e2[1]));
+      ng[1] = hn::Sub(hn::Mul(e1[2], e2[0]), hn::Mul(e1[0], e2[2]));
+      ng[2] = hn::Sub(hn::Mul(e1[0], e2[1]), hn::Mul(e1[1], e2[0]));
+      const auto l = hn::Sqrt(hn::Add(hn::Add(hn::Mul(ng[0], ng[0]), hn::Mul(ng[1], ng[1])), hn::Mul(ng[2], ng[2])));
+      const auto scale = hn::Gt(l, zero);
+      const auto ls = hn::IfThenElse(scale, l, one);
+      for (int a = 0; a < 3; ++a) {
+        ng[a] = hn::IfThenElse(scale, hn::Div(ng[a], ls), ng[a]);
+        hn::StoreU(ng[a], df, sb.ng[a].data() + i);
+      }
+    }
+    hn::Vec<decltype(df)> n[3], vn[3][3];  // vn[vertex][axis]
+    for (int k = 0; k < 3; ++k)
+      for (int a = 0; a < 3; ++a) vn[k][a] = hn::GatherIndex(df, g.nrm + a, vi[k]);
+    for (int a = 0; a < 3; ++a)
+      n[a] = hn::Add(hn::Add(hn::Mul(b[0], vn[0][a]), hn::Mul(b[1], vn[1][a])), hn::Mul(b[2], vn[2][a]));
+    {  // shadingPosition() with each vertex's normal, or the face normal where it has none
+      hn::Vec<decltype(df)> q[3] = {p[0], p[1], p[2]};
+      for (int k = 0; k < 3; ++k) {
+        const auto has = hn::Gt(hn::Add(hn::Add(hn::Mul(vn[k][0], vn[k][0]), hn::Mul(vn[k][1], vn[k][1])),
+                                        hn::Mul(vn[k][2], vn[k][2])),
+                                hn::Set(df, 1e-20f));
+        hn::Vec<decltype(df)> nk[3];
+        for (int a = 0; a < 3; ++a) nk[a] = hn::IfThenElse(has, vn[k][a], ng[a]);
+        const auto dot = hn::Add(hn::Add(hn::Mul(hn::Sub(p[0], v[k][0]), nk[0]), hn::Mul(hn::Sub(p[1], v[k][1]), nk[1])),
+                                 hn::Mul(hn::Sub(p[2], v[k][2]), nk[2]));
+        const auto below = hn::IfThenElse(hn::Lt(dot, zero), dot, zero);  // std::min(0, dot)
+        for (int a = 0; a < 3; ++a) q[a] = hn::Sub(q[a], hn::Mul(hn::Mul(b[k], below), nk[a]));
+      }
+      for (int a = 0; a < 3; ++a) hn::StoreU(q[a], df, sb.from[a].data() + i);
+    }
+    const auto len2 = hn::Add(hn::Add(hn::Mul(n[0], n[0]), hn::Mul(n[1], n[1])), hn::Mul(n[2], n[2]));
+    const auto ok = hn::Gt(len2, hn::Set(df, 1e-20f));
+    const auto l = hn::IfThenElse(ok, hn::Sqrt(len2), one);
+    for (int a = 0; a < 3; ++a) hn::StoreU(hn::IfThenElse(ok, hn::Div(n[a], l), ng[a]), df, sb.ns[a].data() + i);
+    hn::StoreU(hn::BitCast(hn::RebindToUnsigned<decltype(df)>(), hn::GatherIndex(di, mats, prim)),
+               hn::RebindToUnsigned<decltype(df)>(), sb.material.data() + i);
+  }
+}
+
+}  // namespace HWY_NAMESPACE
+}  // namespace tegel
+HWY_AFTER_NAMESPACE();
+
+#if HWY_ONCE
+namespace tegel {
+HWY_EXPORT(TriangleSurfacesImpl);
+
+namespace {
+constexpr size_t kPad = 16;  // the widest target's lanes
+inline float dot3(const float* a, const float* b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+}  // namespace
+
+void SurfaceBatch::resize(size_t n) {
+  count = n;
+  const size_t m = (n + kPad - 1) / kPad * kPad;
+  for (int a = 0; a < 3; ++a) {
+    for (auto* v : {&o[a], &d[a], &p[a], &ng[a], &ns[a], &b[a], &from[a]}) v->resize(m);
+    // padding lanes: a valid ray toward +z against triangle 0 (results unused)
+    for (size_t i = n; i < m; ++i) {
+      o[a][i] = 0.0f;
+      d[a][i] = a == 2 ? 1.0f : 0.0f;
+    }
+  }
+  prim.resize(m);
+  material.resize(m);
+  for (size_t i = n; i < m; ++i) prim[i] = 0;
+}
+
+void triangleSurface(const SurfaceGeometry& g, const Ray1& r, uint32_t prim, TriangleSurface& s) {
+  const uint32_t* ix = &g.tris[3 * size_t(prim)];
+  const float *v0 = &g.pos[3 * size_t(ix[0])], *v1 = &g.pos[3 * size_t(ix[1])], *v2 = &g.pos[3 * size_t(ix[2])];
+  // the traversal's own test again, for the barycentrics (same t, bit for bit)
+  float uvwd[4] = {1, 1, 1, 3};
+  intersectTriangle(r.o, makeShear(r.d), v0, v1, v2, uvwd);
+  for (int k = 0; k < 3; ++k) s.b[k] = uvwd[k] / uvwd[3];
+  for (int a = 0; a < 3; ++a) s.p[a] = s.b[0] * v0[a] + s.b[1] * v1[a] + s.b[2] * v2[a];
+  const float e1[3] = {v1[0] - v0[0], v1[1] - v0[1], v1[2] - v0[2]};
+  const float e2[3] = {v2[0] - v0[0], v2[1] - v0[1], v2[2] - v0[2]};
+  s.ng[0] = e1[1] * e2[2] - e1[2] * e2[1];
+  s.ng[1] = e1[2] * e2[0] - e1[0] * e2[2];
+  s.ng[2] = e1[0] * e2[1] - e1[1] * e2[0];
+  const float lg = std::sqrt(dot3(s.ng, s.ng));
+  if (lg > 0)
+    for (float& x : s.ng) x /= lg;
+  const float *n0 = &g.nrm[3 * size_t(ix[0])], *n1 = &g.nrm[3 * size_t(ix[1])], *n2 = &g.nrm[3 * size_t(ix[2])];
+  float n[3];
+  for (int a = 0; a < 3; ++a) n[a] = s.b[0] * n0[a] + s.b[1] * n1[a] + s.b[2] * n2[a];
+  const float len2 = dot3(n, n);
+  if (len2 > 1e-20f) {
+    const float l = std::sqrt(len2);
+    for (int a = 0; a < 3; ++a) s.ns[a] = n[a] / l;
+  } else {
+    for (int a = 0; a < 3; ++a) s.ns[a] = s.ng[a];
+  }
+  const float* nv[3];
+  for (int k = 0; k < 3; ++k) {
+    const float* nk = &g.nrm[3 * size_t(ix[k])];
+    nv[k] = dot3(nk, nk) > 1e-20f ? nk : s.ng;
+  }
+  const float* v[3] = {v0, v1, v2};
+  shadingPosition(s.p, v, nv, s.b, s.shadowFrom);
+  s.material = g.triMaterial[prim];
+}
+
+void triangleSurfaces(const SurfaceGeometry& g, SurfaceBatch& batch) {
+  if (batch.count > 0) HWY_DYNAMIC_DISPATCH(TriangleSurfacesImpl)(g, batch);
+}
+
+}  // namespace tegel
+#endif  // HWY_ONCE
