@@ -133,6 +133,15 @@ class RayBackend final : public Backend {
   uint32_t unclearedChannels() const override { return kChannelRgb | kChannelDepth | kChannelCost; }
   void beginFrame(const CameraFrame& cam, Scheduler&, RenderStats&) override {
     cam_ = cam;
+    for (int a = 0; a < 3; ++a) {
+      camDirs_.forward[a] = cam.forward[a];
+      camDirs_.right[a] = cam.right[a];
+      camDirs_.up[a] = cam.up[a];
+    }
+    camDirs_.tanHalfY = cam.tanHalfY;
+    camDirs_.aspect = cam.aspect;
+    camDirs_.width = cam.width;
+    camDirs_.height = cam.height;
     const Vec3 e = cam.eye - centre_;
     eye_[0] = float(e.x);
     eye_[1] = float(e.y);
@@ -199,6 +208,7 @@ class RayBackend final : public Backend {
   };
   std::vector<LightF> lights_;
   CameraFrame cam_;
+  CameraDirections camDirs_{};  // cam_ for primaryDirections()
   float eye_[3] = {0, 0, 0};
   int nx_ = 1, ny_ = 1;
 };
@@ -589,6 +599,7 @@ void RayBackend::renderTileT(const Tile& tile, Framebuffer& fb, Counters& counte
       for (int s = 0; s < spp; ++s) {
         // primary packet
         RayPacket pk;
+        double rx[kPacketSize], ry[kPacketSize];  // raster points of the rays
         for (int i = 0; i < kPacketSize; ++i) {
           const int x = bx + i % kBlock, y = by + i / kBlock;
           double sx = 0.5, sy = 0.5;
@@ -598,13 +609,12 @@ void RayBackend::renderTileT(const Tile& tile, Framebuffer& fb, Counters& counte
             sx = ((s % nx_) + unitFromBits(h)) / nx_;
             sy = ((s / nx_) + unitFromBits(mix64(h))) / ny_;
           }
-          const Vec3 d = glm::normalize(cam_.rayDirection(x + sx, y + sy));
-          for (int a = 0; a < 3; ++a) {
-            pk.o[a][i] = eye_[a];
-            pk.d[a][i] = float(d[a]);
-          }
+          rx[i] = x + sx;
+          ry[i] = y + sy;
+          for (int a = 0; a < 3; ++a) pk.o[a][i] = eye_[a];
           pk.tmax[i] = kRayInf;
         }
+        primaryDirections(camDirs_, rx, ry, kPacketSize, pk.d[0], pk.d[1], pk.d[2]);
         HitPacket hp;
         intersectPacket(bvh_, pk, active, hp, tc);
         c.raysPrimary += std::popcount(active);

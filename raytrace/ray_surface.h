@@ -61,4 +61,13 @@ struct SurfaceBatch {
 
 void triangleSurfaces(const SurfaceGeometry& g, SurfaceBatch& batch);
 
+// Camera rays in SIMD: d[i] = float(glm::normalize(cam.rayDirection(x[i], y[i]))), the same
+// double operations in the same order, so the same bits (n a multiple of 16).
+struct CameraDirections {
+  double forward[3], right[3], up[3];
+  double tanHalfY, aspect, width, height;
+};
+void primaryDirections(const CameraDirections& cam, const double* x, const double* y, size_t n, float* dx,
+                       float* dy, float* dz);
+
 }  // namespace tegel

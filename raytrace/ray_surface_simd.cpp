@@ -14,6 +14,8 @@
 #include "raytrace/ray_offset.h"
 #include "raytrace/ray_surface.h"
 
+#include <algorithm>
+#include <cassert>
 #include <cmath>
 
 HWY_BEFORE_NAMESPACE();
@@ -146,6 +148,30 @@ void TriangleSurfacesImpl(const SurfaceGeometry& g, SurfaceBatch& sb) {
   }
 }
 
+void PrimaryDirectionsImpl(const CameraDirections& c, const double* x, const double* y, size_t n, float* dx,
+                           float* dy, float* dz) {
+  const hn::ScalableTag<double> dd;
+  const hn::Rebind<float, decltype(dd)> df;
+  const size_t N = hn::Lanes(dd);
+  const auto two = hn::Set(dd, 2.0), one = hn::Set(dd, 1.0);
+  const auto w = hn::Set(dd, c.width), h = hn::Set(dd, c.height), th = hn::Set(dd, c.tanHalfY),
+             asp = hn::Set(dd, c.aspect);
+  for (size_t i = 0; i < n; i += N) {
+    const auto xv = hn::LoadU(dd, x + i), yv = hn::LoadU(dd, y + i);
+    // CameraFrame::rayDirection()
+    const auto sx = hn::Mul(hn::Mul(hn::Sub(hn::Div(hn::Mul(two, xv), w), one), th), asp);
+    const auto sy = hn::Mul(hn::Sub(one, hn::Div(hn::Mul(two, yv), h)), th);
+    hn::Vec<decltype(dd)> v[3];
+    for (int a = 0; a < 3; ++a)
+      v[a] = hn::Add(hn::Add(hn::Set(dd, c.forward[a]), hn::Mul(sx, hn::Set(dd, c.right[a]))),
+                     hn::Mul(sy, hn::Set(dd, c.up[a])));
+    // glm::normalize(): v * (1 / sqrt(dot(v, v)))
+    const auto inv = hn::Div(one, hn::Sqrt(hn::Add(hn::Add(hn::Mul(v[0], v[0]), hn::Mul(v[1], v[1])), hn::Mul(v[2], v[2]))));
+    float* out[3] = {dx, dy, dz};
+    for (int a = 0; a < 3; ++a) hn::StoreU(hn::DemoteTo(df, hn::Mul(v[a], inv)), df, out[a] + i);
+  }
+}
+
 }  // namespace HWY_NAMESPACE
 }  // namespace tegel
 HWY_AFTER_NAMESPACE();
@@ -153,6 +179,13 @@ HWY_AFTER_NAMESPACE();
 #if HWY_ONCE
 namespace tegel {
 HWY_EXPORT(TriangleSurfacesImpl);
+HWY_EXPORT(PrimaryDirectionsImpl);
+
+void primaryDirections(const CameraDirections& cam, const double* x, const double* y, size_t n, float* dx,
+                       float* dy, float* dz) {
+  assert(n % 16 == 0);
+  HWY_DYNAMIC_DISPATCH(PrimaryDirectionsImpl)(cam, x, y, n, dx, dy, dz);
+}
 
 namespace {
 constexpr size_t kPad = 16;  // the widest target's lanes
@@ -162,17 +195,20 @@ inline float dot3(const float* a, const float* b) { return a[0] * b[0] + a[1] * 
 void SurfaceBatch::resize(size_t n) {
   count = n;
   const size_t m = (n + kPad - 1) / kPad * kPad;
-  for (int a = 0; a < 3; ++a) {
-    for (auto* v : {&o[a], &d[a], &p[a], &ng[a], &ns[a], &b[a], &from[a]}) v->resize(m);
-    // padding lanes: a valid ray toward +z against triangle 0 (results unused)
-    for (size_t i = n; i < m; ++i) {
+  if (prim.size() < m) {  // grows only: batches of every wavefront reuse the arrays
+    for (int a = 0; a < 3; ++a)
+      for (auto* v : {&o[a], &d[a], &p[a], &ng[a], &ns[a], &b[a], &from[a]}) v->resize(m);
+    prim.resize(m);
+    material.resize(m);
+  }
+  // padding lanes: a valid ray toward +z against triangle 0 (results unused)
+  for (size_t i = n; i < m; ++i) {
+    for (int a = 0; a < 3; ++a) {
       o[a][i] = 0.0f;
       d[a][i] = a == 2 ? 1.0f : 0.0f;
     }
+    prim[i] = 0;
   }
-  prim.resize(m);
-  material.resize(m);
-  for (size_t i = n; i < m; ++i) prim[i] = 0;
 }
 
 void triangleSurface(const SurfaceGeometry& g, const Ray1& r, uint32_t prim, TriangleSurface& s) {

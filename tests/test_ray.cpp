@@ -3,6 +3,7 @@
 // PSNR >= 40 dB against the reference on whitted.json and cornell.json at 640x360,
 // bit-identical images for any thread count and tile size, effect-specialised kernels and
 // counters.
+#include "core/camera.h"
 #include "core/geometry.h"
 #include "core/image_io.h"
 #include "core/image_metrics.h"
@@ -16,6 +17,7 @@
 
 #include <gtest/gtest.h>
 
+#include <bit>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
@@ -533,6 +535,49 @@ TEST(RaySurfaces, SimdBatchEqualsScalarAtEveryTarget) {
   }
   forceSimdTarget("");
   EXPECT_GT(fallbacks, 0) << "no ray reached an edge or vertex exactly";
+}
+
+
+// primaryDirections (SIMD, double) against CameraFrame::rayDirection + glm::normalize, bit
+// for bit, at every SIMD target: pixel centres and jittered points, several cameras.
+TEST(RaySurfaces, PrimaryDirectionsEqualScalarAtEveryTarget) {
+  std::mt19937 rng(29);
+  std::uniform_real_distribution<double> u(-5.0, 5.0), px(0.0, 1.0);
+  for (const std::string& target : simdTargets()) {
+    ASSERT_TRUE(forceSimdTarget(target));
+    for (int c = 0; c < 20; ++c) {
+      Camera cam;
+      cam.eye = Vec3(u(rng), u(rng), u(rng));
+      cam.target = cam.eye + Vec3(u(rng), u(rng), u(rng));
+      cam.fovY = 10.0 + 150.0 * px(rng);
+      const int w = 1 + int(rng() % 2000), h = 1 + int(rng() % 2000);
+      const CameraFrame f = CameraFrame::make(cam, w, h);
+      CameraDirections cd{};
+      for (int a = 0; a < 3; ++a) {
+        cd.forward[a] = f.forward[a];
+        cd.right[a] = f.right[a];
+        cd.up[a] = f.up[a];
+      }
+      cd.tanHalfY = f.tanHalfY;
+      cd.aspect = f.aspect;
+      cd.width = f.width;
+      cd.height = f.height;
+      double x[32], y[32];
+      float d[3][32];
+      for (int i = 0; i < 32; ++i) {
+        x[i] = (c % 2 ? 0.5 : px(rng)) + double(rng() % uint32_t(w));
+        y[i] = (c % 2 ? 0.5 : px(rng)) + double(rng() % uint32_t(h));
+      }
+      primaryDirections(cd, x, y, 32, d[0], d[1], d[2]);
+      for (int i = 0; i < 32; ++i) {
+        const Vec3 r = glm::normalize(f.rayDirection(x[i], y[i]));
+        for (int a = 0; a < 3; ++a)
+          ASSERT_EQ(std::bit_cast<uint32_t>(d[a][i]), std::bit_cast<uint32_t>(float(r[a])))
+              << target << " camera " << c << " ray " << i;
+      }
+    }
+  }
+  forceSimdTarget("");
 }
 
 }  // namespace
