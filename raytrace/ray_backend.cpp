@@ -203,8 +203,8 @@ class RayBackend final : public Backend {
   std::vector<float> kr_, kt_, ior_;
   // per light, BVH space
   struct LightF {
-    bool point, shadows;
-    float pos[3], toLight[3];
+    bool shadows;
+    ShadowLight light;  // point or directional, BVH space
   };
   std::vector<LightF> lights_;
   CameraFrame cam_;
@@ -281,11 +281,11 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
   for (size_t l = 0; l < setup_.lights.size(); ++l) {
     const ShadingLight& L = setup_.lights[l];
     LightF f;
-    f.point = L.point;
+    f.light.point = L.point;
     f.shadows = l < effects.lightShadows.size() && effects.lightShadows[l];
     for (int a = 0; a < 3; ++a) {
-      f.pos[a] = float(L.position[a]);
-      f.toLight[a] = float(L.toLight[a]);
+      f.light.pos[a] = float(L.position[a]);
+      f.light.toLight[a] = float(L.toLight[a]);
     }
     lights_.push_back(f);
   }
@@ -405,9 +405,11 @@ void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
     }
   }
 
-  // shadow rays, one packet per light and 16 Phong-shaded hits (any hit, early exit)
+  // shadow rays, one packet per light and 16 Phong-shaded hits (any hit, early exit), set up
+  // in SIMD (shadowRays(): direction, side, offset origin, distance)
   if constexpr (kShadows) {
     RayPacket pk{};
+    alignas(64) float from[3][kPacketSize], ng[3][kPacketSize];
     uint32_t idx[kPacketSize];
     for (size_t l = 0; l < lights_.size() && l < size_t(kMaxLights); ++l) {
       const LightF& L = lights_[l];
@@ -416,6 +418,9 @@ void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
       uint32_t active = 0;
       auto flush = [&] {
         if (!active) return;
+        for (int j = k; j < kPacketSize; ++j)  // unused lanes: any finite values
+          for (int a = 0; a < 3; ++a) from[a][j] = ng[a][j] = 0.0f;
+        shadowRays(L.light, scale_, from, ng, pk.o, pk.d, pk.tmax, active);
         c.raysShadow += std::popcount(active);
         const uint32_t occ = occludedPacket(bvh_, pk, active, tc);
         for (int j = 0; j < k; ++j) {
@@ -428,29 +433,11 @@ void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
       for (size_t i = 0; i < n; ++i) {
         if (hits[i].prim == kNoHit || sc.surf[i].model != ShadingModel::Phong) continue;
         const Surface& s = sc.surf[i];
-        const float* from = s.triangle && opt_.terminatorFix ? s.shadowFrom : s.p;
-        float dir[3];
-        if (L.point) {
-          for (int a = 0; a < 3; ++a) dir[a] = L.pos[a] - from[a];
-          if (dot3(dir, dir) == 0.0f) continue;  // light on the surface: nothing in between
-          normalize3(dir);
-        } else {
-          for (int a = 0; a < 3; ++a) dir[a] = L.toLight[a];
-        }
-        const float side = dot3(dir, s.ng) >= 0 ? 1.0f : -1.0f;
-        const float nn[3] = {side * s.ng[0], side * s.ng[1], side * s.ng[2]};
-        float o[3];
-        offsetRayOrigin(from, nn, scale_, o);
-        float tmax = kRayInf;
-        if (L.point) {
-          const float dl[3] = {L.pos[0] - o[0], L.pos[1] - o[1], L.pos[2] - o[2]};
-          tmax = std::sqrt(dot3(dl, dl));
-        }
+        const float* f = s.triangle && opt_.terminatorFix ? s.shadowFrom : s.p;
         for (int a = 0; a < 3; ++a) {
-          pk.o[a][k] = o[a];
-          pk.d[a][k] = dir[a];
+          from[a][k] = f[a];
+          ng[a][k] = s.ng[a];
         }
-        pk.tmax[k] = tmax;
         idx[k] = uint32_t(i);
         active |= 1u << k;
         if (++k == kPacketSize) flush();

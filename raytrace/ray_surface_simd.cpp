@@ -148,6 +148,59 @@ void TriangleSurfacesImpl(const SurfaceGeometry& g, SurfaceBatch& sb) {
   }
 }
 
+void ShadowRaysImpl(const ShadowLight& L, float scale, const float (*from)[16], const float (*ng)[16],
+                    float (*o)[16], float (*d)[16], float* tmax, uint32_t& active) {
+  const hn::ScalableTag<float> df;
+  const hn::RebindToSigned<decltype(df)> di;
+  const size_t N = hn::Lanes(df);
+  const auto zero = hn::Zero(df), one = hn::Set(df, 1.0f);
+  const auto nearOrigin = hn::Set(df, kOffsetOriginFrac * scale), floatStep = hn::Set(df, kOffsetFloatScale * scale);
+  const auto intScale = hn::Set(df, kOffsetIntScale);
+  const auto dot3 = [](const hn::Vec<decltype(df)>* a, const hn::Vec<decltype(df)>* b) {
+    return hn::Add(hn::Add(hn::Mul(a[0], b[0]), hn::Mul(a[1], b[1])), hn::Mul(a[2], b[2]));
+  };
+  uint32_t onSurface = 0;
+  for (size_t c = 0; c < 16; c += N) {
+    hn::Vec<decltype(df)> f[3], n[3], dir[3], org[3];
+    for (int a = 0; a < 3; ++a) {
+      f[a] = hn::LoadU(df, from[a] + c);
+      n[a] = hn::LoadU(df, ng[a] + c);
+    }
+    if (L.point) {
+      for (int a = 0; a < 3; ++a) dir[a] = hn::Sub(hn::Set(df, L.pos[a]), f[a]);
+      const auto dd = dot3(dir, dir);
+      alignas(8) uint8_t bits[8] = {0};
+      hn::StoreMaskBits(df, hn::Eq(dd, zero), bits);
+      onSurface |= (uint32_t(bits[0]) | uint32_t(bits[1]) << 8) << c;
+      const auto l = hn::Sqrt(dd);  // normalize3()
+      const auto pos = hn::Gt(l, zero);
+      const auto ls = hn::IfThenElse(pos, l, one);
+      for (int a = 0; a < 3; ++a) dir[a] = hn::IfThenElse(pos, hn::Div(dir[a], ls), dir[a]);
+    } else {
+      for (int a = 0; a < 3; ++a) dir[a] = hn::Set(df, L.toLight[a]);
+    }
+    const auto side = hn::IfThenElse(hn::Ge(dot3(dir, n), zero), one, hn::Set(df, -1.0f));
+    for (int a = 0; a < 3; ++a) {  // offsetRayOrigin()
+      const auto nn = hn::Mul(side, n[a]);
+      const auto of = hn::ConvertTo(di, hn::Mul(intScale, nn));
+      const auto bits = hn::BitCast(di, f[a]);
+      const auto moved = hn::BitCast(
+          df, hn::Add(bits, hn::IfThenElse(hn::RebindMask(di, hn::Lt(f[a], zero)), hn::Neg(of), of)));
+      org[a] = hn::IfThenElse(hn::Lt(hn::Abs(f[a]), nearOrigin), hn::Add(f[a], hn::Mul(floatStep, nn)), moved);
+      hn::StoreU(org[a], df, o[a] + c);
+      hn::StoreU(dir[a], df, d[a] + c);
+    }
+    if (L.point) {
+      hn::Vec<decltype(df)> dl[3];
+      for (int a = 0; a < 3; ++a) dl[a] = hn::Sub(hn::Set(df, L.pos[a]), org[a]);
+      hn::StoreU(hn::Sqrt(dot3(dl, dl)), df, tmax + c);
+    } else {
+      hn::StoreU(hn::Set(df, kRayInf), df, tmax + c);
+    }
+  }
+  active &= ~onSurface;
+}
+
 void PrimaryDirectionsImpl(const CameraDirections& c, const double* x, const double* y, size_t n, float* dx,
                            float* dy, float* dz) {
   const hn::ScalableTag<double> dd;
@@ -178,19 +231,48 @@ HWY_AFTER_NAMESPACE();
 
 #if HWY_ONCE
 namespace tegel {
+namespace {
+constexpr size_t kPad = 16;  // the widest target's lanes
+inline float dot3(const float* a, const float* b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+}  // namespace
+
 HWY_EXPORT(TriangleSurfacesImpl);
 HWY_EXPORT(PrimaryDirectionsImpl);
+HWY_EXPORT(ShadowRaysImpl);
+
+void shadowRays(const ShadowLight& light, float scale, const float (*from)[16], const float (*ng)[16],
+                float (*o)[16], float (*d)[16], float* tmax, uint32_t& active) {
+  HWY_DYNAMIC_DISPATCH(ShadowRaysImpl)(light, scale, from, ng, o, d, tmax, active);
+}
+
+bool shadowRay(const ShadowLight& L, float scale, const float* from, const float* ng, Ray1& ray) {
+  float dir[3];
+  if (L.point) {
+    for (int a = 0; a < 3; ++a) dir[a] = L.pos[a] - from[a];
+    if (dot3(dir, dir) == 0.0f) return false;  // light on the surface: nothing in between
+    const float l = std::sqrt(dot3(dir, dir));
+    if (l > 0)
+      for (float& x : dir) x /= l;
+  } else {
+    for (int a = 0; a < 3; ++a) dir[a] = L.toLight[a];
+  }
+  const float side = dot3(dir, ng) >= 0 ? 1.0f : -1.0f;
+  const float nn[3] = {side * ng[0], side * ng[1], side * ng[2]};
+  offsetRayOrigin(from, nn, scale, ray.o);
+  for (int a = 0; a < 3; ++a) ray.d[a] = dir[a];
+  ray.tmax = kRayInf;
+  if (L.point) {
+    const float dl[3] = {L.pos[0] - ray.o[0], L.pos[1] - ray.o[1], L.pos[2] - ray.o[2]};
+    ray.tmax = std::sqrt(dot3(dl, dl));
+  }
+  return true;
+}
 
 void primaryDirections(const CameraDirections& cam, const double* x, const double* y, size_t n, float* dx,
                        float* dy, float* dz) {
   assert(n % 16 == 0);
   HWY_DYNAMIC_DISPATCH(PrimaryDirectionsImpl)(cam, x, y, n, dx, dy, dz);
 }
-
-namespace {
-constexpr size_t kPad = 16;  // the widest target's lanes
-inline float dot3(const float* a, const float* b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
-}  // namespace
 
 void SurfaceBatch::resize(size_t n) {
   count = n;

@@ -11,6 +11,7 @@
 #include "core/shading.h"
 #include "raytrace/bvh.h"
 #include "raytrace/ray_backend.h"
+#include "raytrace/ray_offset.h"
 #include "raytrace/ray_surface.h"
 #include "raytrace/reference_backend.h"
 #include "raytrace/traverse.h"
@@ -574,6 +575,62 @@ TEST(RaySurfaces, PrimaryDirectionsEqualScalarAtEveryTarget) {
         for (int a = 0; a < 3; ++a)
           ASSERT_EQ(std::bit_cast<uint32_t>(d[a][i]), std::bit_cast<uint32_t>(float(r[a])))
               << target << " camera " << c << " ray " << i;
+      }
+    }
+  }
+  forceSimdTarget("");
+}
+
+
+// shadowRays (SIMD, 16 lanes) against shadowRay (scalar), bit for bit, at every SIMD
+// target: point and directional lights, origins from 1e-6 to 1e5 of both signs (both
+// branches of the offset), normals facing toward and away from the light, a lane whose
+// point lies on the light (no ray) and inactive lanes.
+TEST(RaySurfaces, ShadowRaysEqualScalarAtEveryTarget) {
+  std::mt19937 rng(31);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f), e(-6.0f, 5.0f);
+  for (const std::string& target : simdTargets()) {
+    ASSERT_TRUE(forceSimdTarget(target));
+    for (int p = 0; p < 400; ++p) {
+      ShadowLight L;
+      L.point = p % 2 == 0;
+      const float scale = std::ldexp(1.0f, int(rng() % 40) - 20);
+      for (int a = 0; a < 3; ++a) L.pos[a] = u(rng) * std::pow(10.0f, e(rng));
+      float len = 0;
+      for (int a = 0; a < 3; ++a) {
+        L.toLight[a] = u(rng);
+        len += L.toLight[a] * L.toLight[a];
+      }
+      for (float& x : L.toLight) x /= std::sqrt(len);
+      alignas(64) float from[3][16], ng[3][16], o[3][16], d[3][16], tmax[16];
+      for (int k = 0; k < 16; ++k) {
+        float nl = 0;
+        for (int a = 0; a < 3; ++a) {
+          from[a][k] = u(rng) * std::pow(10.0f, e(rng));
+          ng[a][k] = u(rng);
+          nl += ng[a][k] * ng[a][k];
+        }
+        for (int a = 0; a < 3; ++a) ng[a][k] /= std::sqrt(nl);
+      }
+      if (p % 5 == 0)  // exactly on the border between the two offset branches
+        from[p % 3][(p + 1) % 16] = (p % 2 ? -1.0f : 1.0f) * kOffsetOriginFrac * scale;
+      if (L.point && p % 4 == 0)
+        for (int a = 0; a < 3; ++a) from[a][p % 16] = L.pos[a];  // the light on the surface
+      const uint32_t active0 = p % 3 == 0 ? 0x7ff7u : 0xffffu;
+      uint32_t active = active0;
+      shadowRays(L, scale, from, ng, o, d, tmax, active);
+      for (int k = 0; k < 16; ++k) {
+        if (!((active0 >> k) & 1)) continue;
+        const float f[3] = {from[0][k], from[1][k], from[2][k]}, n[3] = {ng[0][k], ng[1][k], ng[2][k]};
+        Ray1 r;
+        const bool ok = shadowRay(L, scale, f, n, r);
+        ASSERT_EQ(((active >> k) & 1) != 0, ok) << target << " " << p << " lane " << k;
+        if (!ok) continue;
+        for (int a = 0; a < 3; ++a) {
+          ASSERT_EQ(std::bit_cast<uint32_t>(o[a][k]), std::bit_cast<uint32_t>(r.o[a])) << target << " " << p;
+          ASSERT_EQ(std::bit_cast<uint32_t>(d[a][k]), std::bit_cast<uint32_t>(r.d[a])) << target << " " << p;
+        }
+        ASSERT_EQ(std::bit_cast<uint32_t>(tmax[k]), std::bit_cast<uint32_t>(r.tmax)) << target << " " << p;
       }
     }
   }
