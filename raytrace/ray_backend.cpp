@@ -408,7 +408,7 @@ void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
   // shadow rays, one packet per light and 16 Phong-shaded hits (any hit, early exit), set up
   // in SIMD (shadowRays(): direction, side, offset origin, distance)
   if constexpr (kShadows) {
-    RayPacket pk{};
+    RayPacket pk;  // every lane written by shadowRays()
     alignas(64) float from[3][kPacketSize], ng[3][kPacketSize];
     uint32_t idx[kPacketSize];
     for (size_t l = 0; l < lights_.size() && l < size_t(kMaxLights); ++l) {
