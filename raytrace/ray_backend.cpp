@@ -119,6 +119,7 @@ struct Scratch {
   std::vector<uint32_t> lightMask;
   std::vector<uint32_t> sampleOf;  // first batch entry of each surface
   SampleBuffer samples;
+  std::vector<Ray1> batch;           // a level's secondary rays, contiguous
   SurfaceBatch surfaces;             // the triangle hits' surfaces, in SIMD
   std::vector<uint32_t> surfaceOf;   // hit -> entry of `surfaces`
 };
@@ -634,11 +635,14 @@ void RayBackend::renderTileT(const Tile& tile, Framebuffer& fb, Counters& counte
           primary = false;
           if (sc.next.empty()) break;
           std::swap(sc.rays, sc.next);
+          // the level's rays as one batch (paired on large BVHs, see intersectRays)
           sc.hits.resize(sc.rays.size());
+          sc.batch.resize(sc.rays.size());
           for (size_t i = 0; i < sc.rays.size(); ++i) {
-            intersectRays(bvh_, &sc.rays[i].ray, &sc.hits[i], 1, tc);
+            sc.batch[i] = sc.rays[i].ray;
             rayCount[sc.rays[i].lane]++;
           }
+          intersectRays(bvh_, sc.batch.data(), sc.hits.data(), sc.batch.size(), tc);
         }
       }
       for (int i = 0; i < kPacketSize; ++i) {
