@@ -89,13 +89,10 @@ struct PathRay {
   uint8_t depth;  // bounces so far
 };
 
-// One shaded hit.
-struct Surface {
-  float p[3], ng[3], ns[3];
-  float b[3];
-  float shadowFrom[3];  // triangles: where shadow rays start before the offset (terminator fix)
+// One shaded hit: position, normals, barycentrics, material (and for triangles the shadow
+// rays' start point before the offset, the terminator fix), as ray_surface.h computes them.
+struct Surface : TriangleSurface {
   uint32_t prim;
-  uint32_t material;
   ShadingModel model;
   bool triangle;
 };
@@ -134,15 +131,6 @@ class RayBackend final : public Backend {
   uint32_t unclearedChannels() const override { return kChannelRgb | kChannelDepth | kChannelCost; }
   void beginFrame(const CameraFrame& cam, Scheduler&, RenderStats&) override {
     cam_ = cam;
-    for (int a = 0; a < 3; ++a) {
-      camDirs_.forward[a] = cam.forward[a];
-      camDirs_.right[a] = cam.right[a];
-      camDirs_.up[a] = cam.up[a];
-    }
-    camDirs_.tanHalfY = cam.tanHalfY;
-    camDirs_.aspect = cam.aspect;
-    camDirs_.width = cam.width;
-    camDirs_.height = cam.height;
     const Vec3 e = cam.eye - centre_;
     eye_[0] = float(e.x);
     eye_[1] = float(e.y);
@@ -162,15 +150,8 @@ class RayBackend final : public Backend {
 
   void surfaceAt(const Ray1& r, const Hit1& h, Surface& s) const;
   SurfaceGeometry geometry() const { return {pos_.data(), nrm_.data(), tris_.data(), triMaterial_.data()}; }
-  void setTriangleSurface(const TriangleSurface& ts, Surface& s) const {
-    for (int a = 0; a < 3; ++a) {
-      s.p[a] = ts.p[a];
-      s.ng[a] = ts.ng[a];
-      s.ns[a] = ts.ns[a];
-      s.b[a] = ts.b[a];
-      s.shadowFrom[a] = ts.shadowFrom[a];
-    }
-    s.material = ts.material;
+  // the rest of a triangle hit's Surface, once its TriangleSurface part is set
+  void finishTriangleSurface(Surface& s) const {
     s.model = model_[s.material];
     s.triangle = true;
   }
@@ -209,7 +190,6 @@ class RayBackend final : public Backend {
   };
   std::vector<LightF> lights_;
   CameraFrame cam_;
-  CameraDirections camDirs_{};  // cam_ for primaryDirections()
   float eye_[3] = {0, 0, 0};
   int nx_ = 1, ny_ = 1;
 };
@@ -334,9 +314,8 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
 void RayBackend::surfaceAt(const Ray1& r, const Hit1& h, Surface& s) const {
   s.prim = h.prim;
   if (h.prim < nTri_) {
-    TriangleSurface ts;
-    triangleSurface(geometry(), r, h.prim, ts);
-    setTriangleSurface(ts, s);
+    triangleSurface(geometry(), r, h.prim, s);
+    finishTriangleSurface(s);
   } else {
     const uint32_t si = h.prim - nTri_;
     const float* c = &sphere_[4 * size_t(si)];
@@ -389,10 +368,9 @@ void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
     }
     Surface& s = sc.surf[i];
     if (batch && hits[i].prim < nTri_) {
-      TriangleSurface ts;
-      sc.surfaces.get(sc.surfaceOf[i], ts);
+      sc.surfaces.get(sc.surfaceOf[i], s);
       s.prim = hits[i].prim;
-      setTriangleSurface(ts, s);
+      finishTriangleSurface(s);
     } else {
       surfaceAt(pr.ray, hits[i], s);
     }
@@ -602,7 +580,7 @@ void RayBackend::renderTileT(const Tile& tile, Framebuffer& fb, Counters& counte
           for (int a = 0; a < 3; ++a) pk.o[a][i] = eye_[a];
           pk.tmax[i] = kRayInf;
         }
-        primaryDirections(camDirs_, rx, ry, kPacketSize, pk.d[0], pk.d[1], pk.d[2]);
+        primaryDirections(cam_, rx, ry, kPacketSize, pk.d[0], pk.d[1], pk.d[2]);
         HitPacket hp;
         intersectPacket(bvh_, pk, active, hp, tc);
         c.raysPrimary += std::popcount(active);

@@ -7,6 +7,7 @@
 // so the two give the same bits (tests/test_ray.cpp checks every target).
 #pragma once
 
+#include "core/camera.h"
 #include "raytrace/intersect.h"
 
 #include <cstddef>
@@ -77,11 +78,7 @@ void shadowRays(const ShadowLight& light, float scale, const float (*from)[16], 
 
 // Camera rays in SIMD: d[i] = float(glm::normalize(cam.rayDirection(x[i], y[i]))), the same
 // double operations in the same order, so the same bits (n a multiple of 16).
-struct CameraDirections {
-  double forward[3], right[3], up[3];
-  double tanHalfY, aspect, width, height;
-};
-void primaryDirections(const CameraDirections& cam, const double* x, const double* y, size_t n, float* dx,
+void primaryDirections(const CameraFrame& cam, const double* x, const double* y, size_t n, float* dx,
                        float* dy, float* dz);
 
 }  // namespace tegel

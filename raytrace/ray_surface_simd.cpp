@@ -12,6 +12,7 @@
 #include <hwy/highway.h>
 
 #include "raytrace/ray_offset.h"
+#include "raytrace/ray_simd-inl.h"
 #include "raytrace/ray_surface.h"
 
 #include <algorithm>
@@ -68,22 +69,8 @@ void TriangleSurfacesImpl(const SurfaceGeometry& g, SurfaceBatch& sb) {
     const auto bys = hn::Sub(hn::Sub(pickY(v[1]), oy), hn::Mul(sy, bz0));
     const auto cxs = hn::Sub(hn::Sub(pickX(v[2]), ox), hn::Mul(sx, cz0));
     const auto cys = hn::Sub(hn::Sub(pickY(v[2]), oy), hn::Mul(sy, cz0));
-    auto u = hn::Sub(hn::Mul(cxs, bys), hn::Mul(cys, bxs));
-    auto w1 = hn::Sub(hn::Mul(axs, cys), hn::Mul(ays, cxs));
-    auto w2 = hn::Sub(hn::Mul(bxs, ays), hn::Mul(bys, axs));
-    const auto anyZero = hn::Or(hn::Or(hn::Eq(u, zero), hn::Eq(w1, zero)), hn::Eq(w2, zero));
-    if (HWY_UNLIKELY(!hn::AllFalse(df, anyZero))) {  // the double fallback, lane by lane
-      alignas(64) float e[6][16], uvw[3][16];
-      hn::Store(axs, df, e[0]); hn::Store(ays, df, e[1]); hn::Store(bxs, df, e[2]);
-      hn::Store(bys, df, e[3]); hn::Store(cxs, df, e[4]); hn::Store(cys, df, e[5]);
-      hn::Store(u, df, uvw[0]); hn::Store(w1, df, uvw[1]); hn::Store(w2, df, uvw[2]);
-      for (size_t l = 0; l < N; ++l)
-        if (uvw[0][l] == 0.0f || uvw[1][l] == 0.0f || uvw[2][l] == 0.0f)
-          edgeFunctionsDouble(e[0][l], e[1][l], e[2][l], e[3][l], e[4][l], e[5][l], uvw[0][l], uvw[1][l], uvw[2][l]);
-      u = hn::Load(df, uvw[0]);
-      w1 = hn::Load(df, uvw[1]);
-      w2 = hn::Load(df, uvw[2]);
-    }
+    hn::Vec<decltype(df)> u, w1, w2;
+    edgeFunctions(df, axs, ays, bxs, bys, cxs, cys, hn::FirstN(df, N), u, w1, w2);
     const auto neg = hn::Or(hn::Or(hn::Lt(u, zero), hn::Lt(w1, zero)), hn::Lt(w2, zero));
     const auto pos = hn::Or(hn::Or(hn::Gt(u, zero), hn::Gt(w1, zero)), hn::Gt(w2, zero));
     const auto det = hn::Add(hn::Add(u, w1), w2);
@@ -169,9 +156,7 @@ void ShadowRaysImpl(const ShadowLight& L, float scale, const float (*from)[16], 
     if (L.point) {
       for (int a = 0; a < 3; ++a) dir[a] = hn::Sub(hn::Set(df, L.pos[a]), f[a]);
       const auto dd = dot3(dir, dir);
-      alignas(8) uint8_t bits[8] = {0};
-      hn::StoreMaskBits(df, hn::Eq(dd, zero), bits);
-      onSurface |= (uint32_t(bits[0]) | uint32_t(bits[1]) << 8) << c;
+      onSurface |= laneBits(df, hn::Eq(dd, zero)) << c;
       const auto l = hn::Sqrt(dd);  // normalize3()
       const auto pos = hn::Gt(l, zero);
       const auto ls = hn::IfThenElse(pos, l, one);
@@ -201,13 +186,13 @@ void ShadowRaysImpl(const ShadowLight& L, float scale, const float (*from)[16], 
   active &= ~onSurface;
 }
 
-void PrimaryDirectionsImpl(const CameraDirections& c, const double* x, const double* y, size_t n, float* dx,
+void PrimaryDirectionsImpl(const CameraFrame& c, const double* x, const double* y, size_t n, float* dx,
                            float* dy, float* dz) {
   const hn::ScalableTag<double> dd;
   const hn::Rebind<float, decltype(dd)> df;
   const size_t N = hn::Lanes(dd);
   const auto two = hn::Set(dd, 2.0), one = hn::Set(dd, 1.0);
-  const auto w = hn::Set(dd, c.width), h = hn::Set(dd, c.height), th = hn::Set(dd, c.tanHalfY),
+  const auto w = hn::Set(dd, double(c.width)), h = hn::Set(dd, double(c.height)), th = hn::Set(dd, c.tanHalfY),
              asp = hn::Set(dd, c.aspect);
   for (size_t i = 0; i < n; i += N) {
     const auto xv = hn::LoadU(dd, x + i), yv = hn::LoadU(dd, y + i);
@@ -268,7 +253,7 @@ bool shadowRay(const ShadowLight& L, float scale, const float* from, const float
   return true;
 }
 
-void primaryDirections(const CameraDirections& cam, const double* x, const double* y, size_t n, float* dx,
+void primaryDirections(const CameraFrame& cam, const double* x, const double* y, size_t n, float* dx,
                        float* dy, float* dz) {
   assert(n % 16 == 0);
   HWY_DYNAMIC_DISPATCH(PrimaryDirectionsImpl)(cam, x, y, n, dx, dy, dz);

@@ -12,6 +12,7 @@
 
 #include <atomic>
 
+#include "raytrace/ray_simd-inl.h"
 #include "raytrace/traverse.h"
 
 #include <algorithm>
@@ -96,31 +97,6 @@ HWY_INLINE void descendNearest(const Bvh8& bvh, const Bvh8Node& nd, uint32_t mas
 // slab for all t or for none, by whether the origin lies in [lo, hi]; the reciprocal trick
 // alone gets that wrong when the origin lies exactly on lo or hi ((lo - o) * inv = 0 makes
 // t = 0 the exit), so those lanes are replaced (hard case H2: rays inside node face planes).
-// Edge functions of a sheared triangle (Woop, Benthin and Wald 2013) in W lanes; lanes of
-// `active` where one of them comes out exactly 0 are recomputed in double, lane by lane, as
-// intersectTriangle does, so every width gives the scalar test's values.
-template <class D, class V, class M>
-HWY_INLINE void edgeFunctions(D d, V ax, V ay, V bx, V by, V cx, V cy, M active, V& u, V& v, V& w) {
-  constexpr size_t N = hn::MaxLanes(d);
-  const auto zero = hn::Zero(d);
-  u = hn::Sub(hn::Mul(cx, by), hn::Mul(cy, bx));
-  v = hn::Sub(hn::Mul(ax, cy), hn::Mul(ay, cx));
-  w = hn::Sub(hn::Mul(bx, ay), hn::Mul(by, ax));
-  const auto anyZero = hn::And(active, hn::Or(hn::Or(u == zero, v == zero), w == zero));
-  if (HWY_UNLIKELY(!hn::AllFalse(d, anyZero))) {
-    alignas(64) float a[6][N], uvw[3][N];
-    hn::Store(ax, d, a[0]); hn::Store(ay, d, a[1]); hn::Store(bx, d, a[2]);
-    hn::Store(by, d, a[3]); hn::Store(cx, d, a[4]); hn::Store(cy, d, a[5]);
-    hn::Store(u, d, uvw[0]); hn::Store(v, d, uvw[1]); hn::Store(w, d, uvw[2]);
-    for (size_t l = 0; l < N; ++l)
-      if (uvw[0][l] == 0.0f || uvw[1][l] == 0.0f || uvw[2][l] == 0.0f)
-        edgeFunctionsDouble(a[0][l], a[1][l], a[2][l], a[3][l], a[4][l], a[5][l], uvw[0][l], uvw[1][l], uvw[2][l]);
-    u = hn::Load(d, uvw[0]);
-    v = hn::Load(d, uvw[1]);
-    w = hn::Load(d, uvw[2]);
-  }
-}
-
 template <bool kZero, class D, class V, class M>
 HWY_INLINE void slabAxis(D d, V lo, V hi, V o, V inv, M zeroDir, V& tmin, V& tmax) {
   const V t0 = hn::Mul(hn::Sub(lo, o), inv), t1 = hn::Mul(hn::Sub(hi, o), inv);
@@ -289,12 +265,7 @@ struct PacketTraverser {
       if (kAnyHit) {
         ok = hn::And(ok, t < tb);
         if (hn::AllFalse(df, ok)) continue;
-        alignas(8) uint8_t bits[8] = {0};
-        hn::StoreMaskBits(df, ok, bits);
-        uint32_t m = 0;
-        for (size_t k = 0; k < (N + 7) / 8; ++k) m |= uint32_t(bits[k]) << (8 * k);
-        m &= (N >= 32) ? ~0u : ((1u << N) - 1u);
-        for (; m; m &= m - 1) {
+        for (uint32_t m = laneBits(df, ok); m; m &= m - 1) {
           const int lane = int(c) + std::countr_zero(m);
           occluded |= 1u << lane;
           killLane(lane);
@@ -607,15 +578,6 @@ uint32_t occludedPacketKz(const Bvh8& bvh, const RayPacket& rp, uint32_t active,
 // disagree, when some live ray has a direction component of exactly +-0 (the single-ray
 // slab test handles those), or when fewer than kMinPacketRays lanes are live: such
 // packets go ray by ray.
-template <class D, class M>
-HWY_INLINE uint32_t laneBits(D d, M m) {
-  alignas(8) uint8_t bits[8] = {0};
-  hn::StoreMaskBits(d, m, bits);
-  uint32_t b = 0;
-  for (size_t k = 0; k < (hn::MaxLanes(d) + 7) / 8; ++k) b |= uint32_t(bits[k]) << (8 * k);
-  return hn::MaxLanes(d) >= 32 ? b : b & ((1u << hn::MaxLanes(d)) - 1u);
-}
-
 int PacketLanesImpl(const RayPacket& rp, uint32_t& active, int minRays) {
   using DF = hn::CappedTag<float, kPacketSize>;
   const DF df;

@@ -553,23 +553,13 @@ TEST(RaySurfaces, PrimaryDirectionsEqualScalarAtEveryTarget) {
       cam.fovY = 10.0 + 150.0 * px(rng);
       const int w = 1 + int(rng() % 2000), h = 1 + int(rng() % 2000);
       const CameraFrame f = CameraFrame::make(cam, w, h);
-      CameraDirections cd{};
-      for (int a = 0; a < 3; ++a) {
-        cd.forward[a] = f.forward[a];
-        cd.right[a] = f.right[a];
-        cd.up[a] = f.up[a];
-      }
-      cd.tanHalfY = f.tanHalfY;
-      cd.aspect = f.aspect;
-      cd.width = f.width;
-      cd.height = f.height;
       double x[32], y[32];
       float d[3][32];
       for (int i = 0; i < 32; ++i) {
         x[i] = (c % 2 ? 0.5 : px(rng)) + double(rng() % uint32_t(w));
         y[i] = (c % 2 ? 0.5 : px(rng)) + double(rng() % uint32_t(h));
       }
-      primaryDirections(cd, x, y, 32, d[0], d[1], d[2]);
+      primaryDirections(f, x, y, 32, d[0], d[1], d[2]);
       for (int i = 0; i < 32; ++i) {
         const Vec3 r = glm::normalize(f.rayDirection(x[i], y[i]));
         for (int a = 0; a < 3; ++a)
