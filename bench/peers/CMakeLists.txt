@@ -10,3 +10,15 @@ if(OSMESA_FOUND)
 else()
   message(STATUS "llvmpipe comparison: libosmesa6-dev not found, skipped")
 endif()
+
+# Optional peer comparison: POV-Ray 3.7 (Debian: povray), run as a separate program.
+find_program(POVRAY_EXECUTABLE povray)
+if(POVRAY_EXECUTABLE)
+  add_executable(bench_povray_compare povray_compare.cpp)
+  target_link_libraries(bench_povray_compare PRIVATE app)
+  target_compile_definitions(bench_povray_compare PRIVATE TEGEL_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+                             TEGEL_POVRAY="${POVRAY_EXECUTABLE}")
+  message(STATUS "POV-Ray comparison (bench_povray_compare): enabled (${POVRAY_EXECUTABLE})")
+else()
+  message(STATUS "POV-Ray comparison: povray not found, skipped")
+endif()

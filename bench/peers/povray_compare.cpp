@@ -1,0 +1,311 @@
+// Side-by-side timing of tegel's ray backend and POV-Ray 3.7 (Debian's `povray`) on the same
+// Whitted-style scenes, printing both figures and the ratio from one run.
+//
+// Each tegel scene is written out as POV-Ray scene description (writePov below): the same
+// camera (POV-Ray's left-handed camera made right-handed with a negative `right` vector),
+// background, lights (point: no attenuation; directional: `parallel`; `shadowless` where
+// the scene turns shadows off), analytic spheres, triangle meshes as `mesh2` (vertex normals
+// for Phong/Gouraud materials, none for flat ones), and per material: pigment (colour or a
+// checker of the same cells), `ambient` (scene or material value, with ambient_light 1),
+// `diffuse 1` (Lambert), `specular ks roughness 1/p` (POV-Ray's Blinn-Phong; `phong` when the
+// scene asks for the reflection-vector model), `reflection` (kr; with transmit kt:
+// `reflection { kr, kr + kt fresnel on }`), transmit kt with `interior { ior }`.
+// `max_trace_level` is max_depth + 1 (POV-Ray counts the camera ray as level 1) and
+// `adc_bailout` 1/256, tegel's minimum ray weight. Both render one sample per pixel centre
+// (POV-Ray: -A) at the same size with the same number of threads (+WTn, --threads n).
+//
+// What the figures compare: POV-Ray's "Trace Time" (its own timer, rendering only; parse
+// and bounding-box build reported apart) against tegel's renderFrame (rendering only; its
+// BVH build is in prepare), each the median of `reps` runs, interleaved so that other load
+// on a shared machine falls on both alike. POV-Ray is a separate process per run; its
+// startup is outside the trace timer. The lighting differs in details DESIGN.md fixes and
+// POV-Ray does not share (its Fresnel term, shadows of transparent objects tinted instead of
+// opaque, its highlight normalisation), so the PSNR between the two images is a check that
+// both draw the same scene, not an agreement test. The images are kept with --out DIR.
+//
+// Usage: bench_povray_compare [--reps N] [--width W] [--height H] [--threads T] [--out DIR] [scene.json ...]
+//        (defaults: 5 reps, 1920x1080, 2 threads, scenes/whitted.json and scenes/cornell.json)
+#include "core/backend.h"
+#include "core/files.h"
+#include "core/image_io.h"
+#include "core/image_metrics.h"
+#include "core/render.h"
+#include "core/shading.h"
+#include "raytrace/ray_backend.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace {
+
+using namespace tegel;
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+std::string vec(const Vec3& v) {
+  char b[128];
+  std::snprintf(b, sizeof b, "<%.9g, %.9g, %.9g>", v.x, v.y, v.z);
+  return b;
+}
+
+std::string rgb(const Vec3& c) { return "rgb " + vec(c); }
+
+// The finish and pigment of material m (see the header comment).
+std::string texture(const Scene& sc, const RenderOptions& opt, const Material& m) {
+  std::ostringstream s;
+  s << "texture { pigment { ";
+  if (m.checker) {
+    // tegel: cell floor(x/scale) + floor(z/scale), even -> a. POV-Ray's checker adds floor(y)
+    // as well: the half-cell shift keeps floor(y) = 0 on and just below a floor at y = 0.
+    s << "checker " << rgb(m.checker->a) << " " << rgb(m.checker->b) << " scale " << m.checker->scale
+      << " translate <0, " << -0.5 * m.checker->scale << ", 0>";
+  } else {
+    s << "color rgbt <" << m.diffuse.x << ", " << m.diffuse.y << ", " << m.diffuse.z << ", " << m.transmit << ">";
+  }
+  s << " } finish { ambient " << m.ambient.value_or(sc.ambient) << " diffuse 1 brilliance 1";
+  const double ks = (m.specular.x + m.specular.y + m.specular.z) / 3.0;
+  if (ks > 0) {
+    if (opt.specular == SpecularModel::Blinn) s << " specular " << ks << " roughness " << 1.0 / std::max(m.shininess, 1e-4);
+    else s << " phong " << ks << " phong_size " << m.shininess;
+  }
+  if (m.transmit > 0) s << " reflection { " << m.reflect << ", " << m.reflect + m.transmit << " fresnel on }";
+  else if (m.reflect > 0) s << " reflection { " << m.reflect << " }";
+  s << " } }";
+  if (m.transmit > 0) s << " interior { ior " << m.ior << " }";
+  return s.str();
+}
+
+// POV-Ray scene description of a tegel scene at the options' size and depth.
+std::string writePov(const Scene& sc, const RenderOptions& opt) {
+  std::ostringstream s;
+  s.precision(9);
+  s << "#version 3.7;\n";
+  s << "global_settings { max_trace_level " << opt.maxDepth + 1 << " adc_bailout " << opt.minWeight
+    << " ambient_light rgb 1 assumed_gamma 1.0 }\n";
+  const double aspect = double(opt.width) / opt.height;
+  const double hfov = 2.0 * std::atan(std::tan(sc.camera.fovY * M_PI / 360.0) * aspect) * 180.0 / M_PI;
+  // right-handed: a negative right vector mirrors POV-Ray's left-handed image
+  s << "camera { perspective location " << vec(sc.camera.eye) << " sky " << vec(sc.camera.up) << " up y right -x*"
+    << aspect << " angle " << hfov << " look_at " << vec(sc.camera.target) << " }\n";
+  s << "background { " << rgb(sc.image.background) << " }\n";
+  const auto [lo, hi] = sc.bounds();
+  const Vec3 centre = lo.x <= hi.x ? 0.5 * (lo + hi) : Vec3(0.0);
+  const double far = lo.x <= hi.x ? 1e3 * std::max(1.0, glm::length(hi - lo)) : 1e3;
+  for (const Light& l : sc.lights) {
+    if (l.type == Light::Type::Point) {
+      s << "light_source { " << vec(l.position) << " " << rgb(l.color);
+    } else {
+      const Vec3 d = glm::normalize(l.direction);
+      s << "light_source { " << vec(centre - far * d) << " " << rgb(l.color) << " parallel point_at " << vec(centre);
+    }
+    if (!l.shadows) s << " shadowless";
+    s << " }\n";
+  }
+  for (const Sphere& sp : sc.spheres)
+    s << "sphere { " << vec(sp.center) << ", " << sp.radius << " " << texture(sc, opt, sc.materials[sp.material])
+      << " }\n";
+  for (const Mesh& m : sc.meshes) {
+    const Material& mat = sc.materials[m.material];
+    const ShadingModel model = opt.shadingForced ? opt.shading : mat.shading.value_or(opt.shading);
+    const bool smooth = model != ShadingModel::Flat && m.normals.size() == m.positions.size();
+    s << "mesh2 {\n  vertex_vectors { " << m.positions.size();
+    for (const Vec3& p : m.positions) s << ",\n    " << vec(p);
+    s << " }\n";
+    if (smooth) {
+      s << "  normal_vectors { " << m.normals.size();
+      for (const Vec3& n : m.normals) s << ",\n    " << vec(glm::length(n) > 0 ? n : Vec3(0, 1, 0));
+      s << " }\n";
+    }
+    s << "  face_indices { " << m.indices.size();
+    for (const auto& t : m.indices) s << ",\n    <" << t[0] << ", " << t[1] << ", " << t[2] << ">";
+    s << " }\n  " << texture(sc, opt, mat) << "\n}\n";
+  }
+  return s.str();
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+// The seconds in a POV-Ray statistics line such as "  Trace Time:  0 hours  0 minutes
+// 0 seconds (0.588 seconds)"; -1 when the line is missing.
+double povSeconds(const std::string& log, const std::string& label) {
+  const std::regex re(label + R"(:[^(\n]*\(([0-9.]+) seconds\))");
+  std::smatch m;
+  return std::regex_search(log, m, re) ? std::stod(m[1]) : -1.0;
+}
+
+// A count in a POV-Ray statistics line ("Rays:  3603784", "Shadow Ray Tests:  2372841").
+double povCount(const std::string& log, const std::string& label) {
+  const std::regex re(label + R"(:\s+([0-9]+))");
+  std::smatch m;
+  return std::regex_search(log, m, re) ? std::stod(m[1]) : 0.0;
+}
+
+struct PovRun {
+  double parse = 0, bounding = 0, trace = 0, rays = 0, shadowTests = 0;
+};
+
+// Runs POV-Ray on dir/name.pov, writing dir/name.png; exits 1 with its log on failure.
+PovRun runPov(const fs::path& dir, const std::string& name, const RenderOptions& opt) {
+  const fs::path log = dir / (name + ".log");
+  // +FN: PNG; -A: one sample per pixel centre; -D: no display; -V: no progress lines
+  const std::string cmd = "cd '" + dir.string() + "' && " TEGEL_POVRAY " +I" + name + ".pov +O" + name +
+                          ".png +FN +W" + std::to_string(opt.width) + " +H" + std::to_string(opt.height) +
+                          " -A +WT" + std::to_string(opt.threads) + " -D -V > '" + log.string() + "' 2>&1";
+  const int rc = std::system(cmd.c_str());
+  std::string text;
+  try {
+    text = readTextFile(log);
+  } catch (const InputError&) {  // no log: the shell could not start POV-Ray
+  }
+  PovRun r;
+  r.trace = povSeconds(text, "Trace Time");
+  if (rc != 0 || r.trace < 0) {
+    std::fprintf(stderr, "bench_povray_compare: POV-Ray failed (exit %d) on %s:\n%s\n", rc,
+                 (dir / (name + ".pov")).c_str(), text.substr(text.size() > 4000 ? text.size() - 4000 : 0).c_str());
+    std::exit(1);
+  }
+  r.parse = povSeconds(text, "Parse Time");
+  r.bounding = povSeconds(text, "Bounding Time");
+  r.rays = povCount(text, "Rays");
+  r.shadowTests = povCount(text, "Shadow Ray Tests");
+  return r;
+}
+
+int usageError(const std::string& msg, const char* usage) {
+  std::fprintf(stderr, "bench_povray_compare: %s\n%s", msg.c_str(), usage);
+  return 2;
+}
+
+bool parseInt(const char* s, int lo, int hi, int& out) {
+  char* end = nullptr;
+  const long v = std::strtol(s, &end, 10);
+  if (end == s || *end != '\0' || v < lo || v > hi) return false;
+  out = int(v);
+  return true;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  const char* usage =
+      "usage: bench_povray_compare [--reps N] [--width W] [--height H] [--threads T] [--out DIR] [scene.json ...]\n"
+      "  defaults: 5 reps, 1920x1080, 2 threads, scenes/whitted.json scenes/cornell.json\n";
+  int reps = 5, width = 1920, height = 1080, threads = 2;
+  std::string outDir;
+  std::vector<fs::path> scenes;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      std::fputs(usage, stdout);
+      return 0;
+    }
+    const bool takesValue = a == "--reps" || a == "--width" || a == "--height" || a == "--threads" || a == "--out";
+    if (takesValue && i + 1 >= argc) return usageError(a + " needs a value", usage);
+    if (a == "--reps") {
+      if (!parseInt(argv[++i], 1, 1000, reps)) return usageError("--reps must be an integer in [1, 1000]", usage);
+    } else if (a == "--width") {
+      if (!parseInt(argv[++i], 1, 16384, width)) return usageError("--width must be an integer in [1, 16384]", usage);
+    } else if (a == "--height") {
+      if (!parseInt(argv[++i], 1, 16384, height)) return usageError("--height must be an integer in [1, 16384]", usage);
+    } else if (a == "--threads") {
+      if (!parseInt(argv[++i], 1, 1024, threads)) return usageError("--threads must be an integer in [1, 1024]", usage);
+    } else if (a == "--out") {
+      outDir = argv[++i];
+    } else if (!a.empty() && a[0] == '-') {
+      return usageError("unknown option " + a, usage);
+    } else {
+      scenes.emplace_back(a);
+    }
+  }
+  if (scenes.empty()) scenes = {fs::path(TEGEL_SOURCE_DIR) / "scenes/whitted.json", fs::path(TEGEL_SOURCE_DIR) / "scenes/cornell.json"};
+
+  fs::path dir;
+  bool removeDir = false;
+  std::error_code ec;
+  if (outDir.empty()) {
+    char tmpl[] = "/tmp/tegel-povray-XXXXXX";
+    if (!mkdtemp(tmpl)) {
+      std::perror("bench_povray_compare: mkdtemp");
+      return 1;
+    }
+    dir = tmpl;
+    removeDir = true;
+  } else {
+    dir = fs::absolute(outDir);
+    fs::create_directories(dir, ec);
+    if (ec || !fs::is_directory(dir)) return usageError("--out: cannot create folder " + dir.string(), usage);
+  }
+
+  std::printf("tegel ray backend (--threads %d, %s) vs %s (+WT%d, -A), %dx%d, median of %d interleaved runs\n",
+              threads, currentSimdTarget().c_str(), TEGEL_POVRAY, threads, width, height, reps);
+  std::printf("%-14s %12s %12s %8s %9s   %s\n", "scene", "POV-Ray", "tegel", "ratio", "PSNR",
+              "(POV-Ray parse + bounding / tegel prepare; rays: POV-Ray rays + shadow tests / tegel)");
+  for (const fs::path& file : scenes) {
+    Scene sc;
+    try {
+      sc = loadScene(file);
+    } catch (const InputError& e) {
+      std::fprintf(stderr, "bench_povray_compare: %s\n", e.what());
+      return 2;
+    }
+    RenderOptions opt = optionsFromScene(sc);
+    opt.backend = BackendKind::Ray;
+    opt.width = width;
+    opt.height = height;
+    opt.threads = threads;
+    const std::string name = file.stem().string();
+    {
+      std::ofstream pov(dir / (name + ".pov"));
+      pov << writePov(sc, opt);
+      if (!pov) {
+        std::fprintf(stderr, "bench_povray_compare: cannot write %s\n", (dir / (name + ".pov")).c_str());
+        return 1;
+      }
+    }
+    const auto t0 = Clock::now();
+    Renderer renderer(sc, opt, createRayBackend());
+    const double prepare = std::chrono::duration<double>(Clock::now() - t0).count();
+    Framebuffer fb;
+    RenderStats stats;
+    renderer.renderFrame(sc.camera, fb, stats);  // warm-up (allocations, first touch)
+    runPov(dir, name, opt);                      // warm-up (page cache, binary)
+    std::vector<double> povT, tegelT;
+    PovRun last;
+    for (int r = 0; r < reps; ++r) {
+      last = runPov(dir, name, opt);
+      povT.push_back(last.trace);
+      const auto f0 = Clock::now();
+      renderer.renderFrame(sc.camera, fb, stats);
+      tegelT.push_back(std::chrono::duration<double>(Clock::now() - f0).count());
+    }
+    writeImage(dir / (name + "_tegel.png"), fb);
+    double psnr = 0;
+    try {
+      psnr = computeSimpleMetrics(readImage(dir / (name + ".png")), toImage(fb), name).psnr;
+    } catch (const InputError& e) {
+      std::fprintf(stderr, "bench_povray_compare: %s\n", e.what());
+      return 1;
+    }
+    const double pm = median(povT), tm = median(tegelT);
+    std::printf("%-14s %9.1f ms %9.1f ms %7.2fx %6.1f dB   (%.1f ms / %.1f ms; rays %.2fM + %.2fM / %.2fM)\n",
+                name.c_str(), 1e3 * pm, 1e3 * tm, pm / tm, psnr, 1e3 * (last.parse + last.bounding), 1e3 * prepare,
+                1e-6 * last.rays, 1e-6 * last.shadowTests, 1e-6 * double(stats.counters.rays()));
+    std::fflush(stdout);
+  }
+  if (removeDir) fs::remove_all(dir, ec);
+  else std::printf("images, logs and .pov files in %s\n", dir.c_str());
+  return 0;
+}
