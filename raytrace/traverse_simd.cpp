@@ -199,14 +199,53 @@ struct PacketTraverser {
     live &= ~(1u << lane);
   }
 
-  // Sphere against every live lane (scalar, double precision: spheres are few).
+  // Sphere against every live lane: intersectSphere() in double lanes, the same IEEE
+  // operations in the same order, so every lane's t is the single-ray t bit for bit (the
+  // scalar loop over the lanes was most of a sphere scene's packet time).
   void sphere(const PrimRef& p) {
     tc.spheres += std::popcount(live);
+    using DD = hn::Repartition<double, DF>;
+    const DD dd;
+    const hn::Rebind<float, DD> dh;  // the floats of one double vector
+    constexpr size_t ND = hn::MaxLanes(dd);
+    const auto cx = hn::Set(dd, double(p.v0[0])), cy = hn::Set(dd, double(p.v0[1])), cz = hn::Set(dd, double(p.v0[2]));
+    const auto rr = hn::Set(dd, double(p.v1[0]) * double(p.v1[0]));
+    const auto zero = hn::Zero(dd);
+    const auto fzero = hn::Zero(dh), finf = hn::Set(dh, kRayInf);
+    alignas(64) float tl[kPacketSize];
+    for (size_t c = 0; c < size_t(kPacketSize); c += ND) {
+      if (((live >> c) & ((1u << ND) - 1u)) == 0) {
+        hn::Store(finf, dh, tl + c);
+        continue;
+      }
+      const auto fx = hn::Sub(hn::PromoteTo(dd, hn::Load(dh, &rp.o[0][c])), cx);
+      const auto fy = hn::Sub(hn::PromoteTo(dd, hn::Load(dh, &rp.o[1][c])), cy);
+      const auto fz = hn::Sub(hn::PromoteTo(dd, hn::Load(dh, &rp.o[2][c])), cz);
+      const auto dx = hn::PromoteTo(dd, hn::Load(dh, &rp.d[0][c]));
+      const auto dy = hn::PromoteTo(dd, hn::Load(dh, &rp.d[1][c]));
+      const auto dz = hn::PromoteTo(dd, hn::Load(dh, &rp.d[2][c]));
+      const auto a = hn::Add(hn::Add(hn::Mul(dx, dx), hn::Mul(dy, dy)), hn::Mul(dz, dz));
+      const auto b = hn::Neg(hn::Add(hn::Add(hn::Mul(fx, dx), hn::Mul(fy, dy)), hn::Mul(fz, dz)));
+      const auto k = hn::Div(b, a);
+      const auto lx = hn::Add(fx, hn::Mul(k, dx)), ly = hn::Add(fy, hn::Mul(k, dy)), lz = hn::Add(fz, hn::Mul(k, dz));
+      const auto disc = hn::Sub(rr, hn::Add(hn::Add(hn::Mul(lx, lx), hn::Mul(ly, ly)), hn::Mul(lz, lz)));
+      const auto reach = hn::Not(hn::Lt(disc, zero));  // disc >= 0, or NaN as the scalar test
+      if (hn::AllFalse(dd, reach)) {
+        hn::Store(finf, dh, tl + c);
+        continue;
+      }
+      const auto cc = hn::Sub(hn::Add(hn::Add(hn::Mul(fx, fx), hn::Mul(fy, fy)), hn::Mul(fz, fz)), rr);
+      const auto q = hn::Add(b, hn::CopySign(hn::Sqrt(hn::Mul(a, disc)), b));
+      const auto t0a = hn::IfThenElse(hn::Ne(q, zero), hn::Div(cc, q), zero), t1a = hn::Div(q, a);
+      const auto swap = hn::Gt(t0a, t1a);
+      const auto none = hn::Set(dd, -1.0);  // lanes that miss: no t > 0
+      const auto t0 = hn::DemoteTo(dh, hn::IfThenElse(reach, hn::IfThenElse(swap, t1a, t0a), none));
+      const auto t1 = hn::DemoteTo(dh, hn::IfThenElse(reach, hn::IfThenElse(swap, t0a, t1a), none));
+      hn::Store(hn::IfThenElse(hn::Gt(t0, fzero), t0, hn::IfThenElse(hn::Gt(t1, fzero), t1, finf)), dh, tl + c);
+    }
     for (uint32_t m = live; m; m &= m - 1) {
       const int i = std::countr_zero(m);
-      const float o[3] = {rp.o[0][i], rp.o[1][i], rp.o[2][i]};
-      const float d[3] = {rp.d[0][i], rp.d[1][i], rp.d[2][i]};
-      const float t = intersectSphere(o, d, p.v0, p.v1[0]);
+      const float t = tl[i];
       if (!(t < kRayInf)) continue;
       if (kAnyHit) {
         if (t < tbest[i]) {

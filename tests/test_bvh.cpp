@@ -345,6 +345,73 @@ TEST(Bvh, FrustumPacketsWithSpreadOriginsMatchBruteForce) {
   forceSimdTarget("");
 }
 
+// Spheres in packets (their test runs in double SIMD lanes, see PacketTraverser::sphere):
+// every lane's t equals intersectSphere()'s bit for bit, at every SIMD target, for coherent
+// packets from outside and from inside spheres (the far root), toward a point light (tmax)
+// and with lanes aimed at sphere silhouettes, where the discriminant is about zero.
+TEST(Bvh, PacketSpheresEqualScalarTestAtEveryTarget) {
+  std::mt19937 rng(41);
+  std::uniform_real_distribution<float> u(-1.0f, 1.0f), rad(0.02f, 0.3f);
+  BvhInput in;
+  for (int i = 0; i < 300; ++i) in.sphereCR.insert(in.sphereCR.end(), {u(rng), u(rng), u(rng), rad(rng)});
+  in.sphereCR.insert(in.sphereCR.end(), {0.05f, -0.02f, 0.01f, 3.0f});  // around every origin below
+  in.triVerts = {-2.5f, -1.2f, -2.5f, 2.5f, -1.2f, -2.5f, 0.0f, -1.2f, 2.5f};
+  Bvh8 bvh;
+  bvh.build(in, 16, 2);
+  const uint32_t nt = uint32_t(in.triangles());
+  for (const std::string& target : simdTargets()) {
+    ASSERT_TRUE(forceSimdTarget(target));
+    std::mt19937 r2(7);
+    int sphereHits = 0, grazing = 0;
+    for (int p = 0; p < 400; ++p) {
+      RayPacket rp;
+      const float o[3] = {1.4f * u(r2), 1.4f * u(r2), 1.4f * u(r2)};
+      const int aim = int(r2() % 300);  // a sphere the packet looks at
+      const float* c = &in.sphereCR[4 * size_t(aim)];
+      for (int i = 0; i < kPacketSize; ++i) {
+        float d[3], len = 0;
+        for (int a = 0; a < 3; ++a) d[a] = c[a] - o[a] + 0.2f * c[3] * u(r2);
+        if (i % 4 == 3) {  // toward the silhouette: offset by r perpendicular to the view line
+          float v[3] = {c[0] - o[0], c[1] - o[1], c[2] - o[2]};
+          const float w[3] = {v[1] - v[2], v[2] - v[0], v[0] - v[1]};  // perpendicular to v
+          const float wl = std::sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+          for (int a = 0; a < 3; ++a) d[a] = v[a] + c[3] * w[a] / wl * (1.0f + 1e-6f * u(r2));
+        }
+        for (float x : d) len += x * x;
+        len = std::sqrt(len);
+        for (int a = 0; a < 3; ++a) {
+          rp.o[a][i] = o[a];
+          rp.d[a][i] = d[a] / len;
+        }
+        rp.tmax[i] = p % 3 == 0 ? 0.5f + 2.0f * std::abs(u(r2)) : kRayInf;
+      }
+      const uint32_t active = p % 7 == 0 ? 0x7ff7u : 0xffffu;
+      HitPacket hp;
+      TraversalCounters tc;
+      intersectPacket(bvh, rp, active, hp, tc);
+      const uint32_t occ = occludedPacket(bvh, rp, active, tc);
+      for (int i = 0; i < kPacketSize; ++i) {
+        if (!((active >> i) & 1)) continue;
+        Ray1 r;
+        for (int a = 0; a < 3; ++a) {
+          r.o[a] = rp.o[a][i];
+          r.d[a] = rp.d[a][i];
+        }
+        r.tmax = rp.tmax[i];
+        const Hit1 ref = bruteForce(in, r);
+        ASSERT_EQ(hp.prim[i], ref.prim) << target << " packet " << p << " lane " << i;
+        ASSERT_EQ(hp.t[i], ref.t) << target << " packet " << p << " lane " << i;
+        ASSERT_EQ(((occ >> i) & 1) != 0, ref.prim != kNoHit) << target << " packet " << p << " lane " << i;
+        sphereHits += ref.prim != kNoHit && ref.prim >= nt;
+        grazing += i % 4 == 3 && ref.prim == nt + uint32_t(aim);
+      }
+    }
+    EXPECT_GT(sphereHits, 4000) << target;
+    EXPECT_GT(grazing, 30) << target;  // silhouette lanes that hit their sphere (51 here)
+  }
+  forceSimdTarget("");
+}
+
 TEST(Bvh, DegenerateInputs) {
   BvhInput in;
   for (int i = 0; i < 200; ++i)
