@@ -620,7 +620,7 @@ void RayBackend::renderTileT(const Tile& tile, Framebuffer& fb, Counters& counte
             sc.batch[i] = sc.rays[i].ray;
             rayCount[sc.rays[i].lane]++;
           }
-          intersectRays(bvh_, sc.batch.data(), sc.hits.data(), sc.batch.size(), tc);
+          intersectRaysCoherent(bvh_, sc.batch.data(), sc.hits.data(), sc.batch.size(), tc);
         }
       }
       for (int i = 0; i < kPacketSize; ++i) {

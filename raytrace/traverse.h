@@ -68,6 +68,13 @@ void setRayPairing(RayPairing mode);
 
 // Closest hits of n single rays.
 void intersectRays(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n, TraversalCounters& tc);
+// Closest hits of n rays of unknown coherence (a wavefront's reflection and refraction
+// rays): rays whose directions share octant and dominant axis, at least kMinCoherentRays
+// of them, are traced as packets of up to kPacketSize in batch order, the others as single
+// rays. The hits are those of intersectRays() bit for bit (packets equal single rays); the
+// work counters depend only on the batch.
+constexpr int kMinCoherentRays = 8;
+void intersectRaysCoherent(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n, TraversalCounters& tc);
 // Any hit in (0, tmax) of n single rays: occluded[i] = 1 or 0. Each ray first tests the
 // leaf that occluded the previous ray of the batch (coherent shadow rays of neighbouring
 // pixels often end in the same leaf), then, on a miss, traverses from the root; the work

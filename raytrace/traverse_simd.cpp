@@ -20,6 +20,7 @@
 #include <climits>
 #include <cmath>
 #include <cstring>
+#include <vector>
 
 HWY_BEFORE_NAMESPACE();
 namespace tegel {
@@ -1312,6 +1313,56 @@ uint32_t occludedPacket(const Bvh8& bvh, const RayPacket& rp, uint32_t active,
     return out;
   }
   return HWY_DYNAMIC_DISPATCH(OccludedPacketImpl)(bvh, rp, active, kz, tc);
+}
+
+void intersectRaysCoherent(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n, TraversalCounters& tc) {
+  if (n < size_t(kMinCoherentRays) || bvh.empty()) {
+    intersectRays(bvh, rays, hits, n, tc);
+    return;
+  }
+  // buckets by direction octant and dominant axis, rays in batch order within each
+  thread_local std::vector<uint32_t> order, rest;
+  thread_local std::vector<Ray1> restRays;
+  thread_local std::vector<Hit1> restHits;
+  uint32_t count[24] = {}, start[25];
+  order.resize(n);
+  auto key = [](const Ray1& r) {
+    return uint32_t(dominantAxis(r.d)) * 8u + (r.d[0] < 0 ? 1u : 0u) + (r.d[1] < 0 ? 2u : 0u) + (r.d[2] < 0 ? 4u : 0u);
+  };
+  for (size_t i = 0; i < n; ++i) ++count[key(rays[i])];
+  start[0] = 0;
+  for (int b = 0; b < 24; ++b) start[b + 1] = start[b] + count[b];
+  uint32_t fill[24];
+  std::copy(start, start + 24, fill);
+  for (size_t i = 0; i < n; ++i) order[fill[key(rays[i])]++] = uint32_t(i);
+  rest.clear();
+  RayPacket rp;
+  HitPacket hp;
+  for (int b = 0; b < 24; ++b) {
+    if (count[b] < uint32_t(kMinCoherentRays)) {
+      rest.insert(rest.end(), order.begin() + start[b], order.begin() + start[b + 1]);
+      continue;
+    }
+    for (uint32_t c = start[b]; c < start[b + 1]; c += kPacketSize) {
+      const uint32_t m = std::min<uint32_t>(kPacketSize, start[b + 1] - c);
+      for (uint32_t i = 0; i < uint32_t(kPacketSize); ++i) {
+        const Ray1& r = rays[order[c + std::min(i, m - 1)]];  // unused lanes: a copy of the last ray
+        for (int a = 0; a < 3; ++a) {
+          rp.o[a][i] = r.o[a];
+          rp.d[a][i] = r.d[a];
+        }
+        rp.tmax[i] = r.tmax;
+      }
+      intersectPacket(bvh, rp, m == uint32_t(kPacketSize) ? 0xffffu : (1u << m) - 1u, hp, tc);
+      for (uint32_t i = 0; i < m; ++i) hits[order[c + i]] = Hit1{hp.t[i], hp.prim[i]};
+    }
+  }
+  if (rest.empty()) return;
+  restRays.resize(rest.size());
+  restHits.resize(rest.size());
+  for (size_t i = 0; i < rest.size(); ++i) restRays[i] = rays[rest[i]];
+  intersectRays(bvh, restRays.data(), restHits.data(), rest.size(), tc);
+  for (size_t i = 0; i < rest.size(); ++i) hits[rest[i]] = restHits[i];
 }
 
 }  // namespace tegel

@@ -412,6 +412,58 @@ TEST(Bvh, PacketSpheresEqualScalarTestAtEveryTarget) {
   forceSimdTarget("");
 }
 
+// intersectRaysCoherent (a wavefront's secondary rays: buckets of the same octant and
+// dominant axis as packets, the rest as single rays) gives intersectRays()'s hits bit for bit,
+// at every SIMD target, for batches of bundles and random rays of every length, including
+// buckets just under and over the packet threshold and zero direction components.
+TEST(Bvh, CoherentBatchesEqualSingleRaysAtEveryTarget) {
+  const BvhInput in = randomSoup(23, 3000, 30);
+  Bvh8 bvh;
+  bvh.build(in, 16, 2);
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<float> jit(-0.08f, 0.08f);
+  std::vector<Ray1> rays;
+  while (rays.size() < 1500) {
+    const Ray1 base = randomRay(rng);
+    const int bundle = int(rng() % 40);  // 0..39 rays around one direction
+    for (int i = 0; i < bundle; ++i) {
+      Ray1 r = base;
+      for (int a = 0; a < 3; ++a) {
+        r.o[a] += jit(rng);
+        r.d[a] += jit(rng);
+      }
+      if (i == 5) r.d[1] = 0.0f;
+      if (i % 9 == 8) r.tmax = 0.6f;
+      rays.push_back(r);
+    }
+    rays.push_back(randomRay(rng));
+  }
+  std::vector<Hit1> expect(rays.size());
+  TraversalCounters tc;
+  intersectRays(bvh, rays.data(), expect.data(), rays.size(), tc);
+  int hits = 0;
+  for (const Hit1& h : expect) hits += h.prim != kNoHit;
+  ASSERT_GT(hits, 300);
+  for (const std::string& target : simdTargets()) {
+    ASSERT_TRUE(forceSimdTarget(target));
+    for (size_t batch : {size_t(3), size_t(7), size_t(8), size_t(33), size_t(200), rays.size()}) {
+      std::vector<Hit1> got(rays.size());
+      TraversalCounters c1, c2;
+      for (size_t i = 0; i < rays.size(); i += batch)
+        intersectRaysCoherent(bvh, &rays[i], &got[i], std::min(batch, rays.size() - i), c1);
+      for (size_t i = 0; i < rays.size(); ++i) {
+        ASSERT_EQ(got[i].prim, expect[i].prim) << target << " batch " << batch << " ray " << i;
+        ASSERT_EQ(got[i].t, expect[i].t) << target << " batch " << batch << " ray " << i;
+      }
+      for (size_t i = 0; i < rays.size(); i += batch)  // the counters are a function of the batches
+        intersectRaysCoherent(bvh, &rays[i], &got[i], std::min(batch, rays.size() - i), c2);
+      EXPECT_EQ(c1.nodes, c2.nodes);
+      EXPECT_EQ(c1.triangles, c2.triangles);
+    }
+  }
+  forceSimdTarget("");
+}
+
 TEST(Bvh, DegenerateInputs) {
   BvhInput in;
   for (int i = 0; i < 200; ++i)
