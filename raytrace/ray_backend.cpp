@@ -11,12 +11,14 @@
 //    precision relative to its own size). The camera position is translated in double per
 //    frame. Shading uses the same space (ShadingSetup origin = centre), so checker cells
 //    and light positions are exact in world terms.
-//  - Work per tile: 4x4 pixel blocks; per block and sample index one packet of 16 primary
-//    rays; its hits become a wavefront: shadow packets per light (any hit, early exit),
-//    one shadeBatch call, then the reflected/refracted rays of the block as single rays
-//    (incoherent), level by level until max_depth. Colour accumulates per pixel in a fixed
-//    order (level, then parent order, reflection before refraction), so the image never
-//    depends on tile size or thread count.
+//  - Work per tile: groups of up to 4x4 blocks of 4x4 pixels (16x16 pixels); per block and
+//    sample index one packet of 16 primary rays; the hits of a group's packets become one
+//    wavefront: shadow packets per light (any hit, early exit), one shadeBatch call, then
+//    the reflected/refracted rays as one batch, coherent buckets as packets and the rest as
+//    single rays (intersectRaysCoherent), level by level until max_depth. Colour
+//    accumulates per pixel in a fixed order (sample, level, then parent order, reflection
+//    before refraction), so the image never depends on tile size or thread count, nor on
+//    the group size.
 //  - Definitions match the reference backend (raytrace/reference_backend.cpp): pixel centres
 //    (x + 0.5, y + 0.5); spp > 1: stratified nx x ny grid, jitter hashed from (x, y, sample)
 //    with the same hash, box filter; Phong = interpolated vertex normals (face normal where
@@ -85,7 +87,7 @@ constexpr size_t kMinSurfaceBatch = 4;
 struct PathRay {
   Ray1 ray;
   float weight;
-  uint8_t lane;   // pixel of the block
+  uint16_t lane;  // pixel of the wavefront's group of blocks (block * 16 + pixel of the block)
   uint8_t depth;  // bounces so far
 };
 
@@ -480,7 +482,7 @@ void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
       col[1] = sb.outG[j];
       col[2] = sb.outB[j];
     }
-    const uint8_t lane = rays[i].lane;
+    const uint16_t lane = rays[i].lane;
     for (int a = 0; a < 3; ++a) accum[lane][a] += rays[i].weight * col[a];
   }
 
@@ -551,58 +553,79 @@ void RayBackend::renderTileT(const Tile& tile, Framebuffer& fb, Counters& counte
   TraversalCounters tc;
   const int spp = opt_.spp;
   const float invSpp = 1.0f / float(spp);
-  for (int by = tile.y0; by < tile.y1; by += kBlock)
-    for (int bx = tile.x0; bx < tile.x1; bx += kBlock) {
-      uint32_t active = 0;
-      for (int i = 0; i < kPacketSize; ++i) {
-        const int x = bx + i % kBlock, y = by + i / kBlock;
-        if (x < tile.x1 && y < tile.y1) active |= 1u << i;
-      }
-      float accum[kPacketSize][3] = {};
-      float depth[kPacketSize];
-      uint32_t rayCount[kPacketSize] = {};
-      std::fill(depth, depth + kPacketSize, kRayInf);
-      for (int s = 0; s < spp; ++s) {
-        // primary packet
-        RayPacket pk;
-        double rx[kPacketSize], ry[kPacketSize];  // raster points of the rays
+  // wavefronts over groups of up to kGroup x kGroup blocks (16x16 pixels) of the tile, so
+  // that shading batches, shadow packets and secondary-ray buckets are large; per pixel the
+  // contributions keep their order (sample, level, parent order), so the image is that of
+  // one wavefront per block, bit for bit
+  constexpr int kGroup = 4;
+  constexpr int kLanes = kGroup * kGroup * kPacketSize;
+  float accum[kLanes][3];
+  float depth[kLanes];
+  uint32_t rayCount[kLanes];
+  uint32_t activeOf[kGroup * kGroup];
+  for (int gy = tile.y0; gy < tile.y1; gy += kGroup * kBlock)
+    for (int gx = tile.x0; gx < tile.x1; gx += kGroup * kBlock) {
+      const int gy1 = std::min(tile.y1, gy + kGroup * kBlock), gx1 = std::min(tile.x1, gx + kGroup * kBlock);
+      const int nbx = (gx1 - gx + kBlock - 1) / kBlock, nby = (gy1 - gy + kBlock - 1) / kBlock;
+      const int nb = nbx * nby;
+      for (int b = 0; b < nb; ++b) {
+        const int bx = gx + (b % nbx) * kBlock, by = gy + (b / nbx) * kBlock;
+        uint32_t active = 0;
         for (int i = 0; i < kPacketSize; ++i) {
           const int x = bx + i % kBlock, y = by + i / kBlock;
-          double sx = 0.5, sy = 0.5;
-          if (spp > 1 && ((active >> i) & 1)) {
-            const uint64_t pixelKey = mix64((uint64_t(uint32_t(y)) << 32) | uint32_t(x));
-            const uint64_t h = mix64(pixelKey ^ mix64(uint64_t(s)));
-            sx = ((s % nx_) + unitFromBits(h)) / nx_;
-            sy = ((s / nx_) + unitFromBits(mix64(h))) / ny_;
-          }
-          rx[i] = x + sx;
-          ry[i] = y + sy;
-          for (int a = 0; a < 3; ++a) pk.o[a][i] = eye_[a];
-          pk.tmax[i] = kRayInf;
+          if (x < tile.x1 && y < tile.y1) active |= 1u << i;
         }
-        primaryDirections(cam_, rx, ry, kPacketSize, pk.d[0], pk.d[1], pk.d[2]);
-        HitPacket hp;
-        intersectPacket(bvh_, pk, active, hp, tc);
-        c.raysPrimary += std::popcount(active);
+        activeOf[b] = active;
+      }
+      const int lanes = nb * kPacketSize;
+      std::fill(&accum[0][0], &accum[0][0] + 3 * lanes, 0.0f);
+      std::fill(depth, depth + lanes, kRayInf);
+      std::fill(rayCount, rayCount + lanes, 0u);
+      for (int s = 0; s < spp; ++s) {
         sc.rays.clear();
         sc.hits.clear();
-        for (int i = 0; i < kPacketSize; ++i) {
-          if (!((active >> i) & 1)) continue;
-          PathRay pr;
-          for (int a = 0; a < 3; ++a) {
-            pr.ray.o[a] = pk.o[a][i];
-            pr.ray.d[a] = pk.d[a][i];
+        for (int b = 0; b < nb; ++b) {
+          // primary packet of block b
+          const int bx = gx + (b % nbx) * kBlock, by = gy + (b / nbx) * kBlock;
+          const uint32_t active = activeOf[b];
+          RayPacket pk;
+          double rx[kPacketSize], ry[kPacketSize];  // raster points of the rays
+          for (int i = 0; i < kPacketSize; ++i) {
+            const int x = bx + i % kBlock, y = by + i / kBlock;
+            double sx = 0.5, sy = 0.5;
+            if (spp > 1 && ((active >> i) & 1)) {
+              const uint64_t pixelKey = mix64((uint64_t(uint32_t(y)) << 32) | uint32_t(x));
+              const uint64_t h = mix64(pixelKey ^ mix64(uint64_t(s)));
+              sx = ((s % nx_) + unitFromBits(h)) / nx_;
+              sy = ((s / nx_) + unitFromBits(mix64(h))) / ny_;
+            }
+            rx[i] = x + sx;
+            ry[i] = y + sy;
+            for (int a = 0; a < 3; ++a) pk.o[a][i] = eye_[a];
+            pk.tmax[i] = kRayInf;
           }
-          pr.ray.tmax = kRayInf;
-          pr.weight = 1.0f;
-          pr.lane = uint8_t(i);
-          pr.depth = 0;
-          sc.rays.push_back(pr);
-          Hit1 h;
-          h.t = hp.t[i];
-          h.prim = hp.prim[i];
-          sc.hits.push_back(h);
-          rayCount[i]++;
+          primaryDirections(cam_, rx, ry, kPacketSize, pk.d[0], pk.d[1], pk.d[2]);
+          HitPacket hp;
+          intersectPacket(bvh_, pk, active, hp, tc);
+          c.raysPrimary += std::popcount(active);
+          for (int i = 0; i < kPacketSize; ++i) {
+            if (!((active >> i) & 1)) continue;
+            PathRay pr;
+            for (int a = 0; a < 3; ++a) {
+              pr.ray.o[a] = pk.o[a][i];
+              pr.ray.d[a] = pk.d[a][i];
+            }
+            pr.ray.tmax = kRayInf;
+            pr.weight = 1.0f;
+            pr.lane = uint16_t(b * kPacketSize + i);
+            pr.depth = 0;
+            sc.rays.push_back(pr);
+            Hit1 h;
+            h.t = hp.t[i];
+            h.prim = hp.prim[i];
+            sc.hits.push_back(h);
+            rayCount[pr.lane]++;
+          }
         }
         // wavefront: shade this level, trace the next
         bool primary = true;
@@ -613,7 +636,7 @@ void RayBackend::renderTileT(const Tile& tile, Framebuffer& fb, Counters& counte
           primary = false;
           if (sc.next.empty()) break;
           std::swap(sc.rays, sc.next);
-          // the level's rays as one batch (paired on large BVHs, see intersectRays)
+          // the level's rays as one batch (coherent buckets as packets, see intersectRaysCoherent)
           sc.hits.resize(sc.rays.size());
           sc.batch.resize(sc.rays.size());
           for (size_t i = 0; i < sc.rays.size(); ++i) {
@@ -623,12 +646,15 @@ void RayBackend::renderTileT(const Tile& tile, Framebuffer& fb, Counters& counte
           intersectRaysCoherent(bvh_, sc.batch.data(), sc.hits.data(), sc.batch.size(), tc);
         }
       }
-      for (int i = 0; i < kPacketSize; ++i) {
-        if (!((active >> i) & 1)) continue;
-        const int x = bx + i % kBlock, y = by + i / kBlock;
-        fb.set(x, y, Vec3f(accum[i][0] * invSpp, accum[i][1] * invSpp, accum[i][2] * invSpp));
-        fb.depth[size_t(y) * fb.width + x] = depth[i];
-        fb.cost[size_t(y) * fb.width + x] = rayCount[i];
+      for (int b = 0; b < nb; ++b) {
+        const int bx = gx + (b % nbx) * kBlock, by = gy + (b / nbx) * kBlock;
+        for (int i = 0; i < kPacketSize; ++i) {
+          if (!((activeOf[b] >> i) & 1)) continue;
+          const int x = bx + i % kBlock, y = by + i / kBlock, l = b * kPacketSize + i;
+          fb.set(x, y, Vec3f(accum[l][0] * invSpp, accum[l][1] * invSpp, accum[l][2] * invSpp));
+          fb.depth[size_t(y) * fb.width + x] = depth[l];
+          fb.cost[size_t(y) * fb.width + x] = rayCount[l];
+        }
       }
     }
   c.nodesVisited = tc.nodes;
