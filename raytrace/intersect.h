@@ -130,6 +130,10 @@ inline float intersectTriangle(const float* o, const Shear& s, const float* v0, 
   return t;
 }
 
+// Smallest double that rounds to +inf as a float (0x1.ffffffp127): sphere roots at or
+// beyond it are misses.
+constexpr double kSphereRootLimit = 0x1.ffffffp127;
+
 // Ray/sphere test in double; returns the nearest t > 0 (as float, > 0) or +inf.
 inline float intersectSphere(const float* o, const float* d, const float* c, float r) {
   const double fx = double(o[0]) - c[0], fy = double(o[1]) - c[1], fz = double(o[2]) - c[2];
@@ -146,9 +150,13 @@ inline float intersectSphere(const float* o, const float* d, const float* c, flo
   const double q = b + std::copysign(std::sqrt(a * disc), b);
   double t0 = q != 0 ? cc / q : 0.0, t1 = q / a;
   if (t0 > t1) std::swap(t0, t1);
-  // float(t) must stay > 0 so that every path applies the same t > 0 test
-  if (float(t0) > 0.0f) return float(t0);
-  if (float(t1) > 0.0f) return float(t1);
+  // float(t) must stay > 0 so that every path applies the same t > 0 test; a root beyond
+  // float range (it would round to +-inf, and the conversion is undefined there) or NaN
+  // counts as no root, as the SIMD packet test does
+  const auto narrow = [](double t) { return std::abs(t) < kSphereRootLimit ? float(t) : -1.0f; };
+  const float f0 = narrow(t0), f1 = narrow(t1);
+  if (f0 > 0.0f) return f0;
+  if (f1 > 0.0f) return f1;
   return kRayInf;
 }
 

@@ -239,9 +239,12 @@ struct PacketTraverser {
       const auto q = hn::Add(b, hn::CopySign(hn::Sqrt(hn::Mul(a, disc)), b));
       const auto t0a = hn::IfThenElse(hn::Ne(q, zero), hn::Div(cc, q), zero), t1a = hn::Div(q, a);
       const auto swap = hn::Gt(t0a, t1a);
-      const auto none = hn::Set(dd, -1.0);  // lanes that miss: no t > 0
-      const auto t0 = hn::DemoteTo(dh, hn::IfThenElse(reach, hn::IfThenElse(swap, t1a, t0a), none));
-      const auto t1 = hn::DemoteTo(dh, hn::IfThenElse(reach, hn::IfThenElse(swap, t0a, t1a), none));
+      // lanes that miss, and roots beyond float range or NaN (intersectSphere's narrowing;
+      // Highway's DemoteTo saturates on some targets instead of giving inf): no t > 0
+      const auto none = hn::Set(dd, -1.0), limit = hn::Set(dd, kSphereRootLimit);
+      const auto r0 = hn::IfThenElse(swap, t1a, t0a), r1 = hn::IfThenElse(swap, t0a, t1a);
+      const auto t0 = hn::DemoteTo(dh, hn::IfThenElse(hn::And(reach, hn::Lt(hn::Abs(r0), limit)), r0, none));
+      const auto t1 = hn::DemoteTo(dh, hn::IfThenElse(hn::And(reach, hn::Lt(hn::Abs(r1), limit)), r1, none));
       hn::Store(hn::IfThenElse(hn::Gt(t0, fzero), t0, hn::IfThenElse(hn::Gt(t1, fzero), t1, finf)), dh, tl + c);
     }
     for (uint32_t m = live; m; m &= m - 1) {

@@ -409,6 +409,42 @@ TEST(Bvh, PacketSpheresEqualScalarTestAtEveryTarget) {
     EXPECT_GT(sphereHits, 4000) << target;
     EXPECT_GT(grazing, 30) << target;  // silhouette lanes that hit their sphere (51 here)
   }
+  // roots beyond float range (tiny directions): a miss on every path and target (Highway's
+  // double-to-float demotion saturates to FLT_MAX on the scalar target; found in review)
+  BvhInput one;
+  one.sphereCR = {0.0f, 0.0f, 0.0f, 1.0f};
+  Bvh8 ob;
+  ob.build(one, 16, 1);
+  for (const std::string& target : simdTargets()) {
+    ASSERT_TRUE(forceSimdTarget(target));
+    for (const float dx : {1e-39f, 3e-39f, 1e-38f, 1e-30f}) {
+      RayPacket rp;
+      std::vector<Ray1> batch(kPacketSize);
+      for (int i = 0; i < kPacketSize; ++i) {
+        const float o[3] = {-1.5f, 1e-5f * float(i), 1e-5f}, d[3] = {dx, 1e-45f, 1e-45f};
+        for (int a = 0; a < 3; ++a) {
+          rp.o[a][i] = batch[i].o[a] = o[a];
+          rp.d[a][i] = batch[i].d[a] = d[a];
+        }
+        rp.tmax[i] = batch[i].tmax = kRayInf;
+      }
+      HitPacket hp;
+      TraversalCounters tc;
+      intersectPacket(ob, rp, 0xffffu, hp, tc);
+      std::vector<Hit1> single(kPacketSize), coherent(kPacketSize);
+      intersectRays(ob, batch.data(), single.data(), batch.size(), tc);
+      intersectRaysCoherent(ob, batch.data(), coherent.data(), batch.size(), tc);
+      for (int i = 0; i < kPacketSize; ++i) {
+        const float ref = intersectSphere(batch[i].o, batch[i].d, one.sphereCR.data(), 1.0f);
+        if (dx < 2e-39f) {
+          EXPECT_EQ(ref, kRayInf) << "root beyond float range is a miss";
+        }
+        ASSERT_EQ(single[i].t, ref) << target << " dx " << dx << " lane " << i;
+        ASSERT_EQ(hp.t[i], ref) << target << " dx " << dx << " lane " << i;
+        ASSERT_EQ(coherent[i].t, ref) << target << " dx " << dx << " lane " << i;
+      }
+    }
+  }
   forceSimdTarget("");
 }
 
