@@ -3,9 +3,11 @@
 //
 // Each tegel scene is written out as POV-Ray scene description (writePov below): the same
 // camera (POV-Ray's left-handed camera made right-handed with a negative `right` vector),
-// background, lights (point: no attenuation; directional: `parallel`; `shadowless` where
-// the scene turns shadows off), analytic spheres, triangle meshes as `mesh2` (vertex normals
-// for Phong/Gouraud materials, none for flat ones), and per material: pigment (colour or a
+// background, lights (point: no attenuation; directional: `parallel`; where no light casts
+// shadows, every object is `no_shadow`; where only some do, the others are `shadowless`,
+// which in POV-Ray also drops their highlights), analytic spheres, triangle meshes as
+// `mesh2` (vertex normals for Phong/Gouraud materials, none for flat ones or where a vertex
+// has none; POV-Ray has no Gouraud shading), and per material: pigment (colour or a
 // checker of the same cells), `ambient` (scene or material value, with ambient_light 1),
 // `diffuse 1` (Lambert), `specular ks roughness 1/p` (POV-Ray's Blinn-Phong; `phong` when the
 // scene asks for the reflection-vector model), `reflection` (kr; with transmit kt:
@@ -19,8 +21,8 @@
 // BVH build is in prepare), each the median of `reps` runs, interleaved so that other load
 // on a shared machine falls on both alike. POV-Ray is a separate process per run; its
 // startup is outside the trace timer. The lighting differs in details DESIGN.md fixes and
-// POV-Ray does not share (its Fresnel term, shadows of transparent objects tinted instead of
-// opaque, its highlight normalisation), so the PSNR between the two images is a check that
+// POV-Ray does not share (shadows of transparent objects tinted instead of opaque, the
+// diffuse and ambient of a transmissive surface scaled by 1 - kt, its highlight details), so the PSNR between the two images is a check that
 // both draw the same scene, not an agreement test. The images are kept with --out DIR.
 //
 // Usage: bench_povray_compare [--reps N] [--width W] [--height H] [--threads T] [--out DIR] [scene.json ...]
@@ -33,7 +35,14 @@
 #include "core/shading.h"
 #include "raytrace/ray_backend.h"
 
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cctype>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -43,6 +52,7 @@
 #include <fstream>
 #include <regex>
 #include <sstream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -61,14 +71,18 @@ std::string vec(const Vec3& v) {
 std::string rgb(const Vec3& c) { return "rgb " + vec(c); }
 
 // The finish and pigment of material m (see the header comment).
-std::string texture(const Scene& sc, const RenderOptions& opt, const Material& m) {
+std::string texture(const Scene& sc, const RenderOptions& opt, const Material& m, const std::string& extra) {
   std::ostringstream s;
+  s.precision(9);
   s << "texture { pigment { ";
   if (m.checker) {
-    // tegel: cell floor(x/scale) + floor(z/scale), even -> a. POV-Ray's checker adds floor(y)
-    // as well: the half-cell shift keeps floor(y) = 0 on and just below a floor at y = 0.
-    s << "checker " << rgb(m.checker->a) << " " << rgb(m.checker->b) << " scale " << m.checker->scale
-      << " translate <0, " << -0.5 * m.checker->scale << ", 0>";
+    // tegel: cell floor(x/scale) + floor(z/scale), even -> a. POV-Ray's checker adds
+    // floor(y) as well: stretched in y to twice the scene's height and shifted by half of
+    // it, floor(y) is 0 everywhere in the scene (cells are the same on walls and spheres)
+    const auto [lo, hi] = sc.bounds();
+    const double h = 1.0 + (lo.y <= hi.y ? std::max(std::abs(lo.y), std::abs(hi.y)) : 0.0);
+    s << "checker " << rgb(m.checker->a) << " " << rgb(m.checker->b) << " scale <" << m.checker->scale << ", "
+      << 2.0 * h << ", " << m.checker->scale << "> translate <0, " << -h << ", 0>";
   } else {
     s << "color rgbt <" << m.diffuse.x << ", " << m.diffuse.y << ", " << m.diffuse.z << ", " << m.transmit << ">";
   }
@@ -82,6 +96,7 @@ std::string texture(const Scene& sc, const RenderOptions& opt, const Material& m
   else if (m.reflect > 0) s << " reflection { " << m.reflect << " }";
   s << " } }";
   if (m.transmit > 0) s << " interior { ior " << m.ior << " }";
+  s << extra;
   return s.str();
 }
 
@@ -101,6 +116,12 @@ std::string writePov(const Scene& sc, const RenderOptions& opt) {
   const auto [lo, hi] = sc.bounds();
   const Vec3 centre = lo.x <= hi.x ? 0.5 * (lo + hi) : Vec3(0.0);
   const double far = lo.x <= hi.x ? 1e3 * std::max(1.0, glm::length(hi - lo)) : 1e3;
+  // A `shadowless` POV-Ray light also loses its highlights. When no light casts shadows,
+  // the lights stay ordinary and every object gets `no_shadow` instead; when only some do,
+  // the others are `shadowless` (the one difference left, printed by main).
+  bool anyShadows = false;
+  for (const Light& l : sc.lights) anyShadows |= l.shadows;
+  const std::string objectExtra = anyShadows ? "" : " no_shadow";
   for (const Light& l : sc.lights) {
     if (l.type == Light::Type::Point) {
       s << "light_source { " << vec(l.position) << " " << rgb(l.color);
@@ -108,27 +129,30 @@ std::string writePov(const Scene& sc, const RenderOptions& opt) {
       const Vec3 d = glm::normalize(l.direction);
       s << "light_source { " << vec(centre - far * d) << " " << rgb(l.color) << " parallel point_at " << vec(centre);
     }
-    if (!l.shadows) s << " shadowless";
+    if (!l.shadows && anyShadows) s << " shadowless";
     s << " }\n";
   }
   for (const Sphere& sp : sc.spheres)
-    s << "sphere { " << vec(sp.center) << ", " << sp.radius << " " << texture(sc, opt, sc.materials[sp.material])
+    s << "sphere { " << vec(sp.center) << ", " << sp.radius << " " << texture(sc, opt, sc.materials[sp.material], objectExtra)
       << " }\n";
   for (const Mesh& m : sc.meshes) {
     const Material& mat = sc.materials[m.material];
     const ShadingModel model = opt.shadingForced ? opt.shading : mat.shading.value_or(opt.shading);
-    const bool smooth = model != ShadingModel::Flat && m.normals.size() == m.positions.size();
+    // vertex normals, unless the material is flat or some vertex has none (tegel then uses
+    // the face normal there; POV-Ray's mesh2 has no such fallback, so the mesh goes flat)
+    bool smooth = model != ShadingModel::Flat && m.normals.size() == m.positions.size();
+    for (size_t i = 0; smooth && i < m.normals.size(); ++i) smooth = glm::length(m.normals[i]) > 0;
     s << "mesh2 {\n  vertex_vectors { " << m.positions.size();
     for (const Vec3& p : m.positions) s << ",\n    " << vec(p);
     s << " }\n";
     if (smooth) {
       s << "  normal_vectors { " << m.normals.size();
-      for (const Vec3& n : m.normals) s << ",\n    " << vec(glm::length(n) > 0 ? n : Vec3(0, 1, 0));
+      for (const Vec3& n : m.normals) s << ",\n    " << vec(n);
       s << " }\n";
     }
     s << "  face_indices { " << m.indices.size();
     for (const auto& t : m.indices) s << ",\n    <" << t[0] << ", " << t[1] << ", " << t[2] << ">";
-    s << " }\n  " << texture(sc, opt, mat) << "\n}\n";
+    s << " }\n  " << texture(sc, opt, mat, objectExtra) << "\n}\n";
   }
   return s.str();
 }
@@ -157,31 +181,120 @@ struct PovRun {
   double parse = 0, bounding = 0, trace = 0, rays = 0, shadowTests = 0;
 };
 
-// Runs POV-Ray on dir/name.pov, writing dir/name.png; exits 1 with its log on failure.
+// Runs POV-Ray on dir/name.pov in dir (no shell: the arguments go to it as they are),
+// writing dir/name.png and its output to dir/name.log; throws std::runtime_error with the
+// end of the log on failure.
 PovRun runPov(const fs::path& dir, const std::string& name, const RenderOptions& opt) {
   const fs::path log = dir / (name + ".log");
   // +FN: PNG; -A: one sample per pixel centre; -D: no display; -V: no progress lines
-  const std::string cmd = "cd '" + dir.string() + "' && " TEGEL_POVRAY " +I" + name + ".pov +O" + name +
-                          ".png +FN +W" + std::to_string(opt.width) + " +H" + std::to_string(opt.height) +
-                          " -A +WT" + std::to_string(opt.threads) + " -D -V > '" + log.string() + "' 2>&1";
-  const int rc = std::system(cmd.c_str());
+  std::vector<std::string> args = {TEGEL_POVRAY, "+I" + name + ".pov", "+O" + name + ".png", "+FN",
+                                   "+W" + std::to_string(opt.width), "+H" + std::to_string(opt.height), "-A",
+                                   "+WT" + std::to_string(opt.threads), "-D", "-V"};
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  // posix_spawn, not fork: glibc spawns with a shared address space, so the parent's pages
+  // are not marked copy-on-write (with fork, tegel's next frame took twice as long, faulting
+  // on every framebuffer page it wrote)
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addchdir_np(&fa, dir.c_str());
+  posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&fa, 1, 2);
+  std::fflush(stdout);
+  pid_t pid = 0;
+  const int err = posix_spawn(&pid, argv[0], &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (err != 0) throw std::runtime_error(std::string("cannot run " TEGEL_POVRAY ": ") + std::strerror(err));
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
   std::string text;
   try {
     text = readTextFile(log);
-  } catch (const InputError&) {  // no log: the shell could not start POV-Ray
+  } catch (const InputError&) {  // no log: the child could not start
   }
   PovRun r;
   r.trace = povSeconds(text, "Trace Time");
-  if (rc != 0 || r.trace < 0) {
-    std::fprintf(stderr, "bench_povray_compare: POV-Ray failed (exit %d) on %s:\n%s\n", rc,
-                 (dir / (name + ".pov")).c_str(), text.substr(text.size() > 4000 ? text.size() - 4000 : 0).c_str());
-    std::exit(1);
+  const bool exited = WIFEXITED(status);
+  if (!exited || WEXITSTATUS(status) != 0 || r.trace < 0) {
+    std::string how = exited ? "exit status " + std::to_string(WEXITSTATUS(status))
+                             : (WIFSIGNALED(status) ? "signal " + std::to_string(WTERMSIG(status)) : "unknown status");
+    throw std::runtime_error("POV-Ray failed (" + how + ") on " + (dir / (name + ".pov")).string() + ":\n" +
+                             text.substr(text.size() > 4000 ? text.size() - 4000 : 0));
   }
   r.parse = povSeconds(text, "Parse Time");
   r.bounding = povSeconds(text, "Bounding Time");
   r.rays = povCount(text, "Rays");
   r.shadowTests = povCount(text, "Shadow Ray Tests");
   return r;
+}
+
+// A file name for scene number i: its stem with anything but letters, digits, '-' and '_'
+// replaced, after the number (two scenes may share a stem).
+std::string fileName(size_t i, const fs::path& scene) {
+  std::string stem = scene.stem().string();
+  for (char& ch : stem)
+    if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '-' && ch != '_') ch = '_';
+  return std::to_string(i) + "_" + stem;
+}
+
+// Renders every scene with both and prints one line each; 2 on a bad scene file, 0 otherwise
+// (failures throw).
+int compareScenes(const std::vector<fs::path>& scenes, const fs::path& dir, int reps, int width, int height,
+                  int threads) {
+  for (const fs::path& file : scenes) {
+    Scene sc;
+    try {
+      sc = loadScene(file);
+    } catch (const InputError& e) {
+      std::fprintf(stderr, "bench_povray_compare: %s\n", e.what());
+      return 2;  // bad input
+    }
+    RenderOptions opt = optionsFromScene(sc);
+    opt.backend = BackendKind::Ray;
+    opt.width = width;
+    opt.height = height;
+    opt.threads = threads;
+    const std::string name = fileName(&file - scenes.data(), file);
+    bool anyShadows = false, allShadows = true;
+    for (const Light& l : sc.lights) {
+      anyShadows |= l.shadows;
+      allShadows &= l.shadows;
+    }
+    if (anyShadows && !allShadows)
+      std::printf("(%s: its unshadowed lights are `shadowless` in POV-Ray, which drops their highlights)\n",
+                  name.c_str());
+    {
+      std::ofstream pov(dir / (name + ".pov"));
+      pov << writePov(sc, opt);
+      if (!pov) throw std::runtime_error("cannot write " + (dir / (name + ".pov")).string());
+    }
+    const auto t0 = Clock::now();
+    Renderer renderer(sc, opt, createRayBackend());
+    const double prepare = std::chrono::duration<double>(Clock::now() - t0).count();
+    Framebuffer fb;
+    RenderStats stats;
+    renderer.renderFrame(sc.camera, fb, stats);  // warm-up (allocations, first touch)
+    runPov(dir, name, opt);                      // warm-up (page cache, binary)
+    std::vector<double> povT, tegelT;
+    PovRun last;
+    for (int r = 0; r < reps; ++r) {
+      last = runPov(dir, name, opt);
+      povT.push_back(last.trace);
+      const auto f0 = Clock::now();
+      renderer.renderFrame(sc.camera, fb, stats);
+      tegelT.push_back(std::chrono::duration<double>(Clock::now() - f0).count());
+    }
+    writeImage(dir / (name + "_tegel.png"), fb);
+    const double psnr = computeSimpleMetrics(readImage(dir / (name + ".png")), toImage(fb), name).psnr;
+    const double pm = median(povT), tm = median(tegelT);
+    std::printf("%-14s %9.1f ms %9.1f ms %7.2fx %6.1f dB   (%.1f ms / %.1f ms; rays %.2fM + %.2fM / %.2fM)\n",
+                name.c_str(), 1e3 * pm, 1e3 * tm, pm / tm, psnr, 1e3 * (last.parse + last.bounding), 1e3 * prepare,
+                1e-6 * last.rays, 1e-6 * last.shadowTests, 1e-6 * double(stats.counters.rays()));
+    std::fflush(stdout);
+  }
+  return 0;
 }
 
 int usageError(const std::string& msg, const char* usage) {
@@ -253,59 +366,14 @@ int main(int argc, char** argv) {
               threads, currentSimdTarget().c_str(), TEGEL_POVRAY, threads, width, height, reps);
   std::printf("%-14s %12s %12s %8s %9s   %s\n", "scene", "POV-Ray", "tegel", "ratio", "PSNR",
               "(POV-Ray parse + bounding / tegel prepare; rays: POV-Ray rays + shadow tests / tegel)");
-  for (const fs::path& file : scenes) {
-    Scene sc;
-    try {
-      sc = loadScene(file);
-    } catch (const InputError& e) {
-      std::fprintf(stderr, "bench_povray_compare: %s\n", e.what());
-      return 2;
-    }
-    RenderOptions opt = optionsFromScene(sc);
-    opt.backend = BackendKind::Ray;
-    opt.width = width;
-    opt.height = height;
-    opt.threads = threads;
-    const std::string name = file.stem().string();
-    {
-      std::ofstream pov(dir / (name + ".pov"));
-      pov << writePov(sc, opt);
-      if (!pov) {
-        std::fprintf(stderr, "bench_povray_compare: cannot write %s\n", (dir / (name + ".pov")).c_str());
-        return 1;
-      }
-    }
-    const auto t0 = Clock::now();
-    Renderer renderer(sc, opt, createRayBackend());
-    const double prepare = std::chrono::duration<double>(Clock::now() - t0).count();
-    Framebuffer fb;
-    RenderStats stats;
-    renderer.renderFrame(sc.camera, fb, stats);  // warm-up (allocations, first touch)
-    runPov(dir, name, opt);                      // warm-up (page cache, binary)
-    std::vector<double> povT, tegelT;
-    PovRun last;
-    for (int r = 0; r < reps; ++r) {
-      last = runPov(dir, name, opt);
-      povT.push_back(last.trace);
-      const auto f0 = Clock::now();
-      renderer.renderFrame(sc.camera, fb, stats);
-      tegelT.push_back(std::chrono::duration<double>(Clock::now() - f0).count());
-    }
-    writeImage(dir / (name + "_tegel.png"), fb);
-    double psnr = 0;
-    try {
-      psnr = computeSimpleMetrics(readImage(dir / (name + ".png")), toImage(fb), name).psnr;
-    } catch (const InputError& e) {
-      std::fprintf(stderr, "bench_povray_compare: %s\n", e.what());
-      return 1;
-    }
-    const double pm = median(povT), tm = median(tegelT);
-    std::printf("%-14s %9.1f ms %9.1f ms %7.2fx %6.1f dB   (%.1f ms / %.1f ms; rays %.2fM + %.2fM / %.2fM)\n",
-                name.c_str(), 1e3 * pm, 1e3 * tm, pm / tm, psnr, 1e3 * (last.parse + last.bounding), 1e3 * prepare,
-                1e-6 * last.rays, 1e-6 * last.shadowTests, 1e-6 * double(stats.counters.rays()));
-    std::fflush(stdout);
+  int rc = 1;
+  try {
+    rc = compareScenes(scenes, dir, reps, width, height, threads);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_povray_compare: %s\n", e.what());
+    rc = 1;
   }
   if (removeDir) fs::remove_all(dir, ec);
-  else std::printf("images, logs and .pov files in %s\n", dir.c_str());
-  return 0;
+  else if (rc == 0) std::printf("images, logs and .pov files in %s\n", dir.c_str());
+  return rc;
 }
