@@ -1,6 +1,8 @@
 // Wide-BVH traversal: closest hit (`intersect…`) and any hit (`occluded…`), for packets of
-// kPacketSize coherent rays (primary rays of a 4x4 pixel block, shadow rays of such a block
-// toward one light) and for single incoherent rays (reflection, refraction, leftovers).
+// kPacketSize coherent rays (primary rays of a 4x4 pixel block, shadow rays of 16 hits
+// toward one light) and for single incoherent rays; a wavefront's reflection and refraction
+// rays go by coherence (intersectRaysCoherent: buckets of one octant and dominant axis as
+// packets, the rest as single rays).
 // Kernels are compiled by Google Highway for every x86 target (AVX-512, AVX2, SSE4,
 // scalar) and dispatched at run time, as the lighting kernels are.
 //
