@@ -563,13 +563,14 @@ void RayBackend::renderTileT(const Tile& tile, Framebuffer& fb, Counters& counte
   float depth[kLanes];
   uint32_t rayCount[kLanes];
   uint32_t activeOf[kGroup * kGroup];
+  int blockX[kGroup * kGroup], blockY[kGroup * kGroup];  // the group's blocks, row-major
   for (int gy = tile.y0; gy < tile.y1; gy += kGroup * kBlock)
     for (int gx = tile.x0; gx < tile.x1; gx += kGroup * kBlock) {
       const int gy1 = std::min(tile.y1, gy + kGroup * kBlock), gx1 = std::min(tile.x1, gx + kGroup * kBlock);
       const int nbx = (gx1 - gx + kBlock - 1) / kBlock, nby = (gy1 - gy + kBlock - 1) / kBlock;
       const int nb = nbx * nby;
       for (int b = 0; b < nb; ++b) {
-        const int bx = gx + (b % nbx) * kBlock, by = gy + (b / nbx) * kBlock;
+        const int bx = blockX[b] = gx + (b % nbx) * kBlock, by = blockY[b] = gy + (b / nbx) * kBlock;
         uint32_t active = 0;
         for (int i = 0; i < kPacketSize; ++i) {
           const int x = bx + i % kBlock, y = by + i / kBlock;
@@ -586,7 +587,7 @@ void RayBackend::renderTileT(const Tile& tile, Framebuffer& fb, Counters& counte
         sc.hits.clear();
         for (int b = 0; b < nb; ++b) {
           // primary packet of block b
-          const int bx = gx + (b % nbx) * kBlock, by = gy + (b / nbx) * kBlock;
+          const int bx = blockX[b], by = blockY[b];
           const uint32_t active = activeOf[b];
           RayPacket pk;
           double rx[kPacketSize], ry[kPacketSize];  // raster points of the rays
@@ -647,7 +648,7 @@ void RayBackend::renderTileT(const Tile& tile, Framebuffer& fb, Counters& counte
         }
       }
       for (int b = 0; b < nb; ++b) {
-        const int bx = gx + (b % nbx) * kBlock, by = gy + (b / nbx) * kBlock;
+        const int bx = blockX[b], by = blockY[b];
         for (int i = 0; i < kPacketSize; ++i) {
           if (!((activeOf[b] >> i) & 1)) continue;
           const int x = bx + i % kBlock, y = by + i / kBlock, l = b * kPacketSize + i;

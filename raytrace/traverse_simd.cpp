@@ -1325,19 +1325,22 @@ void intersectRaysCoherent(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t
   }
   // buckets by direction octant and dominant axis, rays in batch order within each
   thread_local std::vector<uint32_t> order, rest;
+  thread_local std::vector<uint8_t> keys;
   thread_local std::vector<Ray1> restRays;
   thread_local std::vector<Hit1> restHits;
   uint32_t count[24] = {}, start[25];
   order.resize(n);
-  auto key = [](const Ray1& r) {
-    return uint32_t(dominantAxis(r.d)) * 8u + (r.d[0] < 0 ? 1u : 0u) + (r.d[1] < 0 ? 2u : 0u) + (r.d[2] < 0 ? 4u : 0u);
-  };
-  for (size_t i = 0; i < n; ++i) ++count[key(rays[i])];
+  keys.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    const float* d = rays[i].d;
+    keys[i] = uint8_t(dominantAxis(d) * 8 + (d[0] < 0 ? 1 : 0) + (d[1] < 0 ? 2 : 0) + (d[2] < 0 ? 4 : 0));
+    ++count[keys[i]];
+  }
   start[0] = 0;
   for (int b = 0; b < 24; ++b) start[b + 1] = start[b] + count[b];
   uint32_t fill[24];
   std::copy(start, start + 24, fill);
-  for (size_t i = 0; i < n; ++i) order[fill[key(rays[i])]++] = uint32_t(i);
+  for (size_t i = 0; i < n; ++i) order[fill[keys[i]]++] = uint32_t(i);
   rest.clear();
   RayPacket rp;
   HitPacket hp;
@@ -1356,7 +1359,7 @@ void intersectRaysCoherent(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t
         }
         rp.tmax[i] = r.tmax;
       }
-      intersectPacket(bvh, rp, m == uint32_t(kPacketSize) ? 0xffffu : (1u << m) - 1u, hp, tc);
+      intersectPacket(bvh, rp, (1u << m) - 1u, hp, tc);
       for (uint32_t i = 0; i < m; ++i) hits[order[c + i]] = Hit1{hp.t[i], hp.prim[i]};
     }
   }

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstring>
 #include <random>
+#include <string>
 #include <vector>
 
 namespace tegel {
@@ -53,6 +54,30 @@ Hit1 bruteForce(const BvhInput& in, const Ray1& r) {
     }
   }
   return best;
+}
+
+// The active lanes of `rp` traced as a packet (closest hit and any hit) against brute force:
+// the same primitive, bit-identical t, occluded exactly where there is a hit. ref receives
+// the brute-force hits of the active lanes.
+void expectPacketMatchesBruteForce(const BvhInput& in, const Bvh8& bvh, const RayPacket& rp, uint32_t active,
+                                   const std::string& what, Hit1* ref) {
+  HitPacket hp;
+  TraversalCounters tc;
+  intersectPacket(bvh, rp, active, hp, tc);
+  const uint32_t occ = occludedPacket(bvh, rp, active, tc);
+  for (int i = 0; i < kPacketSize; ++i) {
+    if (!((active >> i) & 1)) continue;
+    Ray1 r;
+    for (int a = 0; a < 3; ++a) {
+      r.o[a] = rp.o[a][i];
+      r.d[a] = rp.d[a][i];
+    }
+    r.tmax = rp.tmax[i];
+    ref[i] = bruteForce(in, r);
+    ASSERT_EQ(hp.prim[i], ref[i].prim) << what << " lane " << i;
+    ASSERT_EQ(hp.t[i], ref[i].t) << what << " lane " << i;
+    ASSERT_EQ(((occ >> i) & 1) != 0, ref[i].prim != kNoHit) << what << " lane " << i;
+  }
 }
 
 Ray1 randomRay(std::mt19937& rng) {
@@ -319,24 +344,13 @@ TEST(Bvh, FrustumPacketsWithSpreadOriginsMatchBruteForce) {
         rp.tmax[i] = shadow ? len : kRayInf;
       }
       const uint32_t active = (p % 5 == 0) ? 0x0ff0u : 0xffffu;
-      HitPacket hp;
-      TraversalCounters tc;
-      intersectPacket(bvh, rp, active, hp, tc);
-      const uint32_t occ = occludedPacket(bvh, rp, active, tc);
+      Hit1 ref[kPacketSize];
+      ASSERT_NO_FATAL_FAILURE(expectPacketMatchesBruteForce(
+          in, bvh, rp, active, target + " packet " + std::to_string(p), ref));
       for (int i = 0; i < kPacketSize; ++i) {
         if (!((active >> i) & 1)) continue;
-        Ray1 r;
-        for (int a = 0; a < 3; ++a) {
-          r.o[a] = rp.o[a][i];
-          r.d[a] = rp.d[a][i];
-        }
-        r.tmax = rp.tmax[i];
-        const Hit1 ref = bruteForce(in, r);
-        ASSERT_EQ(hp.prim[i], ref.prim) << target << " packet " << p << " lane " << i;
-        ASSERT_EQ(hp.t[i], ref.t) << target << " packet " << p << " lane " << i;
-        ASSERT_EQ(((occ >> i) & 1) != 0, ref.prim != kNoHit) << target << " packet " << p << " lane " << i;
-        hits += ref.prim != kNoHit;
-        occluded += (occ >> i) & 1;
+        hits += ref[i].prim != kNoHit;
+        occluded += ref[i].prim != kNoHit;
       }
     }
     EXPECT_GT(hits, 300) << target;
@@ -386,24 +400,13 @@ TEST(Bvh, PacketSpheresEqualScalarTestAtEveryTarget) {
         rp.tmax[i] = p % 3 == 0 ? 0.5f + 2.0f * std::abs(u(r2)) : kRayInf;
       }
       const uint32_t active = p % 7 == 0 ? 0x7ff7u : 0xffffu;
-      HitPacket hp;
-      TraversalCounters tc;
-      intersectPacket(bvh, rp, active, hp, tc);
-      const uint32_t occ = occludedPacket(bvh, rp, active, tc);
+      Hit1 ref[kPacketSize];
+      ASSERT_NO_FATAL_FAILURE(expectPacketMatchesBruteForce(
+          in, bvh, rp, active, target + " packet " + std::to_string(p), ref));
       for (int i = 0; i < kPacketSize; ++i) {
         if (!((active >> i) & 1)) continue;
-        Ray1 r;
-        for (int a = 0; a < 3; ++a) {
-          r.o[a] = rp.o[a][i];
-          r.d[a] = rp.d[a][i];
-        }
-        r.tmax = rp.tmax[i];
-        const Hit1 ref = bruteForce(in, r);
-        ASSERT_EQ(hp.prim[i], ref.prim) << target << " packet " << p << " lane " << i;
-        ASSERT_EQ(hp.t[i], ref.t) << target << " packet " << p << " lane " << i;
-        ASSERT_EQ(((occ >> i) & 1) != 0, ref.prim != kNoHit) << target << " packet " << p << " lane " << i;
-        sphereHits += ref.prim != kNoHit && ref.prim >= nt;
-        grazing += i % 4 == 3 && ref.prim == nt + uint32_t(aim);
+        sphereHits += ref[i].prim != kNoHit && ref[i].prim >= nt;
+        grazing += i % 4 == 3 && ref[i].prim == nt + uint32_t(aim);
       }
     }
     EXPECT_GT(sphereHits, 4000) << target;

@@ -71,7 +71,9 @@ std::string vec(const Vec3& v) {
 std::string rgb(const Vec3& c) { return "rgb " + vec(c); }
 
 // The finish and pigment of material m (see the header comment).
-std::string texture(const Scene& sc, const RenderOptions& opt, const Material& m, const std::string& extra) {
+// checkerH: more than the scene's largest |y| (see the checker below); extra: object modifiers.
+std::string texture(const Scene& sc, const RenderOptions& opt, const Material& m, double checkerH,
+                    const std::string& extra) {
   std::ostringstream s;
   s.precision(9);
   s << "texture { pigment { ";
@@ -79,8 +81,7 @@ std::string texture(const Scene& sc, const RenderOptions& opt, const Material& m
     // tegel: cell floor(x/scale) + floor(z/scale), even -> a. POV-Ray's checker adds
     // floor(y) as well: stretched in y to twice the scene's height and shifted by half of
     // it, floor(y) is 0 everywhere in the scene (cells are the same on walls and spheres)
-    const auto [lo, hi] = sc.bounds();
-    const double h = 1.0 + (lo.y <= hi.y ? std::max(std::abs(lo.y), std::abs(hi.y)) : 0.0);
+    const double h = checkerH;
     s << "checker " << rgb(m.checker->a) << " " << rgb(m.checker->b) << " scale <" << m.checker->scale << ", "
       << 2.0 * h << ", " << m.checker->scale << "> translate <0, " << -h << ", 0>";
   } else {
@@ -116,6 +117,7 @@ std::string writePov(const Scene& sc, const RenderOptions& opt) {
   const auto [lo, hi] = sc.bounds();
   const Vec3 centre = lo.x <= hi.x ? 0.5 * (lo + hi) : Vec3(0.0);
   const double far = lo.x <= hi.x ? 1e3 * std::max(1.0, glm::length(hi - lo)) : 1e3;
+  const double checkerH = 1.0 + (lo.y <= hi.y ? std::max(std::abs(lo.y), std::abs(hi.y)) : 0.0);
   // A `shadowless` POV-Ray light also loses its highlights. When no light casts shadows,
   // the lights stay ordinary and every object gets `no_shadow` instead; when only some do,
   // the others are `shadowless` (the one difference left, printed by main).
@@ -133,7 +135,7 @@ std::string writePov(const Scene& sc, const RenderOptions& opt) {
     s << " }\n";
   }
   for (const Sphere& sp : sc.spheres)
-    s << "sphere { " << vec(sp.center) << ", " << sp.radius << " " << texture(sc, opt, sc.materials[sp.material], objectExtra)
+    s << "sphere { " << vec(sp.center) << ", " << sp.radius << " " << texture(sc, opt, sc.materials[sp.material], checkerH, objectExtra)
       << " }\n";
   for (const Mesh& m : sc.meshes) {
     const Material& mat = sc.materials[m.material];
@@ -152,7 +154,7 @@ std::string writePov(const Scene& sc, const RenderOptions& opt) {
     }
     s << "  face_indices { " << m.indices.size();
     for (const auto& t : m.indices) s << ",\n    <" << t[0] << ", " << t[1] << ", " << t[2] << ">";
-    s << " }\n  " << texture(sc, opt, mat, objectExtra) << "\n}\n";
+    s << " }\n  " << texture(sc, opt, mat, checkerH, objectExtra) << "\n}\n";
   }
   return s.str();
 }
