@@ -2,17 +2,24 @@
 // channel (rays traced or traversal steps) for heatmaps. Row 0 is the top of the image.
 #pragma once
 
+#include "memory.h"
 #include "types.h"
 
 #include <vector>
 
 namespace tegel {
 
+// The framebuffer planes: on huge pages from 2 MiB up, 64-byte aligned below (core/memory.h),
+// so a tile row whose first pixel is on a cache-line boundary is written in whole lines,
+// and a tile's rows do not each cost a TLB miss.
+template <class T>
+using PlaneVector = HugeVector<T>;
+
 struct Framebuffer {
   int width = 0, height = 0;
-  std::vector<float> rgb;       // 3 * width * height, linear
-  std::vector<float> depth;     // width * height, distance along the view axis; +inf = none
-  std::vector<uint32_t> cost;   // width * height, backend-defined work units (0 if unused)
+  PlaneVector<float> rgb;       // 3 * width * height, linear
+  PlaneVector<float> depth;     // width * height, distance along the view axis; +inf = none
+  PlaneVector<uint32_t> cost;   // width * height, backend-defined work units (0 if unused)
   // true when every cost word is known to be 0: set by resize (when it reallocates) and
   // clear(); the Renderer keeps it (Backend::writesCost). Code that writes `cost` outside
   // a backend's renderTile must set it to false.

@@ -88,7 +88,7 @@ Image toImage(const Framebuffer& fb) {
   Image img;
   img.width = fb.width;
   img.height = fb.height;
-  img.rgb = fb.rgb;
+  img.rgb.assign(fb.rgb.begin(), fb.rgb.end());
   return img;
 }
 

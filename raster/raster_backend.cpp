@@ -23,6 +23,7 @@
 #include "raster/raster_backend.h"
 
 #include "core/geometry.h"
+#include "core/memory.h"
 #include "core/shading.h"
 #include "raster/clip.h"
 #include "raster/frontend.h"
@@ -403,17 +404,17 @@ class RasterBackend final : public Backend {
       s.rowRgb.resize(size_t(3) * tw);
       s.rowDepth.resize(size_t(tw));
     }
-    for (int y = tile.y0; y < tile.y1; ++y) {
+    if (cfg_.depthOnly && !multi && !debug) {  // q = 0 (nothing drawn): +inf
+      depthTile(s.depth.data(), s.touched.data(), bxN, byN, tw, th, &fb.depth[size_t(tile.y0) * fb.width + tile.x0],
+                size_t(fb.width));
+      streamed = true;
+    }
+    for (int y = tile.y0; y < tile.y1 && !(cfg_.depthOnly && !multi && !debug); ++y) {
       const int lj = y - tile.y0;
       const size_t rowAt = size_t(lj / kBlock) * bxN * kBlockPixels + (lj % kBlock) * kBlock;
       float* rgb = fb.pixel(tile.x0, y);
       float* dep = &fb.depth[size_t(y) * fb.width + tile.x0];
       // the common cases as straight loops over block rows (8 contiguous samples)
-      if (cfg_.depthOnly && !multi && !debug) {
-        depthRow(s.depth.data(), rowAt, tw, dep);  // q = 0 (nothing): +inf
-        streamed = true;
-        continue;
-      }
       if (!cfg_.depthOnly && !multi && !debug) {  // background / +inf set by resolveLayer
         // the row is assembled in scratch and streamed out (see streamCopy)
         float* o = s.rowRgb.data();
@@ -500,8 +501,8 @@ class RasterBackend final : public Backend {
     chunks_.resize(nChunks);
     if (poolSize_ < nTris) {  // one slot per scene triangle (kept for later frames), not
       // zero-filled: each chunk writes its slice before reading it, on its own worker
-      triPool_.reset(new BinnedTri[nTris]);
-      rectPool_.reset(new uint64_t[nTris]);
+      triPool_ = HugeVector<BinnedTri>(nTris);
+      rectPool_ = HugeVector<uint64_t>(nTris);
       poolSize_ = nTris;
     }
     int32_t sMinX = 0, sMaxX = 0, sMinY = 0, sMaxY = 0;
@@ -520,8 +521,8 @@ class RasterBackend final : public Backend {
     sched.parallelFor(nChunks, 1, [&](size_t cb, size_t ce) {
       for (size_t c = cb; c < ce; ++c) {
         ChunkBins& cbin = chunks_[c];
-        cbin.tris = triPool_.get() + c * kChunkTriangles;
-        cbin.rects = rectPool_.get() + c * kChunkTriangles;
+        cbin.tris = triPool_.data() + c * kChunkTriangles;
+        cbin.rects = rectPool_.data() + c * kChunkTriangles;
         cbin.cap = std::min(nTris, (c + 1) * kChunkTriangles) - c * kChunkTriangles;
         cbin.count = 0;
         cbin.extraTris.clear();
@@ -806,12 +807,12 @@ class RasterBackend final : public Backend {
   std::vector<float> colR_, colG_, colB_, ex_, ey_, ez_;
   TileGrid grid_;
   std::vector<ChunkBins> chunks_;
-  std::unique_ptr<BinnedTri[]> triPool_;  // ChunkBins slices
-  std::unique_ptr<uint64_t[]> rectPool_;
+  HugeVector<BinnedTri> triPool_;  // ChunkBins slices (huge pages: core/memory.h)
+  HugeVector<uint64_t> rectPool_;
   size_t poolSize_ = 0;
   std::vector<size_t> binStart_;
   std::vector<uint32_t> cursor_;
-  std::vector<BinnedTri> bins_;
+  HugeVector<BinnedTri> bins_;  // every tile's records, tile after tile
 };
 
 }  // namespace

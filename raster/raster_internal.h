@@ -141,8 +141,11 @@ void resolveTile(ResolveJob& job);
 // One tile row out of the block-layout colour (r, g, b) and depth planes: rgbOut gets
 // 3 * tw interleaved floats, depthOut tw floats; rowAt is the row's first sample in the
 // first block column (SIMD).
-// View depth 1/q of one tile row of a depth-only layer (block layout, as interleaveRow).
-void depthRow(const float* q, size_t rowAt, int tw, float* depthOut);
+// View depth 1/q of a depth-only layer (block layout; +inf where nothing was drawn, which
+// a block's `touched` flag of 0 says) into the tile's framebuffer rows: out is the tile's
+// first pixel, stride the framebuffer width (SIMD).
+void depthTile(const float* q, const uint8_t* touched, int bxN, int byN, int tw, int th, float* out,
+               size_t stride);
 void interleaveRow(const float* r, const float* g, const float* b, const float* depth, size_t rowAt, int tw,
                    float* rgbOut, float* depthOut);
 

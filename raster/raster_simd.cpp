@@ -751,21 +751,41 @@ void InterleaveRowImpl(const float* r, const float* g, const float* b, const flo
   }
 }
 
-// One row of a depth-only tile out of the block layout: view depth 1/q (q = 0, nothing
-// drawn: +inf), 8 contiguous samples per block row, one division per lane.
-void DepthRowImpl(const float* q, size_t rowAt, int tw, float* depthOut) {
+// A depth-only tile out of the block layout into the framebuffer's depth plane (rows of
+// `stride` floats from `out`, the tile's first pixel): view depth 1/q, +inf where nothing
+// was drawn (q = 0). Block by block, 8-sample block rows straight to their framebuffer
+// rows: a block the rasterizer wrote (touched) with one division per lane (the value of the
+// scalar 1 / q), an untouched one as +inf without loading it. Plain stores: the frame's
+// 8 MB stay in the cache for whoever reads the depth next (measured against streaming
+// stores through a row-major band: 0.22 against 0.39 ms per 1080p frame of drawn blocks,
+// 0.17 against 0.25 ms of empty ones, one thread).
+void DepthTileImpl(const float* q, const uint8_t* touched, int bxN, int byN, int tw, int th, float* out,
+                   size_t stride) {
   const hn::CappedTag<float, kBlock> d;
   const size_t N = hn::Lanes(d);
   const auto one = hn::Set(d, 1.0f);
-  for (int kb = 0; kb * kBlock < tw; ++kb) {
-    const float* src = q + rowAt + size_t(kb) * kBlockPixels;
-    float* od = depthOut + size_t(kb) * kBlock;
-    const int n = std::min(kBlock, tw - kb * kBlock);
-    int i = 0;
-    if ((reinterpret_cast<uintptr_t>(od) & (sizeof(float) * N - 1)) == 0)
-      for (; i + int(N) <= n; i += int(N)) hn::Stream(hn::Div(one, hn::LoadU(d, src + i)), d, od + i);
-    for (; i + int(N) <= n; i += int(N)) hn::StoreU(hn::Div(one, hn::LoadU(d, src + i)), d, od + i);
-    for (; i < n; ++i) od[i] = 1.0f / src[i];
+  const auto inf = hn::Set(d, std::numeric_limits<float>::infinity());
+  for (int by = 0; by < byN; ++by) {
+    const int rows = std::min(kBlock, th - by * kBlock);
+    for (int kb = 0; kb < bxN; ++kb) {
+      const size_t blk = size_t(by) * bxN + kb;
+      const float* src = q + blk * kBlockPixels;
+      float* o = out + size_t(by) * kBlock * stride + size_t(kb) * kBlock;
+      const int cols = std::min(kBlock, tw - kb * kBlock);
+      if (cols < kBlock) {  // the tile's last, partial block column
+        for (int r = 0; r < rows; ++r)
+          for (int i = 0; i < cols; ++i) o[r * stride + i] = 1.0f / src[r * kBlock + i];
+        continue;
+      }
+      if (!touched[blk]) {
+        for (int r = 0; r < rows; ++r)
+          for (size_t i = 0; i < size_t(kBlock); i += N) hn::StoreU(inf, d, o + r * stride + i);
+        continue;
+      }
+      for (int r = 0; r < rows; ++r)
+        for (size_t i = 0; i < size_t(kBlock); i += N)
+          hn::StoreU(hn::Div(one, hn::LoadU(d, src + r * kBlock + i)), d, o + r * stride + i);
+    }
   }
 }
 
@@ -779,7 +799,7 @@ namespace tegel::raster {
 HWY_EXPORT(RasterTileImpl);
 HWY_EXPORT(ResolveTileImpl);
 HWY_EXPORT(InterleaveRowImpl);
-HWY_EXPORT(DepthRowImpl);
+HWY_EXPORT(DepthTileImpl);
 
 void rasterTile(TileRasterJob& job) { HWY_DYNAMIC_DISPATCH(RasterTileImpl)(job); }
 void resolveTile(ResolveJob& job) { HWY_DYNAMIC_DISPATCH(ResolveTileImpl)(job); }
@@ -788,8 +808,9 @@ void interleaveRow(const float* r, const float* g, const float* b, const float* 
   HWY_DYNAMIC_DISPATCH(InterleaveRowImpl)(r, g, b, depth, rowAt, tw, rgbOut, depthOut);
 }
 
-void depthRow(const float* q, size_t rowAt, int tw, float* depthOut) {
-  HWY_DYNAMIC_DISPATCH(DepthRowImpl)(q, rowAt, tw, depthOut);
+void depthTile(const float* q, const uint8_t* touched, int bxN, int byN, int tw, int th, float* out,
+               size_t stride) {
+  HWY_DYNAMIC_DISPATCH(DepthTileImpl)(q, touched, bxN, byN, tw, th, out, stride);
 }
 
 void rasterTileScalar(TileRasterJob& job) {

@@ -22,37 +22,15 @@
 
 #include <cstddef>
 #include <cstdint>
+#include "core/memory.h"
+
 #include <new>
 #include <utility>
 #include <vector>
 
 namespace tegel {
 
-// Allocator for the BVH's big arrays: blocks of 2 MiB and more are 2 MiB aligned and
-// advised for transparent huge pages (as Embree's os_malloc does), so a build of a 1M
-// triangle scene takes a few hundred page faults instead of tens of thousands (each one
-// costly under virtualisation); elements are default-initialised (no zero fill of arrays
-// that the build overwrites anyway).
-void* hugePageAlloc(size_t bytes);
-void hugePageFree(void* p) noexcept;
-
-template <class T>
-struct HugePageAllocator {
-  using value_type = T;
-  HugePageAllocator() = default;
-  template <class U>
-  HugePageAllocator(const HugePageAllocator<U>&) noexcept {}
-  T* allocate(size_t n) { return static_cast<T*>(hugePageAlloc(n * sizeof(T))); }
-  void deallocate(T* p, size_t) noexcept { hugePageFree(p); }
-  template <class U, class... A>
-  void construct(U* p, A&&... a) {
-    if constexpr (sizeof...(A) == 0) ::new (static_cast<void*>(p)) U;
-    else ::new (static_cast<void*>(p)) U(std::forward<A>(a)...);
-  }
-  template <class U>
-  bool operator==(const HugePageAllocator<U>&) const noexcept { return true; }
-};
-
+// The BVH's big arrays live on transparent huge pages, not zero-filled (core/memory.h).
 template <class T>
 using BvhArray = std::vector<T, HugePageAllocator<T>>;
 

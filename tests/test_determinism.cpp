@@ -69,7 +69,7 @@ std::optional<Frame> renderWith(const Scene& scene, const std::string& backend, 
   return f;
 }
 
-bool sameBits(const std::vector<float>& a, const std::vector<float>& b) {
+bool sameBits(const PlaneVector<float>& a, const PlaneVector<float>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
 }
 

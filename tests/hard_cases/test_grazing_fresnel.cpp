@@ -209,7 +209,7 @@ TEST(H6Fresnel, HallOfMirrorsStopsAtMaxDepth) {
                  { "type": "quad", "corners": [[-50, -50, 1], [-50, 50, 1], [50, 50, 1], [50, -50, 1]], "material": "mirror" } ] })";
   const Scene scene = hc::sceneFromJson(json);
   for (BackendKind b : {BackendKind::Ray, BackendKind::Reference}) {
-    std::vector<float> prev;
+    PlaneVector<float> prev;
     for (const int depth : {1, 4, 8, 16, 64}) {
       const hc::Rendered r = hc::render(scene, b, 2, [&](RenderOptions& o) {
         o.maxDepth = depth;
