@@ -221,7 +221,11 @@ HWY_INLINE void setupBatch(const TileRasterJob& job, const BinnedTri* tris, size
   }
 }
 
-void RasterTileImpl(TileRasterJob& job) {
+void RasterTileImpl(TileRasterJob& jobOut) {
+  // a local copy: a store through the byte-typed `touched` may alias anything the compiler
+  // cannot prove private, so with the caller's job every such store reloaded the job's
+  // pointers and bounds; the counters go back at the end
+  TileRasterJob job = jobOut;
   const hn::ScalableTag<int32_t> di;
   const hn::ScalableTag<float> df;
   const hn::RebindToUnsigned<decltype(di)> du;
@@ -399,18 +403,40 @@ void RasterTileImpl(TileRasterJob& job) {
       if (wrote && (++writers & 15) == 0) refreshTileFar();
       continue;
     }
+    // Per block row, the span of block columns the triangle can meet: block kbx is outside
+    // edge k iff the edge's largest value over the block, r_k + A_k kbx with A_k = 8 * 256
+    // a_k, is negative. r_k (the value at block column 0 plus the block's largest step) is
+    // exact in double (integers below 2^53, raster_internal.h); the bound -r_k / A_k is
+    // rounded outward (floor for a lower, ceil for an upper bound), so the span is
+    // conservative and every block in it still gets the exact test below. A large
+    // triangle's bounding box in a tile holds many blocks it never meets (a floor split by
+    // the near plane: three in four), which then cost no scalar edge test.
+    const double sx0 = double(int64_t(job.x0) * kSubPixel + kHalfPixel + job.sampleX);
+    double edgeMax[3], invStep[3];
+    for (int k = 0; k < 3; ++k) {
+      const int64_t stepX = s.a[k] * (kSubPixel * (kBlock - 1)), stepY = s.b[k] * (kSubPixel * (kBlock - 1));
+      edgeMax[k] = double(std::max<int64_t>(0, stepX) + std::max<int64_t>(0, stepY));
+      invStep[k] = s.a[k] != 0 ? 1.0 / double(s.a[k] * (kSubPixel * kBlock)) : 0.0;
+    }
     for (int kby = kby0; kby <= kby1; ++kby) {
-      for (int kbx = kbx0; kbx <= kbx1; ++kbx) {
-        const int blk = kby * job.blocksX + kbx;
-        const int bx = job.x0 + kbx * kBlock, by = job.y0 + kby * kBlock;
-        if (job.hiz && blockBound(bx, by) <= job.blockFar[blk]) {
-          ++job.blocksHizRejected;
-          anyHiz = true;
+      const int by = job.y0 + kby * kBlock;
+      const int64_t sy = int64_t(by) * kSubPixel + kHalfPixel + job.sampleY;
+      int spanLo = kbx0, spanHi = kbx1;
+      for (int k = 0; k < 3; ++k) {
+        const double r = double(s.a[k]) * sx0 + double(s.b[k]) * double(sy) + double(s.c[k]) + edgeMax[k];
+        if (s.a[k] == 0) {
+          if (r < 0) spanHi = spanLo - 1;  // the whole row is outside this edge
           continue;
         }
+        const double t = std::clamp(-r * invStep[k], double(kbx0) - 2.0, double(kbx1) + 2.0);
+        if (s.a[k] > 0) spanLo = std::max(spanLo, int(std::floor(t)));
+        else spanHi = std::min(spanHi, int(std::ceil(t)));
+      }
+      for (int kbx = spanLo; kbx <= spanHi; ++kbx) {
+        const int blk = kby * job.blocksX + kbx;
+        const int bx = job.x0 + kbx * kBlock;
         // edge values at the block's first sample, and their range over the block
         const int64_t sx = int64_t(bx) * kSubPixel + kHalfPixel + job.sampleX;
-        const int64_t sy = int64_t(by) * kSubPixel + kHalfPixel + job.sampleY;
         int64_t e0[3];
         int partial[3], np = 0;
         bool outside = false;
@@ -423,6 +449,12 @@ void RasterTileImpl(TileRasterJob& job) {
           if (mn < 0) partial[np++] = k;
         }
         if (outside) continue;
+        // block-level hierarchical z, for the blocks the triangle meets
+        if (job.hiz && blockBound(bx, by) <= job.blockFar[blk]) {
+          ++job.blocksHizRejected;
+          anyHiz = true;
+          continue;
+        }
         ++job.blocksTested;
         anyVisited = true;
         const BlockView bv = blockView(blk, bx, by);
@@ -514,6 +546,10 @@ void RasterTileImpl(TileRasterJob& job) {
     if (anyHiz && !anyVisited) ++job.trianglesHizRejected;
     if (wrote && (++writers & 15) == 0) refreshTileFar();  // the tile's farthest depth, now and then
   }
+  jobOut.trianglesHizRejected = job.trianglesHizRejected;
+  jobOut.blocksHizRejected = job.blocksHizRejected;
+  jobOut.blocksTested = job.blocksTested;
+  jobOut.fragments = job.fragments;
 }
 
 // The coherent case of a resolve chunk: every visible sample sees the same triangle
