@@ -352,6 +352,16 @@ void RasterTileImpl(TileRasterJob& jobOut) {
       // sample of a block meeting the box lies within 17 pixels of every vertex, so
       // |E| < 2 * 2304 * 17 * 256 < 2^25.
       bool visited = false;
+      // per triangle: edge steps per sample column and row, and the offsets of chunk 0's
+      // samples from the block's first one (the same integers as evaluating each block anew)
+      decltype(hn::Zero(di)) step[3], ea[3], eb[3], off0[3];
+      const auto iv0 = hn::And(iota, seven), jv0 = hn::ShiftRight<3>(iota);
+      for (int k = 0; k < 3; ++k) {
+        ea[k] = hn::Set(di, int32_t(s.a[k] * kSubPixel));
+        eb[k] = hn::Set(di, int32_t(s.b[k] * kSubPixel));
+        off0[k] = hn::Add(hn::Mul(iv0, ea[k]), hn::Mul(jv0, eb[k]));
+        step[k] = hn::Set(di, int32_t(s.b[k] * kSubPixel * int64_t(rowChunks ? N / kBlock : 0)));
+      }
       for (int kby = kby0; kby <= kby1; ++kby) {
         for (int kbx = kbx0; kbx <= kbx1; ++kbx) {
           const int blk = kby * job.blocksX + kbx;
@@ -374,14 +384,10 @@ void RasterTileImpl(TileRasterJob& jobOut) {
           // time on AVX2, 0.97x on AVX-512). Edge values at chunk 0's samples; where a chunk
           // is whole rows (N >= 8) the next chunk's are these plus N / 8 rows of B (exact
           // integers), otherwise re-evaluated.
-          decltype(hn::Zero(di)) ev[3], step[3], ea[3], eb[3], eo[3];
-          const auto iv0 = hn::And(iota, seven), jv0 = hn::ShiftRight<3>(iota);
+          decltype(hn::Zero(di)) ev[3], eo[3];
           for (int k = 0; k < 3; ++k) {
             eo[k] = hn::Set(di, int32_t(s.a[k] * sx + s.b[k] * sy + s.c[k]));
-            ea[k] = hn::Set(di, int32_t(s.a[k] * kSubPixel));
-            eb[k] = hn::Set(di, int32_t(s.b[k] * kSubPixel));
-            ev[k] = hn::Add(eo[k], hn::Add(hn::Mul(iv0, ea[k]), hn::Mul(jv0, eb[k])));
-            step[k] = hn::Set(di, int32_t(s.b[k] * kSubPixel * int64_t(rowChunks ? N / kBlock : 0)));
+            ev[k] = hn::Add(eo[k], off0[k]);
           }
           const auto qaDxBlock = hn::Mul(vqa, hn::ConvertTo(df, hn::Add(dxBase, iv0)));
           auto anyPass = hn::FirstN(df, 0);
