@@ -74,21 +74,32 @@ std::vector<TileRecord> Scheduler::run(const TileGrid& grid,
   // indexed by grid index; a filtered grid (crop) leaves gaps that are removed below
   std::vector<TileRecord> records(size_t(grid.cols) * grid.rows, TileRecord{-1, 0, 0, 0, 0, 0, 0, 0});
   const auto t0 = Clock::now();
+  // Tasks of up to 16 tiles: at least 32 tasks per thread, so the work still balances, but
+  // not one task per tile, whose spawn, steal and clock reads cost about as much as an empty
+  // raster tile (a 1080p depth-only frame with nothing on screen, one thread: 0.62 -> 0.52 ms).
+  const size_t grain =
+      std::clamp<size_t>(grid.tiles.size() / (size_t(std::max(1, threads_)) * 32), 1, 16);
   impl_->arena.execute([&] {
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, grid.tiles.size(), 1),
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, grid.tiles.size(), grain),
                       [&](const tbb::blocked_range<size_t>& r) {
                         setFlushToZero();
                         const int slot = std::max(0, tbb::this_task_arena::current_thread_index());
+                        // one clock read per tile: a tile starts when the one before it ended
+                        auto a = Clock::now();
                         for (size_t i = r.begin(); i != r.end(); ++i) {
                           const Tile& t = grid.tiles[i];
-                          const auto a = Clock::now();
                           fn(t, slot);
                           const auto b = Clock::now();
                           TileRecord& rec = records[t.index];
                           rec = {t.index, t.x0, t.y0, t.x1, t.y1, slot,
                                  std::chrono::duration<double>(a - t0).count(),
                                  std::chrono::duration<double>(b - a).count()};
-                          if (onTileDone) onTileDone();
+                          if (onTileDone) {
+                            onTileDone();
+                            a = Clock::now();
+                          } else {
+                            a = b;
+                          }
                         }
                       },
                       tbb::simple_partitioner());
