@@ -609,5 +609,42 @@ TEST(RasterAntiAlias, RotatedGridAndDepthOnly) {
   EXPECT_EQ(d.stats.counters.samplesShaded, 0u);
 }
 
+// Depth-only at one sample per pixel (the block-wise output of raster_simd.cpp's
+// DepthTileImpl: +inf for blocks never drawn, 1/q for the rest): the same covered pixels as
+// the full render, the same depth up to float rounding, and bit-identical for every tile
+// size and thread count, on an image whose size is a multiple of neither 8 nor the tile.
+TEST(RasterDepthOnly, SingleSampleMatchesFullRenderForEveryTile) {
+  const std::string json = R"({ "version": 1,
+    "camera": { "eye": [0.3, 1.2, 4], "target": [0, 0.2, 0], "up": [0, 1, 0], "fov_y": 40 },
+    "image": { "width": 93, "height": 61, "background": [0, 0, 0] },
+    "render": { "shading": "phong", "spp": 1 },
+    "lights": [ { "type": "directional", "direction": [0, -1, -1], "shadows": false } ],
+    "materials": { "m": { "diffuse": [1, 1, 1] } },
+    "objects": [ { "type": "icosphere", "center": [0, 0.5, 0], "radius": 1, "subdivisions": 3, "material": "m" },
+                 { "type": "quad", "material": "m", "corners": [[-3, -0.5, -3], [-3, -0.5, 1], [3, -0.5, 1], [3, -0.5, -3]] } ] })";
+  const Rendered full = renderJson(json);
+  RasterConfig depthOnly;
+  depthOnly.depthOnly = true;
+  const Rendered base = renderJson(json, {}, createRasterBackend(depthOnly));
+  size_t finite = 0, inf = 0;
+  for (size_t i = 0; i < base.fb.depth.size(); ++i) {
+    ASSERT_EQ(std::isinf(base.fb.depth[i]), std::isinf(full.fb.depth[i])) << i;
+    if (std::isinf(base.fb.depth[i])) {
+      ++inf;
+    } else {
+      ++finite;
+      EXPECT_NEAR(base.fb.depth[i], full.fb.depth[i], 1e-3 * full.fb.depth[i]) << i;
+    }
+  }
+  EXPECT_GT(finite, 1000u);  // sphere and floor
+  EXPECT_GT(inf, 500u);      // background above the horizon
+  for (const int tile : {8, 16, 32, 64})
+    for (const int threads : {1, 2}) {
+      const Rendered r = renderJson(
+          json, [&](RenderOptions& o) { o.tile = tile; o.threads = threads; }, createRasterBackend(depthOnly));
+      EXPECT_EQ(r.fb.depth, base.fb.depth) << "tile " << tile << " threads " << threads;
+    }
+}
+
 }  // namespace
 }  // namespace tegel
