@@ -28,7 +28,7 @@ HugeBlocks& hugeBlocks() {
 }  // namespace
 
 void* hugePageAlloc(size_t bytes) {
-  if (bytes < kHuge) {  // cache-line aligned (Bvh8Node is alignas(64))
+  if (bytes < kHuge) {  // cache-line aligned (over-aligned records such as alignas(64) BVH nodes)
     void* p = std::aligned_alloc(64, (std::max<size_t>(bytes, 1) + 63) / 64 * 64);
     if (!p) throw std::bad_alloc();
     return p;

@@ -398,18 +398,18 @@ class RasterBackend final : public Backend {
       }
     }
     // write the tile: box filter over the samples, background where a sample saw nothing
+    if (cfg_.depthOnly && !multi && !debug) {  // 1/q block by block, +inf where nothing was drawn
+      depthTile(s.depth.data(), s.touched.data(), bxN, byN, tw, th, &fb.depth[size_t(tile.y0) * fb.width + tile.x0],
+                size_t(fb.width));
+      return;  // plain stores: no fence
+    }
     const float invS = 1.0f / float(nS);
     bool streamed = false;
     if (s.rowRgb.size() < size_t(3) * tw) {
       s.rowRgb.resize(size_t(3) * tw);
       s.rowDepth.resize(size_t(tw));
     }
-    if (cfg_.depthOnly && !multi && !debug) {  // q = 0 (nothing drawn): +inf
-      depthTile(s.depth.data(), s.touched.data(), bxN, byN, tw, th, &fb.depth[size_t(tile.y0) * fb.width + tile.x0],
-                size_t(fb.width));
-      streamed = true;
-    }
-    for (int y = tile.y0; y < tile.y1 && !(cfg_.depthOnly && !multi && !debug); ++y) {
+    for (int y = tile.y0; y < tile.y1; ++y) {
       const int lj = y - tile.y0;
       const size_t rowAt = size_t(lj / kBlock) * bxN * kBlockPixels + (lj % kBlock) * kBlock;
       float* rgb = fb.pixel(tile.x0, y);
