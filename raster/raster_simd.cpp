@@ -588,6 +588,7 @@ void ResolveTileImpl(ResolveJob& job) {
   const int32_t* info = reinterpret_cast<const int32_t*>(job.triInfo);
   const float* attr = job.attr;
   size_t n = 0, visible = 0;
+  size_t fewTried = 0, fewOk = 0;  // chunks of a few triangles (see below)
   // Pass 1 (gatherAhead: meshes whose records exceed the caches): the triangle records of
   // every visible sample in non-uniform chunks, gathered for the whole tile first
   // (independent loads: the misses of a million-triangle mesh overlap instead of each
@@ -651,9 +652,45 @@ void ResolveTileImpl(ResolveJob& job) {
         // vertex records of 8 floats (position; normal, or Gouraud colour): half a line each
         const int32_t* t0 = info + 4 * size_t(tri0);
         const int32_t s0 = t0[0] * kAttrStride, s1 = t0[1] * kAttrStride, s2 = t0[2] * kAttrStride;
+        // A chunk of a few distinct triangles (tiny triangles of dense meshes) broadcasts
+        // each one's records into its lanes: a 16-lane gather takes ~20 cycles here, the
+        // broadcast and blend of one value two instructions. Up to kFew triangles; more are
+        // gathered.
+        constexpr int kFew = 6;
+        int nd = 0;
+        int32_t dTri[kFew], dS[3][kFew], dMM[kFew];
+        hn::Mask<decltype(df)> dMask[kFew];
+        bool few = false;
+        // tried while it pays in this tile: where most chunks hold more, the attempts stop
+        // after a few failures; not for gatherAhead meshes, whose records pass 1 fetched
+        // (the terrain and the 1.3M-triangle icosphere: 1.02x the time with broadcasts)
+        if (!uniform && !job.gatherAhead && (fewTried < 8 || fewOk * 4 >= fewTried)) {
+          ++fewTried;
+          auto rem = validI;
+          while (nd < kFew) {
+            const int32_t t = int32_t(job.id[off + size_t(hn::FindFirstTrue(di, rem))]);
+            const auto m = hn::And(rem, hn::Eq(tri, hn::Set(di, t)));
+            dTri[nd] = t;
+            const int32_t* r = info + 4 * size_t(t);
+            dS[0][nd] = r[0] * kAttrStride; dS[1][nd] = r[1] * kAttrStride; dS[2][nd] = r[2] * kAttrStride;
+            dMM[nd] = r[3];
+            dMask[nd] = hn::RebindMask(df, m);
+            ++nd;
+            rem = hn::AndNot(m, rem);
+            if (hn::AllFalse(di, rem)) {
+              few = true;
+              ++fewOk;
+              break;
+            }
+          }
+        }
         hn::Vec<decltype(di)> i0, i1, i2, matModel;
         if (uniform) {
           i0 = hn::Set(di, s0); i1 = hn::Set(di, s1); i2 = hn::Set(di, s2); matModel = hn::Set(di, t0[3]);
+        } else if (few) {
+          matModel = hn::Set(di, dMM[0]);
+          for (int d = 1; d < nd; ++d) matModel = hn::IfThenElse(hn::RebindMask(di, dMask[d]), hn::Set(di, dMM[d]), matModel);
+          i0 = i1 = i2 = matModel;  // unused
         } else if (job.gatherAhead) {
           i0 = hn::ShiftLeft<3>(hn::LoadU(di, rec0 + off));
           i1 = hn::ShiftLeft<3>(hn::LoadU(di, rec1 + off));
@@ -666,8 +703,21 @@ void ResolveTileImpl(ResolveJob& job) {
           i2 = hn::ShiftLeft<3>(hn::GatherIndex(di, info, hn::Add(base, hn::Set(di, 2))));
           matModel = hn::GatherIndex(di, info, hn::Add(base, hn::Set(di, 3)));
         }
-        auto fetch = [&](const float* a, const hn::Vec<decltype(di)>& iv, int32_t is) {
-          return uniform ? hn::Set(df, a[is]) : hn::GatherIndex(df, a, iv);
+        // a value of vertex k (0, 1, 2) of each lane's triangle, and a per-triangle value
+        const int32_t sK[3] = {s0, s1, s2};
+        const hn::Vec<decltype(di)> iK[3] = {i0, i1, i2};
+        auto blendFew = [&](const float* a, const int32_t* at) {  // a[at[d]] in triangle d's lanes
+          auto v = hn::Set(df, a[at[0]]);
+          for (int d = 1; d < nd; ++d) v = hn::IfThenElse(dMask[d], hn::Set(df, a[at[d]]), v);
+          return v;
+        };
+        auto fetch = [&](const float* a, int k) {
+          if (uniform) return hn::Set(df, a[sK[k]]);
+          return few ? blendFew(a, dS[k]) : hn::GatherIndex(df, a, iK[k]);
+        };
+        auto fetchTri = [&](const float* a) {
+          if (uniform) return hn::Set(df, a[tri0]);
+          return few ? blendFew(a, dTri) : hn::GatherIndex(df, a, tri);
         };
         // the sample's ray direction
         const auto p = hn::Add(iota, hn::Set(di, int32_t(c * N)));
@@ -677,9 +727,9 @@ void ResolveTileImpl(ResolveJob& job) {
         const auto dy = hn::Add(f1, hn::Add(hn::Mul(sx, r1), hn::Mul(sy, u1)));
         const auto dz = hn::Add(f2, hn::Add(hn::Mul(sx, r2), hn::Mul(sy, u2)));
         // Moeller-Trumbore, ray origin at the eye
-        const auto ax = fetch(attr, i0, s0), ay = fetch(attr + 1, i0, s0), az = fetch(attr + 2, i0, s0);
-        const auto bxv = fetch(attr, i1, s1), byv = fetch(attr + 1, i1, s1), bz = fetch(attr + 2, i1, s1);
-        const auto cx = fetch(attr, i2, s2), cy = fetch(attr + 1, i2, s2), cz = fetch(attr + 2, i2, s2);
+        const auto ax = fetch(attr, 0), ay = fetch(attr + 1, 0), az = fetch(attr + 2, 0);
+        const auto bxv = fetch(attr, 1), byv = fetch(attr + 1, 1), bz = fetch(attr + 2, 1);
+        const auto cx = fetch(attr, 2), cy = fetch(attr + 1, 2), cz = fetch(attr + 2, 2);
         const auto e1x = hn::Sub(bxv, ax), e1y = hn::Sub(byv, ay), e1z = hn::Sub(bz, az);
         const auto e2x = hn::Sub(cx, ax), e2y = hn::Sub(cy, ay), e2z = hn::Sub(cz, az);
         const auto pvx = hn::Sub(hn::Mul(dy, e2z), hn::Mul(dz, e2y));
@@ -712,8 +762,8 @@ void ResolveTileImpl(ResolveJob& job) {
         if (!hn::AllFalse(di, isG)) {
           const auto m = hn::RebindMask(df, isG);
           auto lerp = [&](const float* a) {
-            return hn::Add(hn::Add(hn::Mul(w0, fetch(a, i0, s0)), hn::Mul(u, fetch(a, i1, s1))),
-                           hn::Mul(v, fetch(a, i2, s2)));
+            return hn::Add(hn::Add(hn::Mul(w0, fetch(a, 0)), hn::Mul(u, fetch(a, 1))),
+                           hn::Mul(v, fetch(a, 2)));
           };
           hn::BlendedStore(lerp(attr + 3), m, df, job.outR + off);  // Gouraud vertices
           hn::BlendedStore(lerp(attr + 4), m, df, job.outG + off);  // keep their colour
@@ -733,17 +783,17 @@ void ResolveTileImpl(ResolveJob& job) {
         hn::Vec<decltype(df)> nx, ny, nz;
         const auto sm = hn::RebindMask(df, isS);
         if (hn::AllTrue(df, hn::Or(useFace, hn::Not(sm)))) {
-          nx = fetch(job.fnx, tri, tri0); ny = fetch(job.fny, tri, tri0); nz = fetch(job.fnz, tri, tri0);
+          nx = fetchTri(job.fnx); ny = fetchTri(job.fny); nz = fetchTri(job.fnz);
         } else {
           auto lerp = [&](const float* a) {
-            return hn::Add(hn::Add(hn::Mul(w0, fetch(a, i0, s0)), hn::Mul(u, fetch(a, i1, s1))),
-                           hn::Mul(v, fetch(a, i2, s2)));
+            return hn::Add(hn::Add(hn::Mul(w0, fetch(a, 0)), hn::Mul(u, fetch(a, 1))),
+                           hn::Mul(v, fetch(a, 2)));
           };
           nx = lerp(attr + 3); ny = lerp(attr + 4); nz = lerp(attr + 5);
           if (!hn::AllFalse(df, hn::And(useFace, sm))) {
-            nx = hn::IfThenElse(useFace, fetch(job.fnx, tri, tri0), nx);
-            ny = hn::IfThenElse(useFace, fetch(job.fny, tri, tri0), ny);
-            nz = hn::IfThenElse(useFace, fetch(job.fnz, tri, tri0), nz);
+            nx = hn::IfThenElse(useFace, fetchTri(job.fnx), nx);
+            ny = hn::IfThenElse(useFace, fetchTri(job.fny), ny);
+            nz = hn::IfThenElse(useFace, fetchTri(job.fnz), nz);
           }
         }
         const auto mat = hn::ShiftRight<2>(matModel);

@@ -486,6 +486,63 @@ TEST(RasterAgreement, MatchesReferencePhong) {
   EXPECT_GE(psnrAgainstReference(TEGEL_SOURCE_DIR "/scenes/shading.json", ShadingModel::Phong), 40.0);
 }
 
+// A crumpled grid of tiny triangles (random heights, so neighbouring triangles have very
+// different normals; two materials in a checkerboard): most SIMD groups of the resolve stage hold
+// several triangles, whose records are fetched per lane (broadcast per triangle or
+// gathered). A lane given a neighbour's vertices, normal or material shades visibly wrong, so nearly
+// every pixel must match the reference backend; the few that may not are those whose centre
+// lies within the 1/256-pixel snapping of an edge.
+TEST(RasterAgreement, DenseCrumpledMeshPerPixel) {
+  // 32 vertices a side: cells of ~5 pixels, groups of a few triangles (broadcast records);
+  // 64: ~2.4 pixels, groups of many (gathered)
+  for (const int n : {32, 64}) {
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<double> h(0.0, 0.06);
+    std::string pos, idx[2];  // the cells of a checkerboard, two meshes and materials
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i)
+        pos += (pos.empty() ? "" : ",") + std::string("[") + std::to_string(-1.6 + 3.2 * i / (n - 1)) + "," +
+               std::to_string(h(rng)) + "," + std::to_string(-0.9 + 1.8 * j / (n - 1)) + "]";
+    for (int j = 0; j + 1 < n; ++j)
+      for (int i = 0; i + 1 < n; ++i) {
+        const int a = j * n + i, b = a + 1, c = a + n, d = c + 1;
+        std::string& o = idx[(i + j) & 1];
+        o += (o.empty() ? "" : ",") + ("[" + std::to_string(a) + "," + std::to_string(c) + "," + std::to_string(b) +
+                                       "],[" + std::to_string(b) + "," + std::to_string(c) + "," + std::to_string(d) +
+                                       "]");
+      }
+    const std::string json = R"({ "version": 1,
+      "camera": { "eye": [0, 3, 0.001], "target": [0, 0, 0], "up": [0, 0, -1], "fov_y": 35 },
+      "image": { "width": 160, "height": 90, "background": [0, 0, 0] },
+      "render": { "specular": "blinn", "cull_backfaces": true },
+      "lights": [ { "type": "directional", "direction": [-0.5, -1, -0.3], "intensity": 1.0, "shadows": false } ],
+      "materials": { "m": { "diffuse": [0.8, 0.8, 0.8], "specular": 0.5, "shininess": 20 },
+                     "k": { "diffuse": [0.3, 0.6, 0.9], "specular": 0.2, "shininess": 60 } },
+      "objects": [ { "type": "triangles", "material": "m", "positions": [)" + pos + R"(], "indices": [)" + idx[0] + R"(] },
+                   { "type": "triangles", "material": "k", "positions": [)" + pos + R"(], "indices": [)" + idx[1] + R"(] } ] })";
+    for (const ShadingModel model : {ShadingModel::Flat, ShadingModel::Gouraud, ShadingModel::Phong}) {
+      auto tweak = [&](RenderOptions& o) {
+        o.shading = model;
+        o.shadingForced = true;
+      };
+      const Rendered ras = renderJson(json, tweak);
+      const Rendered ref = renderJson(json, tweak, createReferenceBackend());
+      size_t covered = 0, wrong = 0;
+      for (size_t p = 0; p < ras.fb.depth.size(); ++p) {
+        if (!std::isfinite(ref.fb.depth[p])) continue;
+        ++covered;
+        float d = 0;
+        for (int k = 0; k < 3; ++k) d = std::max(d, std::abs(ras.fb.rgb[3 * p + k] - ref.fb.rgb[3 * p + k]));
+        wrong += d > 0.01f ? 1 : 0;
+      }
+      EXPECT_EQ(ras.stats.counters.trianglesIn, 2u * (n - 1) * (n - 1));
+      EXPECT_GT(covered, ras.fb.depth.size() / 2);
+      EXPECT_LE(wrong, covered / 50) << "grid " << n << ", model " << int(model) << ": " << wrong << " of " << covered
+                                     << " pixels";
+    }
+  }
+}
+
 // Per-material shading keys (no --shading): the three spheres of shading.json, one model each.
 TEST(RasterAgreement, PerMaterialShadingKeys) {
   auto load = [] { return std::make_unique<Scene>(loadScene(TEGEL_SOURCE_DIR "/scenes/shading.json")); };
