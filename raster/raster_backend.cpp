@@ -216,13 +216,27 @@ class RasterBackend final : public Backend {
         fnz_.push_back(float(fn.z));
       }
     };
-    for (const Mesh& m : scene.meshes) addMesh(m, modelOf(m.material));
+    std::vector<Mesh> spheres;
     for (const Sphere& s : scene.spheres) {
       const int level = opt.tessellation >= 0 ? opt.tessellation : s.tessellation;
-      // analytic spheres shade with their (exact at the vertices) normals, as the ray
-      // tracers shade the analytic surface, whatever the shading model
-      addMesh(tessellateSphere(s, std::max(0, std::min(level, 10))), ShadingModel::Phong);
+      spheres.push_back(tessellateSphere(s, std::max(0, std::min(level, 10))));
     }
+    // every array at its final size up front: growing them by doubling touched (and had the
+    // kernel zero) about twice the memory, a third of prepare for the 1M-triangle terrain
+    size_t nv = 0, nt = 0;
+    for (const Mesh& m : scene.meshes) nv += m.positions.size(), nt += m.indices.size();
+    for (const Mesh& m : spheres) nv += m.positions.size(), nt += m.indices.size();
+    for (auto* v : {&wx_, &wy_, &wz_}) v->reserve(nv);
+    for (auto* v : {&nx_, &ny_, &nz_}) v->reserve(nv + kMaxLanes);
+    vertMaterial_.reserve(nv + kMaxLanes);
+    indices_.reserve(nt);
+    triMaterial_.reserve(nt);
+    triModel_.reserve(nt);
+    for (auto* v : {&fnx_, &fny_, &fnz_}) v->reserve(nt);
+    for (const Mesh& m : scene.meshes) addMesh(m, modelOf(m.material));
+    // analytic spheres shade with their (exact at the vertices) normals, as the ray tracers
+    // shade the analytic surface, whatever the shading model
+    for (const Mesh& m : spheres) addMesh(m, ShadingModel::Phong);
     // pad per-vertex arrays so shadeBatch may read whole SIMD groups past any range
     nVerts_ = wx_.size();
     for (auto* v : {&nx_, &ny_, &nz_}) v->resize(nVerts_ + kMaxLanes, 0.f);
