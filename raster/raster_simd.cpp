@@ -690,7 +690,7 @@ void ResolveTileImpl(ResolveJob& job) {
         } else if (few) {
           matModel = hn::Set(di, dMM[0]);
           for (int d = 1; d < nd; ++d) matModel = hn::IfThenElse(hn::RebindMask(di, dMask[d]), hn::Set(di, dMM[d]), matModel);
-          i0 = i1 = i2 = matModel;  // unused
+          i0 = i1 = i2 = hn::Zero(di);  // not read: fetch blends the broadcast records
         } else if (job.gatherAhead) {
           i0 = hn::ShiftLeft<3>(hn::LoadU(di, rec0 + off));
           i1 = hn::ShiftLeft<3>(hn::LoadU(di, rec1 + off));

@@ -22,12 +22,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
-#include <cstdlib>
 #include <limits>
 #include <memory>
-#include <mutex>
 #include <utility>
-#include <new>
 #if defined(__SSE2__)
 #include <emmintrin.h>
 #endif

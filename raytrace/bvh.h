@@ -18,14 +18,11 @@
 //    always contains its triangles exactly.
 #pragma once
 
+#include "core/memory.h"
 #include "core/scene.h"
 
 #include <cstddef>
 #include <cstdint>
-#include "core/memory.h"
-
-#include <new>
-#include <utility>
 #include <vector>
 
 namespace tegel {

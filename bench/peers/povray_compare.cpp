@@ -81,9 +81,8 @@ std::string texture(const Scene& sc, const RenderOptions& opt, const Material& m
     // tegel: cell floor(x/scale) + floor(z/scale), even -> a. POV-Ray's checker adds
     // floor(y) as well: stretched in y to twice the scene's height and shifted by half of
     // it, floor(y) is 0 everywhere in the scene (cells are the same on walls and spheres)
-    const double h = checkerH;
     s << "checker " << rgb(m.checker->a) << " " << rgb(m.checker->b) << " scale <" << m.checker->scale << ", "
-      << 2.0 * h << ", " << m.checker->scale << "> translate <0, " << -h << ", 0>";
+      << 2.0 * checkerH << ", " << m.checker->scale << "> translate <0, " << -checkerH << ", 0>";
   } else {
     s << "color rgbt <" << m.diffuse.x << ", " << m.diffuse.y << ", " << m.diffuse.z << ", " << m.transmit << ">";
   }
