@@ -31,9 +31,9 @@ nlohmann::json finiteOrNull(double v) { return std::isfinite(v) ? nlohmann::json
 
 int runCompare(const CompareArgs& a) {
   if (a.images.size() != 2) throw InputError("compare: exactly two images expected (REFERENCE TEST)");
-  static const std::vector<std::string> kMetrics = {"flip", "psnr", "mre", "max", "diff2", "all"};
+  static const std::vector<std::string> kMetrics = {"flip", "psnr", "mre", "max", "diff2", "off", "all"};
   if (std::find(kMetrics.begin(), kMetrics.end(), a.metric) == kMetrics.end())
-    throw InputError("--metric: unknown value '" + a.metric + "' (flip, psnr, mre, max, diff2, all)");
+    throw InputError("--metric: unknown value '" + a.metric + "' (flip, psnr, mre, max, diff2, off, all)");
   if (!(a.ppd > 0 && a.ppd < 1e4)) throw InputError("--ppd: must be in (0, 10000)");
   if (!a.mapPath.empty()) {
     checkOutputPath(a.mapPath);
@@ -70,6 +70,10 @@ int runCompare(const CompareArgs& a) {
     out["diff2_fraction"] = s.diff2;
     out["diff2_pixels"] = s.diff2Pixels;
   }
+  if (all || a.metric == "off") {
+    out["off_fraction"] = s.off;
+    out["off_pixels"] = s.offPixels;
+  }
   if (!a.mapPath.empty()) {
     writeFlipMap(a.mapPath, flip);
     out["map"] = a.mapPath;
@@ -103,6 +107,11 @@ int runCompare(const CompareArgs& a) {
                   s.diff2, s.diff2Pixels, ref.width * ref.height);
     std::cout << line;
   }
+  if (out.contains("off_fraction")) {
+    std::snprintf(line, sizeof line, "off       %.6f   fraction of pixels with a linear channel off by > %.2f (%zu of %d)\n",
+                  s.off, kOffThreshold, s.offPixels, ref.width * ref.height);
+    std::cout << line;
+  }
   if (!a.mapPath.empty()) std::cout << "map       " << a.mapPath << "\n";
   return 0;
 }
@@ -113,7 +122,7 @@ void registerCompareCommand(CLI::App& app, int& exitCode) {
   auto args = std::make_shared<CompareArgs>();
   auto* cmd = app.add_subcommand("compare", "error metrics of a test image against a reference (FLIP, PSNR, ...)");
   cmd->add_option("images", args->images, "REFERENCE TEST (png, exr, tif, pfm, ...)")->required()->check(nonEmpty());
-  cmd->add_option("--metric", args->metric, "flip | psnr | mre | max | diff2 | all (default all)")->check(nonEmpty());
+  cmd->add_option("--metric", args->metric, "flip | psnr | mre | max | diff2 | off (pixels with a channel off by > 0.05) | all (default all)")->check(nonEmpty());
   cmd->add_option("--map", args->mapPath, "write the FLIP error map as a magma-coloured PNG")->check(nonEmpty());
   cmd->add_option("--ppd", args->ppd, "FLIP pixels per degree (default 67.0206: 0.7 m from a 0.7 m wide 4K screen)");
   cmd->add_flag("--json", args->json, "print the metrics as one JSON object");

@@ -393,6 +393,18 @@ void writeFlipMap(const std::filesystem::path& p, const FlipResult& flip) {
   writeImage8(p, flip.width, flip.height, flipMagma(flip));
 }
 
+size_t countOffPixels(const Image& reference, const Image& test, double threshold) {
+  checkSameSize(reference, test, "countOffPixels");
+  const auto clamp01 = [](float v) { return std::isnan(v) ? 0.0 : std::clamp(double(v), 0.0, 1.0); };
+  size_t n = 0;
+  for (size_t i = 0; i + 2 < reference.rgb.size(); i += 3) {
+    bool off = false;
+    for (int c = 0; c < 3; ++c) off |= std::abs(clamp01(test.rgb[i + c]) - clamp01(reference.rgb[i + c])) > threshold;
+    n += off ? 1 : 0;
+  }
+  return n;
+}
+
 SimpleMetrics computeSimpleMetrics(const Image& reference, const Image& test, const std::string& where) {
   checkSameSize(reference, test, where);
   const Image ref = clampedImage(reference), tst = clampedImage(test);
@@ -427,6 +439,8 @@ SimpleMetrics computeSimpleMetrics(const Image& reference, const Image& test, co
   double rel = 0;
   for (size_t i = 0; i < n; ++i) rel += std::abs(double(tst.rgb[i]) - ref.rgb[i]) / (double(ref.rgb[i]) + 0.01);
   m.mre = rel / double(n);
+  m.offPixels = countOffPixels(reference, test);
+  m.off = double(m.offPixels) / (double(w) * h);
   return m;
 }
 

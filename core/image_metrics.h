@@ -18,6 +18,8 @@
 //   clamped linear values (0.01 keeps black reference pixels from dividing by zero).
 // - Max error: the largest per-channel |t - r| on the clamped linear values.
 // - diff2: fraction of pixels whose sRGB 8-bit value differs by more than 2 in any channel.
+// - off: fraction of pixels with a clamped linear channel differing by more than
+//   kOffThreshold (0.05): the backends-agree criterion of the differential tests.
 #pragma once
 
 #include "image_io.h"
@@ -62,7 +64,12 @@ struct SimpleMetrics {
   double maxError = 0;   // largest channel difference, linear
   double diff2 = 0;      // fraction of pixels with an 8-bit channel differing by > 2
   size_t diff2Pixels = 0;
+  double off = 0;        // fraction of pixels with a linear channel differing by > kOffThreshold
+  size_t offPixels = 0;
 };
+constexpr double kOffThreshold = 0.05;
+// Pixels of `test` with some clamped linear channel more than `threshold` from `reference`.
+size_t countOffPixels(const Image& reference, const Image& test, double threshold = kOffThreshold);
 SimpleMetrics computeSimpleMetrics(const Image& reference, const Image& test,
                                    const std::string& where = "compare");
 

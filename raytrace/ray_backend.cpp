@@ -42,6 +42,7 @@
 #include "core/shading.h"
 #include "raytrace/bvh.h"
 #include "raytrace/ray_offset.h"
+#include "raytrace/split_triangles.h"
 #include "raytrace/traverse.h"
 
 #include <algorithm>
@@ -158,12 +159,6 @@ class RayBackend final : public Backend {
     s.triangle = true;
   }
   const float* vertex(uint32_t i) const { return &pos_[3 * size_t(i)]; }
-  // unit vertex normal k of triangle `tri`, or the face normal where undefined
-  const float* vertexNormal(uint32_t tri, int k, const float* ng) const {
-    const float* n = &nrm_[3 * size_t(tris_[3 * size_t(tri) + k])];
-    return dot3(n, n) > 1e-20f ? n : ng;
-  }
-
   using Kernel = void (RayBackend::*)(const Tile&, Framebuffer&, Counters&);
   Kernel kernel_ = nullptr;
 
@@ -172,7 +167,6 @@ class RayBackend final : public Backend {
   EffectSet effects_;
   ShadingSetup setup_;
   Vec3 centre_{0.0};
-  float scale_ = 1.0f;  // power of two >= the scene extent (ray offsets)
   float background_[3] = {0, 0, 0};
   Bvh8 bvh_;
   // geometry in BVH space, for shading
@@ -181,6 +175,15 @@ class RayBackend final : public Backend {
   std::vector<uint32_t> triMaterial_;  // per triangle
   std::vector<float> sphere_;          // cx, cy, cz, r per sphere
   std::vector<uint32_t> sphereMaterial_;
+  std::vector<float> primScale_;  // per primitive (triangles, then spheres): its magnitude, for ray offsets
+  // triangles that splitLargeTriangles() made: the original triangle's vertices and the
+  // original barycentrics of the corners (flat and Gouraud shading are defined on it)
+  struct SplitInfo {
+    uint32_t orig[3];
+    float bary[3][3];  // bary[corner][original vertex]
+  };
+  std::vector<int32_t> splitOf_;  // per triangle: index into split_, or -1
+  std::vector<SplitInfo> split_;
   uint32_t nTri_ = 0;
   // per material
   std::vector<ShadingModel> model_;
@@ -211,31 +214,60 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
   const auto [lo, hi] = scene.bounds();
   centre_ = lo.x <= hi.x ? glm::clamp(scene.camera.eye, lo, hi) : Vec3(0.0);
   const double extent = lo.x <= hi.x ? std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z}) : 1.0;
-  scale_ = std::ldexp(1.0f, std::max(-100, std::min(100, int(std::ceil(std::log2(std::max(extent, 1e-30)))))));
 
-  // geometry in BVH space
+  // geometry in BVH space; triangles large against their distance from the origin split
+  // first (split_triangles.h), so that every hit's float error follows its own distance
   pos_.clear(); nrm_.clear(); tris_.clear(); triMaterial_.clear();
-  sphere_.clear(); sphereMaterial_.clear();
+  sphere_.clear(); sphereMaterial_.clear(); primScale_.clear(); splitOf_.clear(); split_.clear();
   const uint32_t nMat = uint32_t(std::max<size_t>(1, scene.materials.size()));
   auto matIndex = [&](uint32_t m) { return std::min(m, nMat - 1); };
   BvhInput in;
   in.triVerts.reserve(9 * scene.triangleCount());
+  size_t splitOriginals = 0, splitTriangles = 0;
+  std::vector<Vec3> P, N;
   for (const Mesh& m : scene.meshes) {
     const uint32_t base = uint32_t(pos_.size() / 3);
     const bool hasN = m.normals.size() == m.positions.size();
+    P.resize(m.positions.size());
+    N.resize(m.positions.size());
     for (size_t i = 0; i < m.positions.size(); ++i) {
-      const Vec3 p = m.positions[i] - centre_;
-      pos_.insert(pos_.end(), {float(p.x), float(p.y), float(p.z)});
-      const Vec3 n = hasN ? m.normals[i] : Vec3(0.0);
-      nrm_.insert(nrm_.end(), {float(n.x), float(n.y), float(n.z)});
+      P[i] = m.positions[i] - centre_;
+      N[i] = hasN ? m.normals[i] : Vec3(0.0);
     }
-    for (const auto& t : m.indices) {
+    const SplitResult sr = splitLargeTriangles(P, N, m.indices, extent * 0x1p-30);
+    for (size_t i = 0; i < P.size(); ++i) {
+      pos_.insert(pos_.end(), {float(P[i].x), float(P[i].y), float(P[i].z)});
+      nrm_.insert(nrm_.end(), {float(N[i].x), float(N[i].y), float(N[i].z)});
+    }
+    const bool refined = sr.splitOriginals > 0;
+    splitOriginals += sr.splitOriginals;
+    const auto& triList = refined ? sr.tris : m.indices;
+    for (size_t ti = 0; ti < triList.size(); ++ti) {
+      const auto& t = triList[ti];
+      float mag = 0.0f;
       for (int k = 0; k < 3; ++k) {
         tris_.push_back(base + t[k]);
         const float* v = &pos_[3 * size_t(base + t[k])];
         in.triVerts.insert(in.triVerts.end(), {v[0], v[1], v[2]});
+        mag = std::max({mag, std::fabs(v[0]), std::fabs(v[1]), std::fabs(v[2])});
       }
+      primScale_.push_back(mag);
       triMaterial_.push_back(matIndex(m.material));
+      if (refined && sr.splitOriginals > 0 &&
+          !(sr.cornerBary[ti][0] == Vec3(1, 0, 0) && sr.cornerBary[ti][1] == Vec3(0, 1, 0) &&
+            sr.cornerBary[ti][2] == Vec3(0, 0, 1))) {
+        SplitInfo si;
+        const auto& o = m.indices[sr.parent[ti]];
+        for (int k = 0; k < 3; ++k) {
+          si.orig[k] = base + o[k];
+          for (int j = 0; j < 3; ++j) si.bary[k][j] = float(sr.cornerBary[ti][k][j]);
+        }
+        splitOf_.push_back(int32_t(split_.size()));
+        split_.push_back(si);
+        ++splitTriangles;
+      } else {
+        splitOf_.push_back(-1);
+      }
     }
   }
   nTri_ = uint32_t(triMaterial_.size());
@@ -245,6 +277,7 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
     sphere_.insert(sphere_.end(), cr, cr + 4);
     in.sphereCR.insert(in.sphereCR.end(), cr, cr + 4);
     sphereMaterial_.push_back(matIndex(s.material));
+    primScale_.push_back(std::max({std::fabs(cr[0]), std::fabs(cr[1]), std::fabs(cr[2])}) + cr[3]);
   }
   bvh_.build(in, opt.sahBins, opt.threads);
 
@@ -310,6 +343,9 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
                                        " jittered, box filter"
                                  : "pixel centre"},
       {"terminator_fix", opt.terminatorFix},
+      // triangles large against their distance from the BVH-space origin, refined before
+      // the build so that ray offsets follow each hit's own float error (split_triangles.h)
+      {"split_triangles", {{"originals", splitOriginals}, {"refined_into", splitTriangles}}},
   };
 }
 
@@ -390,7 +426,7 @@ void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
   // in SIMD (shadowRays(): direction, side, offset origin, distance)
   if constexpr (kShadows) {
     RayPacket pk;  // every lane written by shadowRays()
-    alignas(64) float from[3][kPacketSize], ng[3][kPacketSize];
+    alignas(64) float from[3][kPacketSize], ng[3][kPacketSize], scale[kPacketSize];
     uint32_t idx[kPacketSize];
     for (size_t l = 0; l < lights_.size() && l < size_t(kMaxLights); ++l) {
       const LightF& L = lights_[l];
@@ -399,9 +435,11 @@ void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
       uint32_t active = 0;
       auto flush = [&] {
         if (!active) return;
-        for (int j = k; j < kPacketSize; ++j)  // unused lanes: any finite values
+        for (int j = k; j < kPacketSize; ++j) {  // unused lanes: any finite values
+          scale[j] = 1.0f;
           for (int a = 0; a < 3; ++a) from[a][j] = ng[a][j] = 0.0f;
-        shadowRays(L.light, scale_, from, ng, pk.o, pk.d, pk.tmax, active);
+        }
+        shadowRays(L.light, scale, from, ng, pk.o, pk.d, pk.tmax, active);
         c.raysShadow += std::popcount(active);
         const uint32_t occ = occludedPacket(bvh_, pk, active, tc);
         for (int j = 0; j < k; ++j) {
@@ -419,6 +457,7 @@ void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
           from[a][k] = f[a];
           ng[a][k] = s.ng[a];
         }
+        scale[k] = primScale_[s.prim];
         idx[k] = uint32_t(i);
         active |= 1u << k;
         if (++k == kPacketSize) flush();
@@ -448,7 +487,9 @@ void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
       const float e[3] = {-r.d[0], -r.d[1], -r.d[2]};
       put(s.p, s.ns, e, sc.lightMask[i]);
     } else if (s.model == ShadingModel::Flat) {
-      const uint32_t* ix = &tris_[3 * size_t(s.prim)];
+      // the original triangle's centroid (before splitLargeTriangles)
+      const int32_t si = splitOf_[s.prim];
+      const uint32_t* ix = si < 0 ? &tris_[3 * size_t(s.prim)] : split_[size_t(si)].orig;
       const float *v0 = vertex(ix[0]), *v1 = vertex(ix[1]), *v2 = vertex(ix[2]);
       float cen[3], e[3];
       for (int a = 0; a < 3; ++a) {
@@ -457,11 +498,14 @@ void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
       }
       put(cen, s.ng, e, ~0u);
     } else {
-      const uint32_t* ix = &tris_[3 * size_t(s.prim)];
+      // the original triangle's vertices (before splitLargeTriangles)
+      const int32_t si = splitOf_[s.prim];
+      const uint32_t* ix = si < 0 ? &tris_[3 * size_t(s.prim)] : split_[size_t(si)].orig;
       for (int k = 0; k < 3; ++k) {
         const float* v = vertex(ix[k]);
         const float e[3] = {r.o[0] - v[0], r.o[1] - v[1], r.o[2] - v[2]};
-        put(v, vertexNormal(s.prim, k, s.ng), e, ~0u);
+        const float* vn = &nrm_[3 * size_t(ix[k])];
+        put(v, dot3(vn, vn) > 1e-20f ? vn : s.ng, e, ~0u);
       }
     }
   }
@@ -474,9 +518,14 @@ void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
     const size_t j = sc.sampleOf[i];
     float col[3];
     if (s.model == ShadingModel::Gouraud && s.triangle) {
-      col[0] = s.b[0] * sb.outR[j] + s.b[1] * sb.outR[j + 1] + s.b[2] * sb.outR[j + 2];
-      col[1] = s.b[0] * sb.outG[j] + s.b[1] * sb.outG[j + 1] + s.b[2] * sb.outG[j + 2];
-      col[2] = s.b[0] * sb.outB[j] + s.b[1] * sb.outB[j + 1] + s.b[2] * sb.outB[j + 2];
+      float b[3] = {s.b[0], s.b[1], s.b[2]};
+      if (const int32_t si = splitOf_[s.prim]; si >= 0) {  // barycentrics on the original triangle
+        const SplitInfo& sp = split_[size_t(si)];
+        for (int k = 0; k < 3; ++k) b[k] = s.b[0] * sp.bary[0][k] + s.b[1] * sp.bary[1][k] + s.b[2] * sp.bary[2][k];
+      }
+      col[0] = b[0] * sb.outR[j] + b[1] * sb.outR[j + 1] + b[2] * sb.outR[j + 2];
+      col[1] = b[0] * sb.outG[j] + b[1] * sb.outG[j + 1] + b[2] * sb.outG[j + 2];
+      col[2] = b[0] * sb.outB[j] + b[1] * sb.outB[j + 1] + b[2] * sb.outB[j + 2];
     } else {
       col[0] = sb.outR[j];
       col[1] = sb.outG[j];
@@ -519,7 +568,7 @@ void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
         PathRay nr;
         const float side = dot3(dir, s.ng) >= 0 ? 1.0f : -1.0f;
         const float on[3] = {side * s.ng[0], side * s.ng[1], side * s.ng[2]};
-        offsetRayOrigin(s.p, on, scale_, nr.ray.o);
+        offsetRayOrigin(s.p, on, primScale_[s.prim], nr.ray.o);
         for (int a = 0; a < 3; ++a) nr.ray.d[a] = dir[a];
         nr.ray.tmax = kRayInf;
         nr.weight = float(double(pr.weight) * w);

@@ -1,15 +1,19 @@
 // Secondary-ray origins of the ray backend (float, BVH space).
 //
-//  - offsetRayOrigin: Waechter and Binder, "A Fast and Robust Method for Avoiding
+//  - offsetRayOrigin: after Waechter and Binder, "A Fast and Robust Method for Avoiding
 //    Self-Intersection", Ray Tracing Gems ch. 6 (2019). The hit point is moved along the
-//    geometric normal (oriented to the side the new ray leaves by) by kIntScale units in the
-//    last place of each coordinate, so the offset grows with the point's magnitude and
-//    clears the float error of the hit point at any distance from the origin; within
-//    kOriginFrac * scale of the origin, where ULPs get arbitrarily small, by a fixed
-//    kFloatScale * scale instead. The paper's constants (1/32, 1/65536, 256) assume scenes
-//    of size ~1; here they are multiplied by `scale`, a power of two at least as large as
-//    the scene's extent (exact in float), which makes the method scale-invariant: a scene
-//    of size 1e-3 gets the same relative offsets as one of size 1.
+//    geometric normal (oriented to the side the new ray leaves by), per axis by the larger
+//    of kIntScale units in the last place of the coordinate (the paper's integer offset) and
+//    kFloatScale * s, where s is the hit primitive's own magnitude in BVH space (the largest
+//    |coordinate| of a triangle's vertices, |centre| + radius of a sphere). Both terms follow
+//    the error of this hit alone: a point interpolated from a triangle's vertices, and the
+//    distance a watertight test computes from them, are off by a few units of
+//    2^-24 * s, so kFloatScale = 2^-16 = 256 * 2^-24 clears them with a wide margin. Nothing
+//    depends on the size of the rest of the scene: a sphere beside a 1e7-unit floor gets the
+//    offsets it would get alone (hard case H18). Huge triangles near the BVH-space origin
+//    (where s would dwarf the hit's distance) are split before the BVH is built
+//    (ray_backend.cpp, splitLargeTriangles), so s stays within a small factor of the
+//    distance from the origin, and the offset below a pixel.
 //  - shadingPosition: Hanika, "Hacking the Shadow Terminator", Ray Tracing Gems II ch. 4
 //    (2021): the start of shadow rays on a smooth-shaded triangle, lifted onto the surface
 //    the vertex normals imply (for each vertex where the point lies below its tangent
@@ -24,19 +28,20 @@
 
 namespace tegel {
 
-// 256 ULPs clear the few-ULP error of a barycentric hit point with a wide margin and stay
-// below any visible gap (2^-15 relative); 1/32 and 1/65536 are the paper's values.
+// 256 ULPs clear the few-ULP error of a point computed near its own magnitude; 2^-16 * s
+// (256 units of 2^-24 s) the error of one computed from vertices of magnitude s.
 constexpr float kOffsetIntScale = 256.0f;
-constexpr float kOffsetOriginFrac = 1.0f / 32.0f;
 constexpr float kOffsetFloatScale = 1.0f / 65536.0f;
 
-// p moved along unit n (pointing to the side the ray leaves by).
-inline void offsetRayOrigin(const float* p, const float* n, float scale, float* out) {
+// p moved along unit n (pointing to the side the ray leaves by); s the primitive's magnitude.
+inline void offsetRayOrigin(const float* p, const float* n, float s, float* out) {
+  const float step = kOffsetFloatScale * s;
   for (int a = 0; a < 3; ++a) {
     const int32_t of = int32_t(kOffsetIntScale * n[a]);
     const int32_t bits = std::bit_cast<int32_t>(p[a]);
     const float pi = std::bit_cast<float>(bits + (p[a] < 0.0f ? -of : of));
-    out[a] = std::fabs(p[a]) < kOffsetOriginFrac * scale ? p[a] + kOffsetFloatScale * scale * n[a] : pi;
+    const float pf = p[a] + step * n[a];
+    out[a] = n[a] >= 0.0f ? (pi > pf ? pi : pf) : (pi < pf ? pi : pf);  // the farther (ties: pf)
   }
 }
 

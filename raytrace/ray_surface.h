@@ -64,7 +64,7 @@ void triangleSurfaces(const SurfaceGeometry& g, SurfaceBatch& batch);
 
 // Shadow rays toward one light, 16 lanes: lane k starts at from[k] (a surface's shadow start
 // point), leaves along its unit geometric normal ng[k] turned to the light's side, offset by
-// offsetRayOrigin(); toward a point light, d is the unit vector to it and tmax the distance
+// offsetRayOrigin() with the magnitude scale[k] of lane k's primitive; toward a point light, d is the unit vector to it and tmax the distance
 // from the offset origin, toward a directional light d = toLight and tmax = inf.
 // shadowRay() is one lane in scalar code (false: the light lies on the surface, no ray);
 // shadowRays() the same in SIMD for the lanes in `active`, which loses such lanes.
@@ -73,7 +73,7 @@ struct ShadowLight {
   float pos[3] = {0, 0, 0}, toLight[3] = {0, 0, 1};
 };
 bool shadowRay(const ShadowLight& light, float scale, const float* from, const float* ng, Ray1& ray);
-void shadowRays(const ShadowLight& light, float scale, const float (*from)[16], const float (*ng)[16],
+void shadowRays(const ShadowLight& light, const float* scale, const float (*from)[16], const float (*ng)[16],
                 float (*o)[16], float (*d)[16], float* tmax, uint32_t& active);
 
 // Camera rays in SIMD: d[i] = float(glm::normalize(cam.rayDirection(x[i], y[i]))), the same

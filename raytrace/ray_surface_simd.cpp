@@ -135,13 +135,13 @@ void TriangleSurfacesImpl(const SurfaceGeometry& g, SurfaceBatch& sb) {
   }
 }
 
-void ShadowRaysImpl(const ShadowLight& L, float scale, const float (*from)[16], const float (*ng)[16],
+void ShadowRaysImpl(const ShadowLight& L, const float* scale, const float (*from)[16], const float (*ng)[16],
                     float (*o)[16], float (*d)[16], float* tmax, uint32_t& active) {
   const hn::ScalableTag<float> df;
   const hn::RebindToSigned<decltype(df)> di;
   const size_t N = hn::Lanes(df);
   const auto zero = hn::Zero(df), one = hn::Set(df, 1.0f);
-  const auto nearOrigin = hn::Set(df, kOffsetOriginFrac * scale), floatStep = hn::Set(df, kOffsetFloatScale * scale);
+  const auto floatScale = hn::Set(df, kOffsetFloatScale);
   const auto intScale = hn::Set(df, kOffsetIntScale);
   const auto dot3 = [](const hn::Vec<decltype(df)>* a, const hn::Vec<decltype(df)>* b) {
     return hn::Add(hn::Add(hn::Mul(a[0], b[0]), hn::Mul(a[1], b[1])), hn::Mul(a[2], b[2]));
@@ -149,6 +149,7 @@ void ShadowRaysImpl(const ShadowLight& L, float scale, const float (*from)[16], 
   uint32_t onSurface = 0;
   for (size_t c = 0; c < 16; c += N) {
     hn::Vec<decltype(df)> f[3], n[3], dir[3], org[3];
+    const auto step = hn::Mul(floatScale, hn::LoadU(df, scale + c));
     for (int a = 0; a < 3; ++a) {
       f[a] = hn::LoadU(df, from[a] + c);
       n[a] = hn::LoadU(df, ng[a] + c);
@@ -171,7 +172,10 @@ void ShadowRaysImpl(const ShadowLight& L, float scale, const float (*from)[16], 
       const auto bits = hn::BitCast(di, f[a]);
       const auto moved = hn::BitCast(
           df, hn::Add(bits, hn::IfThenElse(hn::RebindMask(di, hn::Lt(f[a], zero)), hn::Neg(of), of)));
-      org[a] = hn::IfThenElse(hn::Lt(hn::Abs(f[a]), nearOrigin), hn::Add(f[a], hn::Mul(floatStep, nn)), moved);
+      const auto stepped = hn::Add(f[a], hn::Mul(step, nn));
+      // offsetRayOrigin(): the farther of the two along nn (ties: the stepped one)
+      org[a] = hn::IfThenElse(hn::Ge(nn, zero), hn::IfThenElse(hn::Gt(moved, stepped), moved, stepped),
+                              hn::IfThenElse(hn::Lt(moved, stepped), moved, stepped));
       hn::StoreU(org[a], df, o[a] + c);
       hn::StoreU(dir[a], df, d[a] + c);
     }
@@ -225,7 +229,7 @@ HWY_EXPORT(TriangleSurfacesImpl);
 HWY_EXPORT(PrimaryDirectionsImpl);
 HWY_EXPORT(ShadowRaysImpl);
 
-void shadowRays(const ShadowLight& light, float scale, const float (*from)[16], const float (*ng)[16],
+void shadowRays(const ShadowLight& light, const float* scale, const float (*from)[16], const float (*ng)[16],
                 float (*o)[16], float (*d)[16], float* tmax, uint32_t& active) {
   HWY_DYNAMIC_DISPATCH(ShadowRaysImpl)(light, scale, from, ng, o, d, tmax, active);
 }

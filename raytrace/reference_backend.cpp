@@ -21,8 +21,9 @@
 //  - Shadows: for light l only when kShadows is on and effects.lightShadows[l]; a segment
 //    to a point light, a ray towards a directional light; every object occludes (also
 //    transparent ones). Secondary rays start at the hit point moved along the geometric
-//    normal to the side the new ray leaves by, by 1e-9 * max(|p|, primitive size): far above
-//    the ~1e-16 relative error of the double hit point, far below any feature size.
+//    normal to the side the new ray leaves by, by 1e-12 * max(|p|, primitive size): far above
+//    the error of the double hit point (a few 1e-16 of its vertices' magnitude, which
+//    max(|p|, size) bounds), and far below a pixel even beside a 1e7-unit floor (H18).
 //    Shadow rays of Phong-shaded triangles start from Hanika's shading position (the point
 //    lifted onto the surface the vertex normals imply), so coarse smooth meshes do not show
 //    a jagged shadow terminator; options.terminatorFix (--no-terminator-fix) turns it off.
@@ -53,10 +54,11 @@ namespace {
 using ref::RefRay;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-// Secondary-ray offset relative to the hit point's magnitude (see the file comment): double
-// hit points carry ~1e-16 relative error, so 1e-9 clears self-hits by 7 orders of magnitude
-// and stays below 1e-6 of any object (light leaks need gaps larger than the offset).
-constexpr double kOffsetScale = 1e-9;
+// Secondary-ray offset relative to the hit point's magnitude and its primitive's size (see
+// the file comment): double hit points carry ~1e-16 relative error, so 1e-12 clears
+// self-hits by three orders of magnitude, and a floor of 1e7 units moves the rays leaving
+// it by 1e-5 (at 1e-9 it moved them by 0.01, a visible shift of contact shadows).
+constexpr double kOffsetScale = 1e-12;
 
 // splitmix64 finaliser (Steele, Lea & Flood, "Fast splittable pseudorandom number
 // generators", OOPSLA 2014): a bijective 64-bit mix, used as a stateless hash.
