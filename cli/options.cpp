@@ -31,7 +31,7 @@ void CliRenderFlags::add(CLI::App& cmd) {
   cmd.add_option("--sah-bins", sahBins, "BVH build quality: SAH bins (ray backend, default 16)");
   cmd.add_option("--tessellation", tessellation, "sphere tessellation level for the rasterizer");
   cmd.add_flag("--no-hiz", noHiz, "disable hierarchical-z culling (raster; for testing)");
-  cmd.add_flag("--no-cull", noCull, "disable back-face culling");
+  cmd.add_flag("--no-cull", noCull, "disable back-face culling (render.cull_backfaces false)");
   cmd.add_flag("--no-terminator-fix", noTerminatorFix, "disable the shadow-terminator fix (ray)");
   cmd.add_flag("--coverage-debug", coverageDebug, "raster: count coverage per pixel (debug)");
   cmd.add_flag("--validate", validate, "check every buffer for NaN/Inf; report the first bad pixel (exit 1)");
@@ -69,7 +69,7 @@ RenderOptions CliRenderFlags::resolve(const Scene& scene) const {
   }
   if (minWeight) o.minWeight = *minWeight;
   o.hiz = !noHiz;
-  if (noCull) o.cullBackfaces = false;
+  if (noCull) o.cull = CullMode::Off;
   o.terminatorFix = !noTerminatorFix;
   o.coverageDebug = coverageDebug;
   o.validate = validate;

@@ -24,7 +24,7 @@ struct RenderOptions {
   SpecularModel specular = SpecularModel::Blinn;
   int maxDepth = 5;
   int spp = 1;
-  bool cullBackfaces = true;
+  CullMode cull = CullMode::Auto;  // render.cull_backfaces (core/scene.h)
   int width = 640, height = 360;
   int threads = 0;  // 0: all cores
   int tile = 32;

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <unordered_map>
 
 namespace tegel {
@@ -171,7 +172,37 @@ Mesh tessellateSphere(const Sphere& s, int level) {
   m.name = s.name.empty() ? "sphere" : s.name;
   m.material = s.material;
   for (Vec3& p : m.positions) p = s.center + s.radius * p;
+  m.closed = isClosedOutward(m);
   return m;
+}
+
+bool isClosedOutward(const Mesh& m) {
+  if (m.indices.size() < 4) return false;
+  // weld by exact position
+  std::map<std::array<double, 3>, uint32_t> ids;
+  std::vector<uint32_t> weld(m.positions.size());
+  for (size_t i = 0; i < m.positions.size(); ++i) {
+    const Vec3& p = m.positions[i];
+    weld[i] = ids.try_emplace({p.x, p.y, p.z}, uint32_t(ids.size())).first->second;
+  }
+  std::vector<uint64_t> edges;
+  edges.reserve(3 * m.indices.size());
+  double volume = 0;
+  for (const auto& t : m.indices) {
+    const uint32_t a = weld[t[0]], b = weld[t[1]], c = weld[t[2]];
+    if (a == b || b == c || c == a) return false;
+    edges.push_back(uint64_t(a) << 32 | b);
+    edges.push_back(uint64_t(b) << 32 | c);
+    edges.push_back(uint64_t(c) << 32 | a);
+    volume += glm::dot(m.positions[t[0]], glm::cross(m.positions[t[1]], m.positions[t[2]]));
+  }
+  std::sort(edges.begin(), edges.end());
+  for (size_t i = 0; i < edges.size(); ++i) {
+    if (i + 1 < edges.size() && edges[i + 1] == edges[i]) return false;  // a directed edge twice
+    const uint64_t rev = (edges[i] & 0xffffffffull) << 32 | (edges[i] >> 32);
+    if (!std::binary_search(edges.begin(), edges.end(), rev)) return false;  // a border edge
+  }
+  return volume > 0;
 }
 
 void computeVertexNormals(Mesh& m) {

@@ -22,6 +22,12 @@ Mesh tessellateSphere(const Sphere& s, int level);
 
 // Area-weighted per-vertex normals (zero vector where undefined).
 void computeVertexNormals(Mesh& m);
+
+// Whether m is closed and wound outward (Mesh::closed): vertices welded by exact position,
+// every directed edge used exactly once and its reverse exactly once, and the signed volume
+// positive. Open surfaces, meshes wound inconsistently or inward, and non-manifold edges
+// give false.
+bool isClosedOutward(const Mesh& m);
 // Removes triangles of zero area or with non-finite vertices; returns {degenerate, invalid}.
 // When any were invalid, unused vertices are removed too (no non-finite position remains).
 std::pair<size_t, size_t> dropBadTriangles(Mesh& m);

@@ -12,7 +12,7 @@ RenderOptions optionsFromScene(const Scene& scene) {
   o.specular = scene.render.specular;
   o.maxDepth = scene.render.maxDepth;
   o.spp = scene.render.spp;
-  o.cullBackfaces = scene.render.cullBackfaces;
+  o.cull = scene.render.cull;
   o.width = scene.image.width;
   o.height = scene.image.height;
   return o;

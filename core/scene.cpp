@@ -24,6 +24,7 @@ const char* toString(BackendKind b) {
   return "?";
 }
 const char* toString(MathMode m) { return m == MathMode::Fast ? "fast" : "exact"; }
+const char* toString(CullMode m) { return m == CullMode::Auto ? "auto" : m == CullMode::On ? "true" : "false"; }
 
 ShadingModel parseShading(const std::string& s, const std::string& where) {
   if (s == "flat") return ShadingModel::Flat;

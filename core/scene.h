@@ -18,11 +18,16 @@ enum class SpecularModel : uint8_t { Phong, Blinn };
 enum class BackendKind : uint8_t { Raster, Ray, Reference };
 enum class MathMode : uint8_t { Exact, Fast };
 enum class TileOrder : uint8_t { RowMajor, Morton };
+// render.cull_backfaces: Auto culls only what cannot be seen (closed, consistently and
+// outward wound meshes while the eye is outside their bounds); On culls every back face;
+// Off none. Only the rasterizer culls; the ray tracers always see both sides.
+enum class CullMode : uint8_t { Auto, On, Off };
 
 const char* toString(ShadingModel);
 const char* toString(SpecularModel);
 const char* toString(BackendKind);
 const char* toString(MathMode);
+const char* toString(CullMode);
 // Parse helpers: throw InputError naming `where` on unknown names.
 ShadingModel parseShading(const std::string& s, const std::string& where);
 SpecularModel parseSpecular(const std::string& s, const std::string& where);
@@ -73,6 +78,9 @@ struct Mesh {
   std::vector<std::array<uint32_t, 3>> indices;
   uint32_t material = 0;
   bool convex = false;  // generated convex solids (box, icosphere, quad): cannot shadow themselves
+  // closed (every edge, between welded positions, used once in each direction) and wound
+  // outward (positive signed volume): back faces cannot be seen from outside it
+  bool closed = false;
 };
 
 struct Sphere {
@@ -89,7 +97,7 @@ struct RenderSettings {
   SpecularModel specular = SpecularModel::Blinn;
   int maxDepth = 5;
   int spp = 1;
-  bool cullBackfaces = true;
+  CullMode cull = CullMode::Auto;
 };
 
 struct ImageSettings {

@@ -289,7 +289,12 @@ void Loader::loadRender(const Json& j, const std::string& path) {
   if (const Json* v = find(j, "specular")) r.specular = parseSpecular(string(*v, key(path, "specular")), where + key(path, "specular"));
   if (const Json* v = find(j, "max_depth")) r.maxDepth = int(integer(*v, key(path, "max_depth"), 0, kMaxDepthLimit));
   if (const Json* v = find(j, "spp")) r.spp = int(integer(*v, key(path, "spp"), 1, kMaxSpp));
-  if (const Json* v = find(j, "cull_backfaces")) r.cullBackfaces = boolean(*v, key(path, "cull_backfaces"));
+  if (const Json* v = find(j, "cull_backfaces")) {
+    const std::string p = key(path, "cull_backfaces");
+    if (v->is_boolean()) r.cull = v->get<bool>() ? CullMode::On : CullMode::Off;
+    else if (v->is_string() && v->get<std::string>() == "auto") r.cull = CullMode::Auto;
+    else fail(p, "must be true, false or \"auto\"");
+  }
 }
 
 void Loader::loadLight(const Json& j, const std::string& path) {
@@ -425,6 +430,7 @@ void Loader::addMesh(Mesh m, const std::string& path, const std::string& name) {
     scene_.degenerateDropped += degenerate;
     scene_.invalidDropped += invalid;
   }
+  m.closed = isClosedOutward(m);
   scene_.meshes.push_back(std::move(m));
 }
 

@@ -39,7 +39,7 @@ inline void filterOne(TriFilterJob& job, size_t t) {
     return;
   }
   // counter-clockwise in the world (front) is clockwise in y-down raster space
-  if (job.cullBackfaces && area2 > 0) {
+  if (job.cull && job.cull[t] && area2 > 0) {
     ++job.backface;
     return;
   }
@@ -130,9 +130,12 @@ void FilterTrianglesImpl(TriFilterJob& job) {
     const auto clip = hn::Or(hn::Or(hn::Eq(ax, flagged), hn::Eq(bx, flagged)), hn::Eq(cx, flagged));
     auto alive = hn::AndNot(clip, nonzero);
     job.degenerate += hn::CountTrue(di, hn::AndNot(clip, hn::Not(nonzero)));
-    if (job.cullBackfaces) {
-      job.backface += hn::CountTrue(di, hn::And(alive, positive));
-      alive = hn::AndNot(positive, alive);
+    if (job.cull) {
+      const hn::Rebind<uint8_t, decltype(di)> d8;
+      const auto cullable = hn::Ne(hn::PromoteTo(di, hn::LoadU(d8, job.cull + t)), zero);
+      const auto culled = hn::And(alive, hn::And(positive, cullable));
+      job.backface += hn::CountTrue(di, culled);
+      alive = hn::AndNot(culled, alive);
     }
     // bounding box against the screen
     const auto xmin = hn::Min(hn::Min(ax, bx), cx), xmax = hn::Max(hn::Max(ax, bx), cx);

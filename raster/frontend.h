@@ -57,7 +57,9 @@ struct TriFilterJob {
   const uint32_t* indices = nullptr;  // 3 per triangle
   const VertexOut* verts = nullptr;
   size_t begin = 0, end = 0;
-  bool cullBackfaces = true;
+  // per scene triangle, 1: its back face is culled (render.cull_backfaces); nullptr: none
+  // (read in whole SIMD groups: kMaxFilterLanes bytes of padding past the last triangle)
+  const uint8_t* cull = nullptr;
   int32_t width = 0, height = 0;             // pixels
   int32_t sMinX = 0, sMaxX = 0, sMinY = 0, sMaxY = 0;  // sample offsets, fixed units
   // outputs (capacity end - begin + kMaxFilterLanes each)

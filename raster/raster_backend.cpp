@@ -179,8 +179,15 @@ class RasterBackend final : public Backend {
       if (opt.shadingForced || material >= scene.materials.size()) return opt.shading;
       return scene.materials[material].shading.value_or(opt.shading);
     };
+    cullObjects_.clear();
     auto addMesh = [&](const Mesh& m, ShadingModel model) {
       const uint32_t base = uint32_t(wx_.size());
+      {  // for render.cull_backfaces "auto" (cullFlags)
+        CullObject co{indices_.size(), indices_.size() + m.indices.size(), m.closed,
+                      Vec3(std::numeric_limits<double>::max()), Vec3(-std::numeric_limits<double>::max())};
+        for (const Vec3& p : m.positions) co.lo = glm::min(co.lo, p), co.hi = glm::max(co.hi, p);
+        cullObjects_.push_back(co);
+      }
       for (size_t i = 0; i < m.positions.size(); ++i) {
         wx_.push_back(m.positions[i].x);
         wy_.push_back(m.positions[i].y);
@@ -525,7 +532,8 @@ class RasterBackend final : public Backend {
       sMinY = std::min(sMinY, oy); sMaxY = std::max(sMaxY, oy);
     }
     const int W = opt_.width, H = opt_.height, ts = grid_.tileSize;
-    const bool cull = opt_.cullBackfaces;
+    cullFlags(stats);
+    const uint8_t* cull = opt_.cull == CullMode::Off ? nullptr : triCull_.data();
     // pixel -> tile index without a division by the (run-time) tile size: floor(x / ts) =
     // (x * m) >> 32 with m = floor(2^32 / ts) + 1 is exact while x * (m * ts - 2^32) < 2^32,
     // which holds for x < 2^14 and ts <= 2^12 (pixel and tile limits of validateOptions)
@@ -576,7 +584,7 @@ class RasterBackend final : public Backend {
         fj.verts = verts_.data();
         fj.begin = t0;
         fj.end = t1;
-        fj.cullBackfaces = cull;
+        fj.cull = cull;
         fj.width = W;
         fj.height = H;
         fj.sMinX = sMinX; fj.sMaxX = sMaxX; fj.sMinY = sMinY; fj.sMaxY = sMaxY;
@@ -596,7 +604,7 @@ class RasterBackend final : public Backend {
           const VertexOut& d = verts_[idx[2]];
           if (fs.kind[k] == kClip) {
             if ((a.flags | b.flags | d.flags) & kInvalid) ++cbin.counters.trianglesDegenerate;
-            else clipAndEmit(t, cbin, cull, emit);
+            else clipAndEmit(t, cbin, cull && cull[t], emit);
             continue;
           }
           // stored with the inside positive (front faces swap their second and third vertex)
@@ -659,6 +667,37 @@ class RasterBackend final : public Backend {
     r["triangles_binned"] = kept;
     r["triangles_missed_samples"] = missed;
     r["tiles"] = nTiles;
+  }
+
+  // render.cull_backfaces, per triangle for this frame (triCull_): On culls every back
+  // face, Off none; Auto culls the triangles of closed, outward-wound meshes (Mesh::closed:
+  // box, icosphere, tessellated spheres, closed mesh files) while the eye is outside their
+  // bounds grown by the near plane's reach (so the near plane cannot open them), and draws
+  // everything else two-sided, as the ray tracers see it.
+  void cullFlags(RenderStats& stats) {
+    triCull_.assign(indices_.size() + kMaxFilterLanes, 0);
+    size_t culled = 0, open = 0, inside = 0;
+    // farthest point of the near-plane rectangle from the eye, and a margin for rounding
+    const double reach = nearW_ * std::sqrt(1.0 + cam_.tanHalfY * cam_.tanHalfY * (1.0 + cam_.aspect * cam_.aspect)) * 2.0;
+    for (const CullObject& co : cullObjects_) {
+      bool on = opt_.cull == CullMode::On;
+      if (opt_.cull == CullMode::Auto) {
+        const Vec3 q = glm::clamp(cam_.eye, co.lo - reach, co.hi + reach);
+        const bool eyeOutside = q != cam_.eye;
+        on = co.closed && eyeOutside;
+        open += co.closed ? 0 : 1;
+        inside += co.closed && !eyeOutside ? 1 : 0;
+      }
+      culled += on ? 1 : 0;
+      if (on) std::fill(triCull_.begin() + co.begin, triCull_.begin() + co.end, uint8_t(1));
+    }
+    stats.extra["raster"]["cull"] = {
+        {"mode", toString(opt_.cull)},
+        {"objects", cullObjects_.size()},
+        {"objects_culled", culled},
+        {"two_sided_open", open},             // auto: not closed, or not wound consistently outward
+        {"two_sided_eye_inside", inside},     // auto: the eye within the object's bounds
+    };
   }
 
   // A triangle with a vertex behind the near plane or outside the guard band: clip in
@@ -799,6 +838,13 @@ class RasterBackend final : public Backend {
   uint32_t effectMask_ = 0;
   SamplePattern pattern_;
   double nearW_ = 1e-6;           // per frame (beginFrame)
+  struct CullObject {
+    size_t begin, end;  // its triangles
+    bool closed;
+    Vec3 lo, hi;        // its bounds
+  };
+  std::vector<CullObject> cullObjects_;
+  std::vector<uint8_t> triCull_;  // per triangle this frame: 1 = cull its back face
   Vec3 boxLo_{0.0}, boxHi_{0.0};  // scene bounds (prepare)
   // scene geometry (prepare)
   size_t nVerts_ = 0;

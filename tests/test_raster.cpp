@@ -403,7 +403,7 @@ TEST(RasterClip, NearPlaneQuad) {
       { "type": "quad", "material": "behind", "corners": [[-1, 0, 3], [1, 0, 3], [1, 2, 3], [-1, 2, 3]] }
     ] })";
   for (const bool cull : {true, false}) {
-    const Rendered r = renderJson(json, [&](RenderOptions& o) { o.cullBackfaces = cull; });
+    const Rendered r = renderJson(json, [&](RenderOptions& o) { o.cull = cull ? CullMode::On : CullMode::Off; });
     EXPECT_GT(r.stats.counters.trianglesClipped, 0u);
     for (int y = 0; y < 45; ++y)
       for (int x = 0; x < 80; ++x) {
@@ -626,7 +626,7 @@ TEST(RasterStats, Counters) {
   EXPECT_NE(r.stats.effects.dropped[0].second.find("local lighting"), std::string::npos);
   EXPECT_EQ(j["extra"]["raster"]["aa_pattern"], "1 sample at the pixel centre");
   // without back-face culling nothing is culled as back-facing, the image is the same
-  const Rendered nc = renderJson(json, [](RenderOptions& o) { o.tile = 64; o.cullBackfaces = false; });
+  const Rendered nc = renderJson(json, [](RenderOptions& o) { o.tile = 64; o.cull = CullMode::Off; });
   EXPECT_EQ(nc.stats.counters.trianglesCulledBackface, 0u);
   EXPECT_EQ(countBackground(nc.fb), countBackground(r.fb));
 }

@@ -152,7 +152,12 @@ TEST(RasterFrontEnd, TriangleFilterMatchesScalarAtEveryTarget) {
     j.indices = idx.data();
     j.verts = verts.data();
     j.begin = b; j.end = e;
-    j.cullBackfaces = cull;
+    // cull every triangle but every seventh (per-triangle flags, as render.cull_backfaces
+    // "auto" gives them)
+    static std::vector<uint8_t> flags;
+    flags.assign(nTris + kMaxFilterLanes, 0);
+    for (size_t t = 0; t < nTris; ++t) flags[t] = t % 7 != 0;
+    j.cull = cull ? flags.data() : nullptr;
     j.width = W; j.height = H;
     j.sMinX = sMin; j.sMaxX = sMax; j.sMinY = sMin; j.sMaxY = sMax;
     j.tri = o.tri.data(); j.kind = o.kind.data(); j.rectX = o.rx.data(); j.rectY = o.ry.data();

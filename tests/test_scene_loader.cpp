@@ -215,7 +215,7 @@ TEST(SceneLoaderErrors, Render) {
   expectError(j, "render.specular");
   j = baseScene();
   j["render"]["cull_backfaces"] = 1;
-  expectError(j, "render.cull_backfaces", "true or false");
+  expectError(j, "render.cull_backfaces", "true, false or \"auto\"");
 }
 
 TEST(SceneLoaderErrors, Lights) {
@@ -415,7 +415,7 @@ TEST(SceneLoader, DefaultsAndSettings) {
   EXPECT_EQ(s.render.specular, SpecularModel::Phong);
   EXPECT_EQ(s.render.maxDepth, 0);
   EXPECT_EQ(s.render.spp, 4);
-  EXPECT_FALSE(s.render.cullBackfaces);
+  EXPECT_EQ(s.render.cull, CullMode::Off);
   EXPECT_EQ(s.ambient, 0.25);
   EXPECT_EQ(s.camera.fovY, 60);
 }

@@ -218,7 +218,7 @@ Result compare(const Scene& scene, bool depthOnly, int frames, int threads = 2, 
   opt.shading = ShadingModel::Phong;
   opt.shadingForced = true;
   opt.specular = SpecularModel::Blinn;
-  opt.cullBackfaces = true;
+  opt.cull = CullMode::On;
   RasterConfig cfg;
   cfg.depthOnly = depthOnly;
   Renderer renderer(scene, opt, createRasterBackend(cfg));
