@@ -26,6 +26,7 @@ void CliRenderFlags::add(CLI::App& cmd) {
   cmd.add_option("--width", width, "image width");
   cmd.add_option("--height", height, "image height");
   cmd.add_option("--effects", effects, "auto (only what the scene needs) | all (general kernel)");
+  cmd.add_option("--aa", aa, "stratified (jittered strata, the ray tracers' default) | fixed (the rasterizer's pattern) sample positions for spp > 1");
   cmd.add_option("--math", math, "exact | fast (approximate rsqrt and pow in the lighting kernel)");
   cmd.add_option("--min-weight", minWeight, "ray weight below which secondary rays stop (1/256)");
   cmd.add_option("--sah-bins", sahBins, "BVH build quality: SAH bins (ray backend, default 16)");
@@ -48,6 +49,10 @@ RenderOptions CliRenderFlags::resolve(const Scene& scene) const {
   }
   if (specular) o.specular = parseSpecular(*specular, "--specular");
   if (math) o.math = parseMath(*math, "--math");
+  if (aa) {
+    if (*aa != "stratified" && *aa != "fixed") throw InputError("--aa: unknown value '" + *aa + "' (stratified, fixed)");
+    o.aa = *aa == "fixed" ? AaPattern::Fixed : AaPattern::Stratified;
+  }
   if (effects) {
     if (*effects == "all") o.effectsAll = true;
     else if (*effects != "auto") throw InputError("--effects: unknown value '" + *effects + "' (auto, all)");

@@ -15,7 +15,7 @@ namespace tegel {
 CLI::Validator nonEmpty();
 
 struct CliRenderFlags {
-  std::optional<std::string> backend, shading, specular, math, effects, tileOrder;
+  std::optional<std::string> backend, shading, specular, math, aa, effects, tileOrder;
   std::optional<int> threads, tile, spp, maxDepth, width, height, sahBins, tessellation;
   std::optional<double> minWeight;
   bool noHiz = false, noCull = false, noTerminatorFix = false, coverageDebug = false;

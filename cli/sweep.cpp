@@ -70,7 +70,7 @@ std::vector<BackendKind> axisBackends(const std::string& axis) {
 std::string optionsKey(const RenderOptions& o) {
   std::ostringstream s;
   s << int(o.backend) << '|' << int(o.shading) << o.shadingForced << '|' << int(o.specular) << '|'
-    << o.maxDepth << '|' << o.spp << '|' << toString(o.cull) << '|' << o.width << 'x' << o.height << '|'
+    << o.maxDepth << '|' << o.spp << '|' << toString(o.cull) << '|' << int(o.aa) << '|' << o.width << 'x' << o.height << '|'
     << o.threads << '|' << o.tile << '|' << int(o.tileOrder) << '|' << o.effectsAll << '|' << int(o.math)
     << '|' << o.minWeight << '|' << o.sahBins << '|' << o.tessellation << '|' << o.hiz << o.coverageDebug
     << o.terminatorFix;

@@ -6,6 +6,7 @@
 #pragma once
 
 #include "camera.h"
+#include "sampling.h"
 #include "effects.h"
 #include "framebuffer.h"
 #include "scheduler.h"
@@ -25,6 +26,7 @@ struct RenderOptions {
   int maxDepth = 5;
   int spp = 1;
   CullMode cull = CullMode::Auto;  // render.cull_backfaces (core/scene.h)
+  AaPattern aa = AaPattern::Stratified;  // render.aa (core/sampling.h); the rasterizer's is always fixed
   int width = 640, height = 360;
   int threads = 0;  // 0: all cores
   int tile = 32;

@@ -187,6 +187,9 @@ bool isClosedOutward(const Mesh& m) {
   }
   std::vector<uint64_t> edges;
   edges.reserve(3 * m.indices.size());
+  // signed volume about a vertex of the mesh, not the world origin: a small mesh far from the
+  // origin would lose the sign to cancellation (a 5e-4 tetrahedron at 5e6 did)
+  const Vec3 o = m.positions[m.indices[0][0]];
   double volume = 0;
   for (const auto& t : m.indices) {
     const uint32_t a = weld[t[0]], b = weld[t[1]], c = weld[t[2]];
@@ -194,7 +197,7 @@ bool isClosedOutward(const Mesh& m) {
     edges.push_back(uint64_t(a) << 32 | b);
     edges.push_back(uint64_t(b) << 32 | c);
     edges.push_back(uint64_t(c) << 32 | a);
-    volume += glm::dot(m.positions[t[0]], glm::cross(m.positions[t[1]], m.positions[t[2]]));
+    volume += glm::dot(m.positions[t[0]] - o, glm::cross(m.positions[t[1]] - o, m.positions[t[2]] - o));
   }
   std::sort(edges.begin(), edges.end());
   for (size_t i = 0; i < edges.size(); ++i) {

@@ -13,6 +13,7 @@ RenderOptions optionsFromScene(const Scene& scene) {
   o.maxDepth = scene.render.maxDepth;
   o.spp = scene.render.spp;
   o.cull = scene.render.cull;
+  o.aa = scene.render.aaFixed ? AaPattern::Fixed : AaPattern::Stratified;
   o.width = scene.image.width;
   o.height = scene.image.height;
   return o;

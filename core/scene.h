@@ -98,6 +98,7 @@ struct RenderSettings {
   int maxDepth = 5;
   int spp = 1;
   CullMode cull = CullMode::Auto;
+  bool aaFixed = false;  // render.aa "fixed" (core/sampling.h); default "stratified"
 };
 
 struct ImageSettings {

@@ -281,7 +281,7 @@ void Loader::loadImage(const Json& j, const std::string& path) {
 
 void Loader::loadRender(const Json& j, const std::string& path) {
   object(j, path);
-  checkKeys(j, path, {"backend", "shading", "specular", "max_depth", "spp", "cull_backfaces"});
+  checkKeys(j, path, {"backend", "shading", "specular", "max_depth", "spp", "cull_backfaces", "aa"});
   RenderSettings& r = scene_.render;
   const std::string where = file_.string() + ": ";
   if (const Json* v = find(j, "backend")) r.backend = parseBackend(string(*v, key(path, "backend")), where + key(path, "backend"));
@@ -294,6 +294,11 @@ void Loader::loadRender(const Json& j, const std::string& path) {
     if (v->is_boolean()) r.cull = v->get<bool>() ? CullMode::On : CullMode::Off;
     else if (v->is_string() && v->get<std::string>() == "auto") r.cull = CullMode::Auto;
     else fail(p, "must be true, false or \"auto\"");
+  }
+  if (const Json* v = find(j, "aa")) {
+    const std::string a = string(*v, key(path, "aa"));
+    if (a != "stratified" && a != "fixed") fail(key(path, "aa"), "must be \"stratified\" or \"fixed\"");
+    r.aaFixed = a == "fixed";
   }
 }
 

@@ -22,6 +22,8 @@
 //   a box filter; fb.depth is the view depth of the nearest sample.
 #include "raster/raster_backend.h"
 
+#include "core/sampling.h"
+
 #include "core/geometry.h"
 #include "core/memory.h"
 #include "core/shading.h"
@@ -55,30 +57,13 @@ struct SamplePattern {
 };
 
 SamplePattern makePattern(int spp) {
+  // the fixed pattern of core/sampling.h (its offsets are on this backend's 1/256 grid)
   SamplePattern p;
-  if (spp <= 1) {
-    p.offsets = {{0, 0}};
-    p.name = "1 sample at the pixel centre";
-  } else if (spp == 2) {
-    // D3D standard 2x pattern: (+4, +4), (-4, -4) in 1/16 pixel
-    p.offsets = {{64, 64}, {-64, -64}};
-    p.name = "2x diagonal (D3D standard: +-1/4 pixel), box filter";
-  } else if (spp == 4) {
-    // 4x rotated grid (D3D standard 4x: (-2,-6), (6,-2), (-6,2), (2,6) in 1/16 pixel)
-    p.offsets = {{-32, -96}, {96, -32}, {-96, 32}, {32, 96}};
-    p.name = "4x rotated grid (D3D standard 4x), box filter";
-  } else {
-    // n-rooks with golden-ratio rows: x_k = (k + 1/2) / n, y_k = frac((k + 1/2) * 0.618...),
-    // quantised to the 1/256-pixel grid
-    for (int k = 0; k < spp; ++k) {
-      const double fx = (k + 0.5) / spp;
-      const double gy = (k + 0.5) * 0.6180339887498949;
-      const double fy = gy - std::floor(gy);
-      p.offsets.push_back({int32_t(std::lround(fx * kSubPixel)) - kHalfPixel,
-                           int32_t(std::lround(fy * kSubPixel)) - kHalfPixel});
-    }
-    p.name = std::to_string(spp) + "x n-rooks (x = (k+1/2)/n, y = frac((k+1/2) * golden ratio)), box filter";
-  }
+  p.offsets = fixedPatternOffsets(spp);
+  if (spp <= 1) p.name = "1 sample at the pixel centre";
+  else if (spp == 2) p.name = "2x diagonal (D3D standard: +-1/4 pixel), box filter";
+  else if (spp == 4) p.name = "4x rotated grid (D3D standard 4x), box filter";
+  else p.name = std::to_string(spp) + "x n-rooks (x = (k+1/2)/n, y = frac((k+1/2) * golden ratio)), box filter";
   return p;
 }
 

@@ -39,6 +39,7 @@
 #include "raytrace/ray_backend.h"
 #include "raytrace/ray_surface.h"
 
+#include "core/sampling.h"
 #include "core/shading.h"
 #include "raytrace/bvh.h"
 #include "raytrace/ray_offset.h"
@@ -55,23 +56,6 @@ namespace {
 
 constexpr int kBlock = 4;  // 4x4 pixel blocks = one primary packet
 static_assert(kBlock * kBlock == kPacketSize, "a primary packet covers one pixel block");
-
-// splitmix64 finaliser (Steele, Lea and Flood 2014), as in the reference backend, so both
-// backends place their spp > 1 samples at the same positions.
-uint64_t mix64(uint64_t z) {
-  z += 0x9E3779B97F4A7C15ull;
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
-double unitFromBits(uint64_t h) { return double(h >> 11) * 0x1.0p-53; }
-
-void strataFor(int spp, int& nx, int& ny) {
-  ny = 1;
-  for (int d = 1; d * d <= spp; ++d)
-    if (spp % d == 0) ny = d;
-  nx = spp / ny;
-}
 
 inline float dot3(const float* a, const float* b) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 inline void normalize3(float* v) {
@@ -197,6 +181,7 @@ class RayBackend final : public Backend {
   CameraFrame cam_;
   float eye_[3] = {0, 0, 0};
   int nx_ = 1, ny_ = 1;
+  std::vector<std::pair<int32_t, int32_t>> fixed_;  // render.aa fixed: the pattern (core/sampling.h)
 };
 
 void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet& effects,
@@ -205,6 +190,7 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
   opt_ = opt;
   effects_ = effects;
   strataFor(opt.spp, nx_, ny_);
+  fixed_ = opt.aa == AaPattern::Fixed ? fixedPatternOffsets(opt.spp) : std::vector<std::pair<int32_t, int32_t>>{};
 
   // BVH-space origin: the point of the scene bounds nearest the (first frame's) eye. Camera-
   // relative where the eye is inside the scene (geometry near the eye keeps full float
@@ -339,9 +325,9 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
       {"packet_size", kPacketSize},
       {"simd_target", currentSimdTarget()},
       {"space", "world minus the scene-bounds point nearest the eye, float"},
-      {"aa_pattern", opt.spp > 1 ? "stratified " + std::to_string(nx_) + "x" + std::to_string(ny_) +
-                                       " jittered, box filter"
-                                 : "pixel centre"},
+      {"aa_pattern", opt.spp <= 1 ? "pixel centre"
+                     : opt.aa == AaPattern::Fixed ? "fixed " + std::to_string(opt.spp) + "x, box filter"
+                     : "stratified " + std::to_string(nx_) + "x" + std::to_string(ny_) + " jittered, box filter"},
       {"terminator_fix", opt.terminatorFix},
       // triangles large against their distance from the BVH-space origin, refined before
       // the build so that ray offsets follow each hit's own float error (split_triangles.h)
@@ -643,12 +629,7 @@ void RayBackend::renderTileT(const Tile& tile, Framebuffer& fb, Counters& counte
           for (int i = 0; i < kPacketSize; ++i) {
             const int x = bx + i % kBlock, y = by + i / kBlock;
             double sx = 0.5, sy = 0.5;
-            if (spp > 1 && ((active >> i) & 1)) {
-              const uint64_t pixelKey = mix64((uint64_t(uint32_t(y)) << 32) | uint32_t(x));
-              const uint64_t h = mix64(pixelKey ^ mix64(uint64_t(s)));
-              sx = ((s % nx_) + unitFromBits(h)) / nx_;
-              sy = ((s / nx_) + unitFromBits(mix64(h))) / ny_;
-            }
+            if ((active >> i) & 1) samplePosition(fixed_, x, y, s, spp, nx_, ny_, sx, sy);
             rx[i] = x + sx;
             ry[i] = y + sy;
             for (int a = 0; a < 3; ++a) pk.o[a][i] = eye_[a];

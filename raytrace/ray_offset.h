@@ -17,7 +17,8 @@
 //  - shadingPosition: Hanika, "Hacking the Shadow Terminator", Ray Tracing Gems II ch. 4
 //    (2021): the start of shadow rays on a smooth-shaded triangle, lifted onto the surface
 //    the vertex normals imply (for each vertex where the point lies below its tangent
-//    plane, the projection onto that plane, mixed with the barycentrics). A no-op where
+//    plane, the projection onto that plane, mixed with the barycentrics; normals turned to
+//    the side the ray came from). A no-op where
 //    the vertex normals equal the face normal. Same definition as the reference backend.
 #pragma once
 
@@ -45,14 +46,22 @@ inline void offsetRayOrigin(const float* p, const float* n, float s, float* out)
   }
 }
 
-// Hanika's shading position of point p = b0 v0 + b1 v1 + b2 v2 with unit vertex normals n_k.
+// Hanika's shading position of point p = b0 v0 + b1 v1 + b2 v2 with unit vertex normals n_k,
+// hit by a ray of direction d on the triangle with face normal ng. Each vertex normal is
+// first turned to the side the ray came from (the side of -d), as the shading normal is:
+// seen from behind (the inside of a closed smooth mesh) the lift goes inward, where from
+// the front it goes outward; lifting along the outward normals would move an inner point
+// through the surface, out of the shadow the surface casts on itself.
 inline void shadingPosition(const float* p, const float* const v[3], const float* const n[3],
-                            const float b[3], float* out) {
+                            const float b[3], const float* ng, const float* d, float* out) {
+  const float side = d[0] * ng[0] + d[1] * ng[1] + d[2] * ng[2] < 0.0f ? 1.0f : -1.0f;
   float q[3] = {p[0], p[1], p[2]};
   for (int k = 0; k < 3; ++k) {
-    const float below = std::min(0.0f, (p[0] - v[k][0]) * n[k][0] + (p[1] - v[k][1]) * n[k][1] +
-                                           (p[2] - v[k][2]) * n[k][2]);
-    for (int a = 0; a < 3; ++a) q[a] -= b[k] * below * n[k][a];
+    const float sk = (n[k][0] * ng[0] + n[k][1] * ng[1] + n[k][2] * ng[2]) * side >= 0.0f ? 1.0f : -1.0f;
+    const float nk[3] = {sk * n[k][0], sk * n[k][1], sk * n[k][2]};
+    const float below = std::min(0.0f, (p[0] - v[k][0]) * nk[0] + (p[1] - v[k][1]) * nk[1] +
+                                           (p[2] - v[k][2]) * nk[2]);
+    for (int a = 0; a < 3; ++a) q[a] -= b[k] * below * nk[a];
   }
   for (int a = 0; a < 3; ++a) out[a] = q[a];
 }

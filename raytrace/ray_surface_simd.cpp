@@ -113,12 +113,18 @@ void TriangleSurfacesImpl(const SurfaceGeometry& g, SurfaceBatch& sb) {
       n[a] = hn::Add(hn::Add(hn::Mul(b[0], vn[0][a]), hn::Mul(b[1], vn[1][a])), hn::Mul(b[2], vn[2][a]));
     {  // shadingPosition() with each vertex's normal, or the face normal where it has none
       hn::Vec<decltype(df)> q[3] = {p[0], p[1], p[2]};
+      const auto negOne = hn::Set(df, -1.0f);
+      const auto dng = hn::Add(hn::Add(hn::Mul(d[0], ng[0]), hn::Mul(d[1], ng[1])), hn::Mul(d[2], ng[2]));
+      const auto side = hn::IfThenElse(hn::Lt(dng, zero), one, negOne);
       for (int k = 0; k < 3; ++k) {
         const auto has = hn::Gt(hn::Add(hn::Add(hn::Mul(vn[k][0], vn[k][0]), hn::Mul(vn[k][1], vn[k][1])),
                                         hn::Mul(vn[k][2], vn[k][2])),
                                 hn::Set(df, 1e-20f));
         hn::Vec<decltype(df)> nk[3];
         for (int a = 0; a < 3; ++a) nk[a] = hn::IfThenElse(has, vn[k][a], ng[a]);
+        const auto nng = hn::Add(hn::Add(hn::Mul(nk[0], ng[0]), hn::Mul(nk[1], ng[1])), hn::Mul(nk[2], ng[2]));
+        const auto sk = hn::IfThenElse(hn::Ge(hn::Mul(nng, side), zero), one, negOne);
+        for (int a = 0; a < 3; ++a) nk[a] = hn::Mul(sk, nk[a]);
         const auto dot = hn::Add(hn::Add(hn::Mul(hn::Sub(p[0], v[k][0]), nk[0]), hn::Mul(hn::Sub(p[1], v[k][1]), nk[1])),
                                  hn::Mul(hn::Sub(p[2], v[k][2]), nk[2]));
         const auto below = hn::IfThenElse(hn::Lt(dot, zero), dot, zero);  // std::min(0, dot)
@@ -314,7 +320,7 @@ void triangleSurface(const SurfaceGeometry& g, const Ray1& r, uint32_t prim, Tri
     nv[k] = dot3(nk, nk) > 1e-20f ? nk : s.ng;
   }
   const float* v[3] = {v0, v1, v2};
-  shadingPosition(s.p, v, nv, s.b, s.shadowFrom);
+  shadingPosition(s.p, v, nv, s.b, s.ng, r.d, s.shadowFrom);
   s.material = g.triMaterial[prim];
 }
 

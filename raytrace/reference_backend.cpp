@@ -40,6 +40,7 @@
 //    among the pixel's samples (+inf if all miss), fb.cost the rays traced for the pixel.
 #include "raytrace/reference_backend.h"
 
+#include "core/sampling.h"
 #include "core/shading.h"
 #include "raytrace/reference_bvh.h"
 
@@ -59,24 +60,6 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // self-hits by three orders of magnitude, and a floor of 1e7 units moves the rays leaving
 // it by 1e-5 (at 1e-9 it moved them by 0.01, a visible shift of contact shadows).
 constexpr double kOffsetScale = 1e-12;
-
-// splitmix64 finaliser (Steele, Lea & Flood, "Fast splittable pseudorandom number
-// generators", OOPSLA 2014): a bijective 64-bit mix, used as a stateless hash.
-uint64_t mix64(uint64_t z) {
-  z += 0x9E3779B97F4A7C15ull;
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return z ^ (z >> 31);
-}
-double unitFromBits(uint64_t h) { return double(h >> 11) * 0x1.0p-53; }  // [0, 1)
-
-// Stratified grid for spp samples: nx * ny = spp with ny the largest divisor <= sqrt(spp).
-void strataFor(int spp, int& nx, int& ny) {
-  ny = 1;
-  for (int d = 1; d * d <= spp; ++d)
-    if (spp % d == 0) ny = d;
-  nx = spp / ny;
-}
 
 struct Surface {
   Vec3 p;          // hit point (from barycentrics of the world vertices for triangles)
@@ -104,6 +87,7 @@ class ReferenceBackend final : public Backend {
     bvh_.build(scene);
     const double buildSeconds = std::chrono::duration<double>(Clock::now() - t0).count();
     strataFor(opt.spp, nx_, ny_);
+    fixed_ = opt.aa == AaPattern::Fixed ? fixedPatternOffsets(opt.spp) : std::vector<std::pair<int32_t, int32_t>>{};
     stats.extra["reference"] = {
         {"bvh_nodes", bvh_.nodeCount()},
         {"bvh_leaves", bvh_.leafCount()},
@@ -112,9 +96,9 @@ class ReferenceBackend final : public Backend {
         {"bvh_build_seconds", buildSeconds},
         {"primitives", bvh_.triangleCount() + scene.spheres.size()},
         {"precision", "double"},
-        {"aa_pattern", opt.spp > 1 ? "stratified " + std::to_string(nx_) + "x" +
-                                         std::to_string(ny_) + " jittered, box filter"
-                                   : "pixel centre"},
+        {"aa_pattern", opt.spp <= 1 ? "pixel centre"
+                       : opt.aa == AaPattern::Fixed ? "fixed " + std::to_string(opt.spp) + "x, box filter"
+                       : "stratified " + std::to_string(nx_) + "x" + std::to_string(ny_) + " jittered, box filter"},
     };
   }
 
@@ -129,14 +113,9 @@ class ReferenceBackend final : public Backend {
         Vec3 sum(0.0);
         uint32_t rays = 0;
         double depth = kInf;
-        const uint64_t pixelKey = mix64((uint64_t(uint32_t(y)) << 32) | uint32_t(x));
         for (int s = 0; s < spp; ++s) {
           double sx = 0.5, sy = 0.5;
-          if (spp > 1) {
-            const uint64_t h = mix64(pixelKey ^ mix64(uint64_t(s)));
-            sx = ((s % nx_) + unitFromBits(h)) / nx_;
-            sy = ((s / nx_) + unitFromBits(mix64(h))) / ny_;
-          }
+          samplePosition(fixed_, x, y, s, spp, nx_, ny_, sx, sy);
           const Vec3 d = glm::normalize(cam_.rayDirection(x + sx, y + sy));
           ++counters.raysPrimary;
           ++rays;
@@ -211,13 +190,16 @@ class ReferenceBackend final : public Backend {
   // surface the vertex normals imply (the barycentric mix of its projections onto the
   // vertices' tangent planes, where it lies below them); a no-op where the vertex normals
   // equal the face normal, so flat regions keep their exact contact shadows.
-  Vec3 shadingPosition(const Surface& s) const {
+  // Vertex normals are turned to the side the ray came from first (see ray_offset.h).
+  Vec3 shadingPosition(const Surface& s, const Vec3& rayDir) const {
     const ref::RefTriangle& t = *s.tri;
     const Vec3 v[3] = {t.v0, t.v1, t.v2};
     const double b[3] = {s.b0, s.b1, s.b2};
+    const double side = glm::dot(rayDir, s.ng) < 0 ? 1.0 : -1.0;
     Vec3 p = s.p;
     for (int k = 0; k < 3; ++k) {
-      const Vec3 n = vertexNormal(t, k, s.ng);
+      Vec3 n = vertexNormal(t, k, s.ng);
+      if (glm::dot(n, s.ng) * side < 0) n = -n;
       const double below = std::min(0.0, glm::dot(s.p - v[k], n));
       p -= b[k] * below * n;
     }
@@ -225,12 +207,12 @@ class ReferenceBackend final : public Backend {
   }
 
   // Bit l set when light l reaches p (or is not tested for shadows).
-  uint32_t lightMask(const Surface& s, Counters& c, uint32_t& rays) const {
+  uint32_t lightMask(const Surface& s, const Vec3& rayDir, Counters& c, uint32_t& rays) const {
     uint32_t mask = ~0u;
     if (!effects_.has(kShadows)) return mask;
     const bool lift = s.tri && opt_.terminatorFix;
     Surface from = s;
-    if (lift) from.p = shadingPosition(s);
+    if (lift) from.p = shadingPosition(s, rayDir);
     for (size_t l = 0; l < setup_.lights.size() && l < size_t(kMaxLights); ++l) {
       if (l >= effects_.lightShadows.size() || !effects_.lightShadows[l]) continue;
       const ShadingLight& L = setup_.lights[l];
@@ -253,7 +235,7 @@ class ReferenceBackend final : public Backend {
   Vec3 localColour(const RefRay& r, const Surface& s, Counters& c, uint32_t& rays) const {
     const ShadingModel model = s.tri ? modelFor(s.material) : ShadingModel::Phong;
     if (model == ShadingModel::Phong)
-      return shadeReference(setup_, s.p, s.ns, -r.d, s.material, lightMask(s, c, rays));
+      return shadeReference(setup_, s.p, s.ns, -r.d, s.material, lightMask(s, r.d, c, rays));
     const ref::RefTriangle& t = *s.tri;
     if (model == ShadingModel::Flat) {
       const Vec3 centroid = (t.v0 + t.v1 + t.v2) / 3.0;
@@ -320,6 +302,7 @@ class ReferenceBackend final : public Backend {
   ref::RefBvh bvh_;
   CameraFrame cam_;
   int nx_ = 1, ny_ = 1;
+  std::vector<std::pair<int32_t, int32_t>> fixed_;  // render.aa fixed: the pattern (core/sampling.h)
 };
 
 }  // namespace

@@ -1,0 +1,169 @@
+// Differential testing of the fast backends against the reference on seeded random scenes
+// (tests/differential.h) and on the saved regression scenes of tests/data/differential/.
+//
+// Criterion (issue 18): at most 0.5% of a scene's pixels differ by more than 0.05 in some
+// linear channel (countOffPixels), which leaves room for edge pixels. The ray backend is
+// compared with every effect; the rasterizer with local lighting (max_depth 0, no shadows)
+// and the reference at the rasterizer's fixed sample pattern (render.aa "fixed"), so both
+// integrate the same points at spp 4, and on the rasterizer's geometry: its analytic
+// spheres replaced by the icospheres the rasterizer draws (tessellateSphere at the sphere's
+// level, Phong-shaded as the rasterizer shades them). Tessellation is an accuracy knob of
+// its own (`tegel sweep` measures it); here it would only hide errors behind silhouettes. The ray backend at spp 4 uses the reference's
+// stratified pattern (the same hash).
+//
+// TEGEL_DIFF_COUNT (default 200) and TEGEL_DIFF_FIRST (default 1) choose the seeds;
+// TEGEL_DIFF_SAVE names a folder where every failing scene is written as seed_N.json (with
+// its mesh paths relative to the source tree), for tests/data/differential/;
+// scripts/differential_long.sh runs 10,000.
+#include "cli/backends.h"
+#include "core/geometry.h"
+#include "core/image_io.h"
+#include "core/image_metrics.h"
+#include "core/render.h"
+#include "core/scene.h"
+#include "differential.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+
+namespace tegel {
+namespace {
+
+namespace fs = std::filesystem;
+using testing::DifferentialOptions;
+
+const fs::path kSource = TEGEL_SOURCE_DIR;
+constexpr double kMaxOffFraction = 0.005;
+
+Image render(const Scene& scene, const RenderOptions& opt, BackendKind kind, RenderStats* statsOut = nullptr) {
+  Renderer r(scene, opt, createBackend(kind));
+  Framebuffer fb;
+  RenderStats stats;
+  r.renderFrame(scene.camera, fb, stats);
+  if (statsOut) *statsOut = stats;
+  Image img;
+  img.width = fb.width;
+  img.height = fb.height;
+  img.rgb.assign(fb.rgb.begin(), fb.rgb.end());
+  return img;
+}
+
+struct Outcome {
+  double rayOff = 0, rasterOff = 0;
+  std::string what;  // empty: agrees
+};
+
+// One scene, both comparisons. The scene text is loaded twice: as is, and local-lighting.
+Outcome compareScene(const nlohmann::json& j, const fs::path& where) {
+  Outcome out;
+  const Scene scene = loadSceneFromString(j.dump(), where);
+  RenderOptions o = optionsFromScene(scene);
+  o.threads = 2;
+  const Image ref = render(scene, o, BackendKind::Reference);
+  const Image ray = render(scene, o, BackendKind::Ray);
+  const size_t px = size_t(ref.width) * ref.height;
+  out.rayOff = double(countOffPixels(ref, ray)) / double(px);
+  nlohmann::json local = j;
+  local["render"]["max_depth"] = 0;
+  for (auto& l : local["lights"]) l["shadows"] = false;
+  local["render"]["aa"] = "fixed";
+  const Scene ls = loadSceneFromString(local.dump(), where);
+  RenderOptions lo = optionsFromScene(ls);
+  lo.threads = 2;
+  Scene tess = ls;
+  for (const Sphere& sp : ls.spheres) {
+    Material m = ls.materials[sp.material];
+    m.name += " (tessellated sphere)";
+    m.shading = ShadingModel::Phong;
+    tess.materials.push_back(m);
+    Mesh mesh = tessellateSphere(sp, sp.tessellation);
+    mesh.material = uint32_t(tess.materials.size() - 1);
+    tess.meshes.push_back(std::move(mesh));
+  }
+  tess.spheres.clear();
+  const Image lref = render(tess, lo, BackendKind::Reference);
+  const Image ras = render(ls, lo, BackendKind::Raster);
+  out.rasterOff = double(countOffPixels(lref, ras)) / double(px);
+  std::ostringstream w;
+  if (out.rayOff > kMaxOffFraction) w << "ray: " << 100 * out.rayOff << "% of pixels off; ";
+  if (out.rasterOff > kMaxOffFraction) w << "raster (local lighting): " << 100 * out.rasterOff << "% of pixels off";
+  out.what = w.str();
+  return out;
+}
+
+uint64_t envOr(const char* name, uint64_t def) {
+  const char* v = std::getenv(name);
+  return v && *v ? std::strtoull(v, nullptr, 10) : def;
+}
+
+// Mesh paths written relative to the source tree, so that a saved scene loads from the
+// tests/data/differential folder of any checkout.
+nlohmann::json portable(nlohmann::json j) {
+  for (auto& ob : j["objects"])
+    if (ob["type"] == "mesh")
+      ob["file"] = fs::relative(fs::path(ob["file"].get<std::string>()), kSource / "tests/data/differential").string();
+  return j;
+}
+
+TEST(Differential, RandomScenesAgreeWithTheReference) {
+  const uint64_t first = envOr("TEGEL_DIFF_FIRST", 1), count = envOr("TEGEL_DIFF_COUNT", 200);
+  const char* save = std::getenv("TEGEL_DIFF_SAVE");
+  const fs::path tmp = fs::temp_directory_path() / ("tegel_diff_" + std::to_string(::getpid()));
+  fs::create_directories(tmp);
+  DifferentialOptions opt;
+  opt.octahedron = kSource / "tests/meshes/octahedron.obj";
+  opt.teapot = kSource / "tests/meshes/teapot.obj";
+  size_t agree = 0, failed = 0;
+  double worstRay = 0, worstRaster = 0;
+  uint64_t worstRaySeed = 0, worstRasterSeed = 0;
+  for (uint64_t seed = first; seed < first + count; ++seed) {
+    const nlohmann::json j = testing::randomScene(seed, opt);
+    Outcome r;
+    try {
+      r = compareScene(j, tmp / "scene.json");
+    } catch (const std::exception& e) {
+      r.what = std::string("error: ") + e.what();
+    }
+    if (r.rayOff > worstRay) worstRay = r.rayOff, worstRaySeed = seed;
+    if (r.rasterOff > worstRaster) worstRaster = r.rasterOff, worstRasterSeed = seed;
+    if (r.what.empty()) {
+      ++agree;
+      continue;
+    }
+    ++failed;
+    ADD_FAILURE() << "seed " << seed << ": " << r.what << "\n" << j.dump();
+    if (save) {
+      fs::create_directories(save);
+      std::ofstream(fs::path(save) / ("seed_" + std::to_string(seed) + ".json")) << portable(j).dump(2) << "\n";
+    }
+  }
+  std::cout << "differential: " << count << " scenes (seeds " << first << ".." << first + count - 1 << "), "
+            << agree << " agree, " << failed << " disagree; worst ray " << 100 * worstRay << "% (seed "
+            << worstRaySeed << "), worst raster " << 100 * worstRaster << "% (seed " << worstRasterSeed << ")\n";
+  fs::remove_all(tmp);
+}
+
+// Every saved regression scene (scenes a run of the generator once found disagreeing, kept
+// after their cause was fixed).
+TEST(Differential, RegressionScenesAgreeWithTheReference) {
+  const fs::path dir = kSource / "tests/data/differential";
+  size_t n = 0;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    if (e.path().extension() != ".json") continue;
+    std::ifstream f(e.path());
+    const nlohmann::json j = nlohmann::json::parse(f);
+    const Outcome r = compareScene(j, e.path());
+    EXPECT_TRUE(r.what.empty()) << e.path().filename() << ": " << r.what;
+    ++n;
+  }
+  EXPECT_GT(n, 0u);
+}
+
+}  // namespace
+}  // namespace tegel
