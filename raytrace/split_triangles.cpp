@@ -44,8 +44,16 @@ uint64_t edgeKey(uint32_t a, uint32_t b) {
 // The rule: the longest edge longer than kSplitRatio times the distance from the origin.
 bool selected(const std::vector<Vec3>& P, const Tri& t, double minEdge) {
   const Vec3 &a = P[t.v[0]], &b = P[t.v[1]], &c = P[t.v[2]];
-  const double e = std::max({glm::length(b - a), glm::length(c - b), glm::length(a - c)});
-  return e > minEdge && e > kSplitRatio * originDistance(a, b, c);
+  const double e2 = std::max({glm::dot(b - a, b - a), glm::dot(c - b, c - b), glm::dot(a - c, a - c)});
+  if (!(e2 > minEdge * minEdge)) return false;
+  // the distance to the triangle's bounding box is a lower bound of the distance to it: most
+  // triangles are rejected on it without the closest-point test
+  const Vec3 lo = glm::min(a, glm::min(b, c)), hi = glm::max(a, glm::max(b, c));
+  const Vec3 q = glm::clamp(Vec3(0.0), lo, hi);
+  const double k2 = kSplitRatio * kSplitRatio;
+  if (e2 <= k2 * glm::dot(q, q)) return false;
+  const double d = originDistance(a, b, c);
+  return e2 > k2 * d * d;
 }
 
 }  // namespace
