@@ -1,5 +1,5 @@
-// The scenes in the documentation render. Every ```json block of docs/scene-format.md must
-// be a complete scene (fragments use ```jsonc): each one is
+// The scenes in the documentation render. Every ```json block of docs/scene-format.md and
+// docs/architecture.md must be a complete scene (fragments use ```jsonc): each one is
 // written to a temporary folder (with `meshes/` linked to scenes/meshes, so the mesh paths
 // of the bundled scenes work) and rendered by the built `tegel render` with every backend
 // at a small size. A block that does not parse, does not load, fails to render or renders
@@ -111,6 +111,8 @@ TEST(Docs, SceneFormatExamplesRender) {
   // the first example, the complete one, and whatever else the page shows
   EXPECT_GE(renderDocScenes("docs/scene-format.md"), 2);
 }
+
+TEST(Docs, ArchitectureExamplesRender) { EXPECT_GE(renderDocScenes("docs/architecture.md"), 1); }
 
 }  // namespace
 }  // namespace tegel
