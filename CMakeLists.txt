@@ -25,7 +25,7 @@ find_package(CLI11 CONFIG REQUIRED)
 find_package(assimp CONFIG REQUIRED)
 find_package(hwy CONFIG REQUIRED)
 find_package(PkgConfig REQUIRED)
-# OpenImageIO 2.4's CMake config references OpenCV headers; pkg-config works as is (DESIGN.md).
+# OpenImageIO 2.4's CMake config references OpenCV headers; pkg-config works as is.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 
 # Warnings and flags shared by every target (an INTERFACE target, as pbrt-v4 does).

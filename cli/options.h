@@ -1,5 +1,6 @@
 // Command-line render options shared by `render`, `bench` and `sweep`: flags that override
-// the scene's render and image blocks (DESIGN.md), plus knobs that exist only here.
+// the scene's render and image blocks (docs/scene-format.md "Command-line overrides"),
+// plus knobs that exist only here.
 #pragma once
 
 #include "core/render.h"

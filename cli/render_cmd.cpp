@@ -331,7 +331,7 @@ int runRender(const RenderArgs& a) {
 void registerRenderCommand(CLI::App& app, int& exitCode) {
   auto args = std::make_shared<RenderArgs>();
   auto* cmd = app.add_subcommand("render", "render one or more scenes (stills or animations) to images");
-  cmd->add_option("scene", args->scenes, "scene file(s) (JSON, DESIGN.md format)")->required()->check(nonEmpty());
+  cmd->add_option("scene", args->scenes, "scene file(s) (JSON, docs/scene-format.md)")->required()->check(nonEmpty());
   cmd->add_option("-o,--output", args->output,
                   "output image (.png .jpg .ppm sRGB 8-bit; .exr .tif linear). Patterns: {scene} = the "
                   "scene file's stem, %04d (or %d) = the frame number. Several scenes without {scene}: "

@@ -7,7 +7,7 @@
 // error, diff>2). Outputs in the sweep folder: results.csv, results.json, results.md,
 // maps/<point>.png (FLIP maps) and plot.png (scripts/plot_sweep.py, matplotlib).
 //
-// Axes (DESIGN.md knobs; each value is the `tegel render` flag of the same name):
+// Axes (render knobs; each value is the `tegel render` flag of the same name):
 //   backend (raster|ray|reference), shading (flat|gouraud|phong), specular (phong|blinn),
 //   spp, max_depth, min_weight, tessellation, math (exact|fast), sah_bins, tile.
 // One axis at a time around the base settings (the scene's, with the sweep's own render

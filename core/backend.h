@@ -1,5 +1,5 @@
 // The interface every rendering backend implements (raster, ray, reference).
-// Data flow (DESIGN.md): prepare() once per scene (BVH build, static geometry), then per
+// Data flow (docs/architecture.md): prepare() once per scene (BVH build, static geometry), then per
 // frame beginFrame() (camera-dependent work: vertex stage, binning), then renderTile() for
 // every tile in parallel (each writes only its own pixels of the framebuffer and counts
 // into its own Counters), then endFrame().

@@ -11,7 +11,7 @@
 namespace tegel {
 namespace fs = std::filesystem;
 
-// Largest width or height readImage accepts: the renderer's own limit (DESIGN.md, 1..16384).
+// Largest width or height readImage accepts: the renderer's own limit (1..16384).
 constexpr int kMaxImageSide = 16384;
 
 float srgbEncode(float v) {

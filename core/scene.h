@@ -1,4 +1,4 @@
-// Scene description (DESIGN.md "Scene format"): camera, image, render settings, lights,
+// Scene description (docs/scene-format.md): camera, image, render settings, lights,
 // materials and geometry, all in world space and double precision after loading.
 // Meshes are triangle lists with per-vertex normals (from the file or computed,
 // area-weighted); analytic spheres stay analytic (the rasterizer tessellates them).
@@ -143,7 +143,7 @@ struct Scene {
 // are checked against it too, in the command line's options): 2^26 = 67M.
 constexpr uint64_t kMaxSceneTriangles = uint64_t(1) << 26;
 
-// Loads a scene file (DESIGN.md format, version 1). Throws InputError naming file and JSON
+// Loads a scene file (docs/scene-format.md, version 1). Throws InputError naming file and JSON
 // path (an unknown key too). Warnings (dropped degenerate triangles) go to scene.warnings.
 Scene loadScene(const std::filesystem::path& file);
 // Same, from JSON text; `file` names the source in messages and anchors relative paths.

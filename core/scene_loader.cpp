@@ -1,4 +1,4 @@
-// JSON scene loader (DESIGN.md "Scene format", version 1), with nlohmann-json; mesh files
+// JSON scene loader (docs/scene-format.md, version 1), with nlohmann-json; mesh files
 // through assimp (OBJ, PLY, glTF). Every error is an InputError "<file>: <json path>: <what>",
 // an unknown key too; dropped triangles become warnings in Scene::warnings. Every number read
 // is checked with std::isfinite (JSON has no NaN literal, but 1e999 parses as inf).
@@ -27,7 +27,7 @@ namespace {
 namespace fs = std::filesystem;
 using Json = nlohmann::json;
 
-constexpr int kMaxImageSize = 16384;   // DESIGN.md: width/height in 1..16384
+constexpr int kMaxImageSize = 16384;   // width/height in 1..16384
 constexpr int kMaxSpp = 4096;          // same limit as validateOptions (core/render.cpp)
 constexpr int kMaxDepthLimit = 64;     // same limit as validateOptions
 constexpr int kMaxLightCount = 32;     // = kMaxLights (core/shading.h): a 32-bit mask per sample
@@ -371,7 +371,7 @@ void Loader::loadMaterial(const Json& j, const std::string& path, const std::str
 uint32_t Loader::materialOf(const Json& o, const std::string& path) {
   const Json* v = find(o, "material");
   if (!v) {
-    // No material named: a shared default grey (DESIGN.md defaults), created on first use.
+    // No material named: a shared default grey (the material defaults), created on first use.
     uint32_t i = scene_.materialIndex("default");
     if (i == UINT32_MAX) {
       Material m;
@@ -608,7 +608,7 @@ Mesh Loader::loadMeshFile(const Json& o, const std::string& path) {
   std::error_code ec;
   if (!fs::exists(p, ec)) fail(fp, "mesh file not found: " + p.string());
   if (!fs::is_regular_file(p, ec)) fail(fp, "not a regular file: " + p.string());
-  // DESIGN.md's formats only: assimp reads dozens more (OFF, STL, 3DS, ...), each one more
+  // the documented formats only: assimp reads dozens more (OFF, STL, 3DS, ...), each one more
   // parser to trust with counts from the file (an OFF header of 2e9 vertices: bad_alloc)
   std::string ext = p.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
@@ -894,7 +894,7 @@ class PathTrackingSax {
 
 }  // namespace
 
-// Refuses scenes too small for the float backends (HARD-CASES H16): below an extent of
+// Refuses scenes too small for the float backends (docs/hard-cases.md H16): below an extent of
 // 1e-15 squared lengths of edges and offsets (~1e-30 and smaller) fall into float's
 // denormal range (< 1.2e-38) or flush to zero, so normals, ray directions and depths break.
 constexpr double kMinSceneExtent = 1e-15;

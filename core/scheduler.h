@@ -35,7 +35,7 @@ struct TileGrid {
 // Number of hardware threads available to this process.
 int hardwareThreads();
 
-// Sets flush-to-zero and denormals-are-zero on the calling thread (see HARD-CASES H16).
+// Sets flush-to-zero and denormals-are-zero on the calling thread (see docs/hard-cases.md H16).
 void setFlushToZero();
 
 class Scheduler {

@@ -1,4 +1,4 @@
-// Lighting model of DESIGN.md: per-frame setup (materials, lights in shading space, float
+// Lighting model of docs/scene-format.md: per-frame setup (materials, lights in shading space, float
 // SoA copies for the SIMD kernel), the checker diffuse colour, the scalar double-precision
 // reference and the SoA sample buffer. The SIMD kernel itself is in shading_simd.cpp.
 #include "shading.h"

@@ -1,4 +1,4 @@
-// Lighting model of DESIGN.md (ambient, Lambert, Phong and Blinn-Phong specular, point and
+// Lighting model of docs/scene-format.md (ambient, Lambert, Phong and Blinn-Phong specular, point and
 // directional lights, checker diffuse), in two implementations:
 //  - shadeReference: scalar, double precision, obviously correct (the ground truth);
 //  - shadeBatch: the SIMD kernel (Google Highway, runtime dispatch AVX-512/AVX2/SSE4/scalar)

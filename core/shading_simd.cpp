@@ -1,4 +1,4 @@
-// SIMD lighting kernel (DESIGN.md lighting model) over a structure-of-arrays batch, written
+// SIMD lighting kernel (docs/scene-format.md lighting model) over a structure-of-arrays batch, written
 // once against a Highway descriptor of W float lanes and compiled by Highway for every x86
 // target (AVX3 = AVX-512, AVX2, SSE4, SSSE3, EMU128/SCALAR), chosen at run time
 // (foreach_target.h + HWY_EXPORT + HWY_DYNAMIC_DISPATCH). The effect set and the arithmetic

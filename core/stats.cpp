@@ -64,7 +64,7 @@ nlohmann::json RenderStats::toJson() const {
   const Counters& c = counters;
   j["rays"] = {{"primary", c.raysPrimary}, {"shadow", c.raysShadow}, {"reflect", c.raysReflect},
                {"refract", c.raysRefract}, {"total", c.rays()}};
-  // flat dotted names as DESIGN.md lists them, for tools that read keys literally
+  // flat dotted names (rays.primary, ...) as the README lists them, for tools that read keys literally
   j["rays.primary"] = c.raysPrimary;
   j["rays.shadow"] = c.raysShadow;
   j["rays.reflect"] = c.raysReflect;

@@ -1,6 +1,6 @@
 // Render statistics: counters (flushed per tile from locals, merged in tile order),
 // phase times, per-tile records, and backend-specific extras; serialised as the
-// `--stats` JSON of DESIGN.md.
+// `--stats` JSON (README "Statistics").
 #pragma once
 
 #include "effects.h"

@@ -1,8 +1,8 @@
 // The reference backend: a scalar, double-precision, recursive (Whitted) ray tracer over a
 // median-split BVH (reference_bvh.h), implementing every effect of the scene format exactly
-// as DESIGN.md states it. It is the ground truth the fast backends are compared against.
+// as docs/scene-format.md states it. It is the ground truth the fast backends are compared against.
 //
-// Conventions and decisions (DESIGN.md "Lighting model" and "Recursive ray tracing"):
+// Conventions and decisions (docs/scene-format.md "Lighting model", "Recursive ray tracing"):
 //  - World space, double precision throughout; lighting through shadeReference with a
 //    ShadingSetup whose origin is (0, 0, 0).
 //  - Camera: CameraFrame; spp 1 traces the pixel centre (x + 0.5, y + 0.5); spp > 1 takes a

@@ -1202,7 +1202,7 @@ constexpr int kMinPacketRays = 4;
 
 // A ray with a NaN/Inf origin or direction (or NaN tmax) misses everything; it is dropped
 // before traversal, because NaN slab distances do not reject boxes and such a ray would
-// visit the whole BVH (HARD-CASES H8: 9-1000x the time of a clean ray). Packets drop such
+// visit the whole BVH (docs/hard-cases.md H8: 9-1000x the time of a clean ray). Packets drop such
 // lanes in PacketLanesImpl.
 bool finiteRay(const float o[3], const float d[3], float tmax) {
   return std::isfinite(o[0]) && std::isfinite(o[1]) && std::isfinite(o[2]) && std::isfinite(d[0]) &&

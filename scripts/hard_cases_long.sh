@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The --long variant of the hard-case suite (docs/hard-cases.md): the full counts of
-# ../shared/HARD-CASES.md (10^6 rays per configuration, 100 camera views, 1,000
+# the catalogue (docs/hard-cases.md "Long variant": 10^6 rays per configuration, 100 camera views, 1,000
 # triangulations). Usage: scripts/hard_cases_long.sh [BUILD_DIR] [--known-bugs]
 # With --known-bugs the tests skipped for known bugs run too (HC_RUN_KNOWN_BUGS=1).
 # Prints every "[measured]" line; the full log goes to BUILD_DIR/hard_cases_long.log.

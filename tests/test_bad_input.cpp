@@ -1,6 +1,6 @@
 // Bad input to the `tegel` program, end to end (the built binary, as a user runs it): each
 // case is one found by the bad-input audit, with the input that used to slip through. The
-// rule (DESIGN.md): a message naming the file, flag or JSON path, exit code 2, and no output
+// rule (docs/scene-format.md "Errors and limits"): a message naming the file, flag or JSON path, exit code 2, and no output
 // file (or temporary file) left behind; never an overwritten input.
 // GCC 12's -Wrestrict misfires inside libstdc++ on short `"literal" + std::string` chains
 // (GCC bugzilla 105329); the command lines here are built that way.

@@ -1,6 +1,6 @@
 // `tegel render` end to end: runs the built program (TEGEL_BINARY_DIR/tegel) as a user
 // would, on scenes/quick.json. Exit codes (0 ok, 2 bad input or usage), the PNG it writes
-// (read back at the right size), the --stats JSON of DESIGN.md, --help, and that a failed
+// (read back at the right size), the --stats JSON (README "Statistics"), --help, and that a failed
 // run leaves nothing behind.
 // GCC 12's -Wrestrict misfires inside libstdc++ on short `"literal" + std::string` chains
 // (GCC bugzilla 105329); the JSON scenes and command lines here are built that way.
@@ -48,7 +48,7 @@ TEST(CliRender, RendersQuickSceneWithStats) {
   for (float v : img.rgb) lo = std::min(lo, v), hi = std::max(hi, v);
   EXPECT_GT(hi - lo, 0.1f);
 
-  // the stats JSON of DESIGN.md
+  // the stats JSON (README "Statistics")
   std::ifstream f(stats);
   ASSERT_TRUE(f.good());
   const nlohmann::json j = nlohmann::json::parse(f);

@@ -1,5 +1,5 @@
-// Determinism (DESIGN.md "Output images are bit-identical for any --threads and --tile";
-// HARD-CASES H17): every backend renders the same bits with 1 and 2 threads, tiles of
+// Determinism (docs/architecture.md "Invariants": bit-identical for any --threads and --tile;
+// docs/hard-cases.md H17): every backend renders the same bits with 1 and 2 threads, tiles of
 // 8/32/64 pixels (partial tiles at the borders), row-major or Morton order, and on a
 // second run. The scene turns on every effect, with spp 2 so the per-pixel jitter is
 // covered. A backend whose factory says "not available yet" is skipped.

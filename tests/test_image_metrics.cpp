@@ -46,7 +46,7 @@ Image* TreePair::test_ = nullptr;
 FlipResult* TreePair::flip_ = nullptr;
 
 // Expected values: gfx-rs/nv-flip-rs end_to_end test (pulled from the FLIP tool at PPD 67.0),
-// confirmed with NVlabs/flip v1.6 (shared/flip/README.md sections 5B and 5C).
+// confirmed with NVlabs/flip v1.6 (tests/data/flip/CREDITS.md).
 TEST_F(TreePair, PooledValuesMatchOfficialFlip) {
   ASSERT_EQ(flip_->width, 640);
   ASSERT_EQ(flip_->height, 960);
@@ -112,7 +112,7 @@ TEST_F(TreePair, Symmetric) {
 }
 
 TEST_F(TreePair, OtherViewingDistances) {
-  // NVlabs/flip v1.6 (shared/flip/README.md 5C): ppd 30 -> 0.153698, ppd 100 -> 0.119002,
+  // NVlabs/flip v1.6 (tests/data/flip/CREDITS.md): ppd 30 -> 0.153698, ppd 100 -> 0.119002,
   // the tool default 67.0206 -> 0.1332773 (double sum).
   EXPECT_NEAR(computeFlip(*ref_, *test_, 30.0).mean, 0.153698, 1e-4);
   EXPECT_NEAR(computeFlip(*ref_, *test_, 100.0).mean, 0.119002, 1e-4);

@@ -1,5 +1,5 @@
 // Reference backend (raytrace/reference_backend.cpp): analytic checks on tiny images.
-// Every expected value is computed here by hand from DESIGN.md's equations (not through
+// Every expected value is computed here by hand from docs/scene-format.md's equations (not through
 // the code under test), on images small enough to run in milliseconds.
 // GCC 12's -Wrestrict misfires inside libstdc++ on short `"literal" + std::string` chains
 // (GCC bugzilla 105329); the JSON scenes and command lines here are built that way.

@@ -293,8 +293,8 @@ TEST(SceneLoaderErrors, Objects) {
 
 // An empty `objects` list loaded with a warning and rendered an image of the background
 // only, exit 0: a generator that wrote no objects (or a filter that kept none) looked like
-// a finished render. DESIGN.md does not call an empty scene valid: it is an error naming
-// the path.
+// a finished render. An empty scene is not valid (docs/scene-format.md "Top level"): it is
+// an error naming the path.
 TEST(SceneLoaderErrors, EmptyObjectListIsAnError) {
   Json j = baseScene();
   j["objects"] = Json::array();
@@ -444,7 +444,7 @@ TEST(SceneLoader, MaterialsParsed) {
   EXPECT_EQ(m.shading, ShadingModel::Flat);
   const Material& d = s.materials[g];
   EXPECT_EQ(d.specular, Vec3(0.7));
-  EXPECT_EQ(d.diffuse, Vec3(0.8));  // DESIGN.md defaults
+  EXPECT_EQ(d.diffuse, Vec3(0.8));  // docs/scene-format.md defaults
   EXPECT_EQ(d.shininess, 1.0);
   EXPECT_EQ(d.reflect, 0.0);
   EXPECT_EQ(d.ior, 1.5);
@@ -1012,7 +1012,7 @@ TEST(SceneLoaderMesh, SameFileTwiceReadOnceTransformedApart) {
 
 // Any format assimp knows was read, by extension or by content: an OFF file whose header
 // declares 2e9 vertices ran out of memory (std::bad_alloc, exit 2 only by luck of the
-// allocator). Mesh files are DESIGN.md's formats, named by extension (any case).
+// allocator). Mesh files are the formats of docs/scene-format.md, named by extension (any case).
 TEST(SceneLoaderMesh, OnlyObjPlyGltfByExtension) {
   TempDir dir;
   dir.write("huge.off", "OFF\n2000000000 1 0\n0 0 0\n");

@@ -5,7 +5,7 @@
 // Scenes: a 1,310,720-triangle icosphere (subdivision 8; the same scene as bench_raster's
 // icosphere8) and scenes/bunny.json (the bunny and its floor quad). llvmpipe draws every
 // mesh from one static VBO with back-face culling and a per-pixel Blinn-Phong fragment
-// shader implementing DESIGN.md's lighting model (ambient + Lambert + Blinn-Phong over the
+// shader implementing tegel's lighting model (docs/scene-format.md) (ambient + Lambert + Blinn-Phong over the
 // scene's lights, two-sided normal, no shadows); tegel renders the same scene with
 // --shading phong (shadows, which the z-buffer cannot do, are dropped in both). Depth-only:
 // llvmpipe with colour writes masked and an empty fragment shader; tegel with
@@ -55,7 +55,7 @@ out vec3 wp;
 out vec3 wn;
 void main() { wp = pos; wn = nrm; gl_Position = mvp * vec4(pos, 1.0); })";
 
-// DESIGN.md lighting: c = kd (ca + sum cl max(0, n.l)) + sum ks cl max(0, n.h)^p, n.l > 0
+// tegel's lighting: c = kd (ca + sum cl max(0, n.l)) + sum ks cl max(0, n.h)^p, n.l > 0
 const char* kFragmentShader = R"(#version 130
 in vec3 wp;
 in vec3 wn;

@@ -20,7 +20,7 @@
 // and bounding-box build reported apart) against tegel's renderFrame (rendering only; its
 // BVH build is in prepare), each the median of `reps` runs, interleaved so that other load
 // on a shared machine falls on both alike. POV-Ray is a separate process per run; its
-// startup is outside the trace timer. The lighting differs in details DESIGN.md fixes and
+// startup is outside the trace timer. The lighting differs in details tegel's model fixes and
 // POV-Ray does not share (shadows of transparent objects tinted instead of opaque, the
 // diffuse and ambient of a transmissive surface scaled by 1 - kt, its highlight details), so the PSNR between the two images is a check that
 // both draw the same scene, not an agreement test. The images are kept with --out DIR.

@@ -5,7 +5,7 @@
 //
 // Conventions:
 //  - Counts are sized for CI (2 cores, whole suite < 5 min); TEGEL_HARD_CASES_LONG=1
-//    (scripts/hard_cases_long.sh) switches to the full counts of ../shared/HARD-CASES.md.
+//    (scripts/hard_cases_long.sh) switches to the full counts (docs/hard-cases.md "Long variant").
 //  - Every case runs for each Highway target from simdTargets() (forceSimdTarget; SimdScope
 //    restores the best target) and for 1 and 2 threads (forEachConfig).
 //  - Meshes used by the cases live in tests/meshes/ (credits in tests/meshes/CREDITS.md);

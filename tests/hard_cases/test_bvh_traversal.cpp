@@ -1,4 +1,4 @@
-// H2 (../shared/HARD-CASES.md, docs/hard-cases.md): robust BVH traversal. The BVH8 closest
+// H2 (docs/hard-cases.md): robust BVH traversal. The BVH8 closest
 // hit (single rays and 16-ray packets) must equal the brute-force closest hit over all
 // triangles (same primitive, t equal bit for bit) for random rays against Sponza and a
 // random soup, and for the special rays that break slab tests: axis-aligned directions with

@@ -1,4 +1,4 @@
-// H5 and H6 (../shared/HARD-CASES.md, docs/hard-cases.md).
+// H5 and H6 (docs/hard-cases.md).
 //  - H5 grazing angles: rays at 0.01..1 degree to a skinny triangle (edge ratio 1:1e4) give
 //    no hit whose double-precision crossing point lies outside the triangle by more than
 //    1e-6 of the scene scale (false positives = 0), every hit lies on the plane (<= 1e-5

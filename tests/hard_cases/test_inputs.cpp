@@ -1,4 +1,4 @@
-// H7, H8, H14, H15, H16 (../shared/HARD-CASES.md, docs/hard-cases.md): hard inputs.
+// H7, H8, H14, H15, H16 (docs/hard-cases.md): hard inputs.
 //  - H7 huge coordinates: the bunny on a floor with a point light, scene and camera
 //    translated by 1e3 and 1e5, looks like the untranslated render (<= 0.5% of pixels differ
 //    by more than 1/255 in any channel, both backends); 1e6 is measured, not asserted.
@@ -135,7 +135,7 @@ TEST(H8NanInf, NanAndInfRaysMissWithoutHanging) {
     size_t reported = 0;
     for (const Hit1& h : hits) reported += h.prim != kNoHit ? 1 : 0;
     EXPECT_EQ(reported, 0u) << "a ray with a NaN/Inf component must miss";
-    // HARD-CASES.md asks for <= 2.5x the clean-ray time (Embree); the project allows no timing
+    // The H8 catalogue entry asks for <= 2.5x the clean-ray time (Embree); the project allows no timing
     // assertions, so the ratio is printed and recorded in docs/hard-cases.md
     std::printf("[measured] H8 %zu NaN/Inf rays %s: %zu hits, time %.3g x the clean rays\n", n, c.str().c_str(), reported,
                 std::chrono::duration<double>(t2 - t1).count() / std::chrono::duration<double>(t1 - t0).count());

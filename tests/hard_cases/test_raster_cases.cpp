@@ -1,4 +1,4 @@
-// H9-H13 (../shared/HARD-CASES.md, docs/hard-cases.md): rasterizer hard cases, through the
+// H9-H13 (docs/hard-cases.md): rasterizer hard cases, through the
 // public Renderer with options.coverageDebug (per-pixel fragment counts in
 // Framebuffer::cost), options.hiz, and the ray backend as the exact reference.
 //  - H9 fill rule: the Direct3D example covers 15 and 10 pixels; seeded random

@@ -1,4 +1,4 @@
-// H3 and H4 (../shared/HARD-CASES.md, docs/hard-cases.md): shadow rays that start on a
+// H3 and H4 (docs/hard-cases.md): shadow rays that start on a
 // surface.
 //  - H3 self-intersection: a lit plane with no occluders, plane scale 1e-3..1e5, translated
 //    by 0 and 1e5, light elevations 90..0.1 degrees: 0 shadowed pixels, every pixel equals
@@ -13,7 +13,7 @@
 //    20 degrees above the torus plane): self-shadowed pixels with n_s.l > 0.2 that the
 //    analytic torus leaves lit, without the fix (> 0, the artifact) and with it (0).
 // Backends: ray (every SIMD target, 1 and 2 threads) and reference. Phong shading throughout:
-// flat and Gouraud lighting is unshadowed by design (DESIGN.md / reference_backend.cpp).
+// flat and Gouraud lighting is unshadowed by design (docs/scene-format.md "Shading models").
 #include "hard_case_util.h"
 #include "core/image_io.h"
 #include "raytrace/reference_tracer.h"

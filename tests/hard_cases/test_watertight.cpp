@@ -1,4 +1,4 @@
-// H1 (../shared/HARD-CASES.md, docs/hard-cases.md): watertight ray/triangle intersection.
+// H1 (docs/hard-cases.md): watertight ray/triangle intersection.
 // Rays from inside closed meshes (a 200x200-segment sphere of radius 2, armadillo, dragon),
 // also placed at Embree's offset (148376, 1234, -223423) in float, must all hit; rays aimed
 // exactly at shared vertices, edge points lerp(v0, v1, k/16) and the teapot's 438
