@@ -8,16 +8,15 @@
 
 // Transparent huge pages for large C++ allocations of this program. A render touches most
 // of its memory exactly once (mesh arrays, the BVH, the vertex stage, bins, the
-// framebuffer), so first-touch page faults are a large part of a single `tegel render`:
-// on the 2-vCPU development VM a 4 KiB fault costs about 15 us, and rendering the
-// 1.3M-triangle icosphere at 1080p took 97k faults, 2.9 s in all with the frame itself at
-// 0.70 s (a warm frame: 0.05 s). Allocations of 2 MiB and more are advised MADV_HUGEPAGE
+// framebuffer), so first-touch page faults are a large part of a single `tegel render`
+// (on a virtual machine a 4 KiB fault costs microseconds, and a 1080p render of a
+// 1.3M-triangle mesh takes about 10^5 of them). Allocations of 2 MiB and more are advised MADV_HUGEPAGE
 // (the kernel's THP "madvise" mode, the Debian default) before their first touch, so they
 // fault in 2 MiB pages. The memory still comes from malloc and goes back with free (the
 // default operator delete), only the advice is added. TEGEL_HUGEPAGES=0 turns it off.
 // (glibc's own tunable glibc.malloc.hugetlb=1 does the same for every allocation, but is
-// read at process start only; re-executing with it set costs a second 0.45 s of dynamic
-// loading.)
+// read at process start only; re-executing with it set would pay the dynamic loading a
+// second time.)
 namespace {
 const bool kHugePages = [] {
   const char* v = std::getenv("TEGEL_HUGEPAGES");

@@ -111,8 +111,8 @@ RenderOptions CliRenderFlags::resolve(const Scene& scene) const {
   }
   validateOptions(o, "command line");
   // Each tile costs about 3 KB of records and scheduling besides its pixels: --tile 1 at
-  // 1024x1024 (1M tiles) took 25 s and 2.9 GB for a 0.1 s frame, at 16384x16384 it would
-  // be 268M tiles (~800 GB). 2^20 tiles allow the default tile of 32 up to 32768 pixels a side.
+  // 1024x1024 (1M tiles) took gigabytes and hundreds of times the frame's own time, at
+  // 16384x16384 it would be 268M tiles (~800 GB). 2^20 tiles allow the default tile of 32 up to 32768 pixels a side.
   const int64_t tiles = (int64_t(o.width) + o.tile - 1) / o.tile * ((int64_t(o.height) + o.tile - 1) / o.tile);
   if (tiles > kMaxTiles)
     throw InputError("--tile: " + std::to_string(o.tile) + " cuts the " + std::to_string(o.width) + "x" +

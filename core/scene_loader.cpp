@@ -617,7 +617,7 @@ Mesh Loader::loadMeshFile(const Json& o, const std::string& path) {
                  " (OBJ, PLY, glTF: .obj .ply .gltf .glb)");
   if (const std::string why = plyProblem(p); !why.empty()) fail(fp, "cannot read mesh " + p.string() + ": " + why);
   // one read per file: a scene placing the bunny 1000 times read and welded it 1000 times
-  // (100 s) before kMaxSceneTriangles stopped it
+  // before kMaxSceneTriangles stopped it
   const std::string cacheKey = p.lexically_normal().string();
   if (auto it = meshFiles_.find(cacheKey); it != meshFiles_.end()) return it->second;
 

@@ -76,7 +76,7 @@ std::vector<TileRecord> Scheduler::run(const TileGrid& grid,
   const auto t0 = Clock::now();
   // Tasks of up to 16 tiles: at least 32 tasks per thread, so the work still balances, but
   // not one task per tile, whose spawn, steal and clock reads cost about as much as an empty
-  // raster tile (a 1080p depth-only frame with nothing on screen, one thread: 0.68 -> 0.48 ms).
+  // raster tile (they were a third of a depth-only frame with nothing on screen).
   const size_t grain =
       std::clamp<size_t>(grid.tiles.size() / (size_t(std::max(1, threads_)) * 32), 1, 16);
   impl_->arena.execute([&] {

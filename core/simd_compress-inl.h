@@ -6,8 +6,8 @@
 // lane indices from a lookup table declared `constexpr` inside the function (x86_256-inl.h
 // IndicesFromBits: 1 KiB; x86_128-inl.h: 256 bytes), and GCC 12 copies that table onto the
 // stack at every call (`rep movsq`). The raster resolve compacts 11 streams per SIMD group,
-// so on AVX2 half of the bunny's Phong frame went into those copies (72.9 ms against
-// 21.9 ms on AVX-512). compressStore() keeps the tables at namespace scope (built once, at
+// so on AVX2 about half of a Phong frame went into those copies (AVX-512, with its
+// native compress, has none). compressStore() keeps the tables at namespace scope (built once, at
 // compile time) and uses the same permutation as Highway: the selected lanes first, in
 // order; like hn::CompressStore it may write all N lanes (the buffers have that padding)
 // and returns the number of selected lanes. AVX-512 keeps the native vcompressps.

@@ -758,9 +758,9 @@ class RasterBackend final : public Backend {
     rj.background[0] = background_.x;
     rj.background[1] = background_.y;
     rj.background[2] = background_.z;
-    // default 8 MiB of records: beyond the L2 + L3 share of a core here (the bunny, 2.2 MB,
-    // is 1-10% slower with the extra pass; the 1.3M-triangle icosphere, 42 MB, 4-15% faster
-    // with it: bench_raster, min of 7-11 interleaved runs)
+    // default 8 MiB of records: beyond the L2 + L3 share of a core of the development machine
+    // (in bench_raster the bunny's 2.2 MB were slower with the extra pass, the 1.3M-triangle
+    // icosphere's 42 MB faster)
     rj.gatherAhead = (triInfo_.size() + attr_.size()) * 4 >= cfg_.gatherAheadBytes;
     resolveTile(rj);
     counters.samplesShaded += rj.visible;

@@ -380,8 +380,8 @@ void RasterTileImpl(TileRasterJob& jobOut) {
           uint32_t *ids = bv.ids, *cov = bv.cov;
           const auto dxBase = hn::Set(di, bx - s.pxMin), dyBase = hn::Set(di, by - s.pyMin);
           // every chunk of the block, not only those meeting the triangle's rows: a fixed trip
-          // count (no mispredicted loop exit per block; bunny depth-only, 1 thread: 0.80x the
-          // time on AVX2, 0.97x on AVX-512). Edge values at chunk 0's samples; where a chunk
+          // count (no mispredicted loop exit per block: faster on AVX2 and AVX-512 alike in
+          // bench_raster). Edge values at chunk 0's samples; where a chunk
           // is whole rows (N >= 8) the next chunk's are these plus N / 8 rows of B (exact
           // integers), otherwise re-evaluated.
           decltype(hn::Zero(di)) ev[3], eo[3];
@@ -663,7 +663,7 @@ void ResolveTileImpl(ResolveJob& job) {
         bool few = false;
         // tried while it pays in this tile: where most chunks hold more, the attempts stop
         // after a few failures; not for gatherAhead meshes, whose records pass 1 fetched
-        // (the terrain and the 1.3M-triangle icosphere: 1.02x the time with broadcasts)
+        // (on the terrain and the 1.3M-triangle icosphere broadcasts were slower)
         if (!uniform && !job.gatherAhead && (fewTried < 8 || fewOk * 4 >= fewTried)) {
           ++fewTried;
           auto rem = validI;
@@ -848,9 +848,8 @@ void InterleaveRowImpl(const float* r, const float* g, const float* b, const flo
 // was drawn (q = 0). Block by block, 8-sample block rows straight to their framebuffer
 // rows: a block the rasterizer wrote (touched) with one division per lane (the value of the
 // scalar 1 / q), an untouched one as +inf without loading it. Plain stores: the frame's
-// 8 MB stay in the cache for whoever reads the depth next (measured against streaming
-// stores through a row-major band: 0.22 against 0.39 ms per 1080p frame of drawn blocks,
-// 0.17 against 0.25 ms of empty ones, one thread).
+// depth plane stays in the cache for whoever reads the depth next (faster than streaming
+// stores through a row-major band, for drawn and for empty blocks alike).
 void DepthTileImpl(const float* q, const uint8_t* touched, int bxN, int byN, int tw, int th, float* out,
                    size_t stride) {
   const hn::CappedTag<float, kBlock> d;

@@ -36,9 +36,9 @@ namespace {
 constexpr float kInf = std::numeric_limits<float>::infinity();
 // SAH constants: a wide-node visit (256-byte node, 8-lane box test, ordering, stack) costs
 // about three triangle tests; leaves (at most 8) are split while that lowers the expected
-// cost. Measured against Ct = 1 on terrain.json: leaves of ~2 triangles made 3.5-child wide
-// nodes and twice the memory traffic; packets (whose leaf tests run 16 rays at once) were
-// about 1.5-2x slower (bench/embree, same run ratios).
+// cost. Against Ct = 1 on terrain.json: leaves of ~2 triangles made 3.5-child wide nodes and
+// twice the memory traffic, and packets (whose leaf tests run 16 rays at once) were much
+// slower (bench/embree).
 constexpr float kTraversalCost = 3.0f;
 constexpr float kIntersectCost = 1.0f;
 // Ranges bigger than this are binned with parallel_reduce and split with parallel_invoke;

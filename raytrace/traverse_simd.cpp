@@ -885,7 +885,7 @@ bool traceSingle(const Bvh8& bvh, const Ray1& ray, Hit1& hit, TraversalCounters&
         mask |= uint32_t(bits[0]) << c;
       }
       // any hit: no order needed; leaves at once (no stack round trip). (Nearest first, as
-      // for closest hits, measured 10-15% slower on shadow rays.)
+      // for closest hits, was slower on shadow rays.)
       if (kAnyHit) {
         bool next = false;
         for (; mask && !found; mask &= mask - 1) {
@@ -1065,8 +1065,8 @@ HWY_INLINE void tracePair(const Bvh8& bvh, const Ray1* rays, size_t i, size_t j,
   b.init(bvh, rays[j]);
   traceLastLeaf(bvh, a);
   traceLastLeaf(bvh, b);
-  // one step each while both are live (measured against 3, 4 and 6 lanes stepped in a loop:
-  // two explicit lanes were the fastest), then the one left alone
+  // one step each while both are live (against 3, 4 and 6 lanes stepped in a loop, two
+  // explicit lanes were the fastest), then the one left alone
   while (!a.done && !b.done) {
     laneStep(bvh, a);
     laneStep(bvh, b);
@@ -1183,9 +1183,8 @@ void setRayPairing(RayPairing mode) { gRayPairing.store(int(mode), std::memory_o
 namespace {
 // Only a BVH larger than a core's share of the last-level cache makes single-ray traversal
 // wait on memory; below that a pair's bookkeeping (its state in memory instead of registers)
-// costs more than the overlap saves. bench_ray, 2 threads, against one ray at a time: terrain
-// (55 MB of nodes and leaf blocks) 0.92 / 0.94x the time (primary / shadow), bunny (3.8 MB)
-// 1.02-1.05x when paired.
+// costs more than the overlap saves (bench_ray against one ray at a time: the terrain's
+// 55 MB of nodes and leaf blocks are faster paired, the bunny's 3.8 MB slower).
 constexpr size_t kPairBvhBytes = size_t(16) << 20;
 
 bool pairRays(const Bvh8& bvh) {
@@ -1202,7 +1201,7 @@ constexpr int kMinPacketRays = 4;
 
 // A ray with a NaN/Inf origin or direction (or NaN tmax) misses everything; it is dropped
 // before traversal, because NaN slab distances do not reject boxes and such a ray would
-// visit the whole BVH (docs/hard-cases.md H8: 9-1000x the time of a clean ray). Packets drop such
+// visit the whole BVH (docs/hard-cases.md H8: orders of magnitude the time of a clean ray). Packets drop such
 // lanes in PacketLanesImpl.
 bool finiteRay(const float o[3], const float d[3], float tmax) {
   return std::isfinite(o[0]) && std::isfinite(o[1]) && std::isfinite(o[2]) && std::isfinite(d[0]) &&

@@ -267,7 +267,7 @@ TEST(BadInput, EmptyFlagValuesExitTwo) {
 }
 
 // --tile 1 on a 16384x16384 image is 268M tiles: the tile grid and per-tile records alone
-// were ~800 GB (1024x1024 at --tile 1: 25 s and 2.9 GB for a 0.1 s frame). At most 2^20.
+// were ~800 GB (1024x1024 at --tile 1: gigabytes, hundreds of times the frame). At most 2^20.
 TEST(BadInput, TileCountAboveTheLimitIsAnError) {
   const Scene scene = loadSceneFromString(kTinyScene, "tiny.json");
   CliRenderFlags f;
