@@ -7,9 +7,11 @@
 # the machine (lscpu model name, nproc) and the load average before and after. The peers'
 # own tables are copied verbatim, so a change of their output format needs no change here.
 #
-# Usage: scripts/bench_report.sh [--quick] [--build DIR] [--out FILE] [--update DOC]
+# Usage: scripts/bench_report.sh [--quick] [--priority] [--build DIR] [--out FILE] [--update DOC]
 #   --quick       fewer repetitions and smaller peer runs (minutes instead of tens of minutes
 #                 on 2 cores); the file says which settings it used
+#   --priority    run in a scheduler group of its own at nice -15 (Linux autogroup; needs
+#                 root), so other work on a shared machine disturbs the timings less
 #   --build DIR   the build folder (default: build)
 #   --out FILE    the report (default: DIR/bench_report.md)
 #   --update DOC  also replace the lines between "<!-- bench_report:begin -->" and
@@ -19,14 +21,17 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
+orig_args=("$@")
 quick=0
+priority=0
 build=build
 out=""
 update=""
-usage() { sed -n '10,16p' "$0" | sed 's/^# \{0,1\}//'; }
+usage() { sed -n '10,18p' "$0" | sed 's/^# \{0,1\}//'; }
 while [ $# -gt 0 ]; do
   case "$1" in
     --quick) quick=1 ;;
+    --priority) priority=1 ;;
     --build) [ $# -ge 2 ] || { echo "bench_report.sh: --build needs a folder" >&2; exit 2; }; build=$2; shift ;;
     --out) [ $# -ge 2 ] || { echo "bench_report.sh: --out needs a file" >&2; exit 2; }; out=$2; shift ;;
     --update) [ $# -ge 2 ] || { echo "bench_report.sh: --update needs a file" >&2; exit 2; }; update=$2; shift ;;
@@ -56,6 +61,12 @@ else
   embree_args=(bunny terrain --reps 5)
   llvmpipe_args=(20)
   povray_args=(--reps 5 scenes/whitted.json scenes/cornell.json scenes/bunny.json scenes/shading.json)
+fi
+
+if [ "$priority" = 1 ] && [ -z "${TEGEL_BENCH_REPORT_PRIORITY:-}" ]; then
+  # a new session gets its own autogroup; -15 ranks it above the other sessions' groups
+  export TEGEL_BENCH_REPORT_PRIORITY=1
+  exec setsid bash -c 'echo -15 > /proc/self/autogroup || exit 2; exec "$0" "$@"' "$0" "${orig_args[@]}"
 fi
 
 commit=$(git rev-parse --short HEAD)
@@ -121,6 +132,7 @@ load_after=$(load)
 # --- the report --------------------------------------------------------------------------
 invocation="scripts/bench_report.sh"
 [ "$quick" = 1 ] && invocation="$invocation --quick"
+[ "$priority" = 1 ] && invocation="$invocation --priority"
 {
   echo "Measured by \`$invocation\` at commit \`$commit\` on $cpu${mhz:+ (max ${mhz%.*} MHz)},"
   echo "$cores hardware threads (nproc), Release build; load average $load_before before and"
