@@ -101,7 +101,7 @@ run_peer() {  # name, binary, args...
   shift 2
   {
     echo
-    echo "### $name"
+    echo "#### $name"
     echo
     if [ ! -x "$bin" ]; then
       echo "Not built in \`$build\` (its package was not found when CMake configured; see the guide)."
@@ -138,7 +138,7 @@ invocation="scripts/bench_report.sh"
   echo "$cores hardware threads (nproc), Release build; load average $load_before before and"
   echo "$load_after after the runs; \`tegel bench\`: medians of $reps timed runs after $warmup warm-up."
   echo
-  echo "#### \`tegel bench\`, bundled scenes, all hardware threads"
+  echo "### \`tegel bench\`, bundled scenes, all hardware threads"
   echo
   python3 - "$tmp" quick cornell whitted shading bunny terrain <<'EOF'
 import json, os, sys
@@ -170,7 +170,7 @@ EOF
   echo "for the ray tracers (spheres stay analytic). Render CPU: the CPU time of all threads during"
   echo "the frame. Mrays/s counts every ray (primary, shadow, reflection, refraction)."
   echo
-  echo "#### Peer comparisons (each tool's own output)"
+  echo "### Peer comparisons (each tool's own output)"
   cat "$tmp/peers.md"
 } >"$tmp/report.md"
 mkdir -p "$(dirname "$out")"
