@@ -1,6 +1,6 @@
 // Bad input to the `tegel` program, end to end (the built binary, as a user runs it): each
 // case is one found by the bad-input audit, with the input that used to slip through. The
-// rule (DESIGN.md): a message naming the file, flag or JSON path, exit code 2, and no output
+// rule (docs/scene-format.md "Errors and limits"): a message naming the file, flag or JSON path, exit code 2, and no output
 // file (or temporary file) left behind; never an overwritten input.
 // GCC 12's -Wrestrict misfires inside libstdc++ on short `"literal" + std::string` chains
 // (GCC bugzilla 105329); the command lines here are built that way.
@@ -267,7 +267,7 @@ TEST(BadInput, EmptyFlagValuesExitTwo) {
 }
 
 // --tile 1 on a 16384x16384 image is 268M tiles: the tile grid and per-tile records alone
-// were ~800 GB (1024x1024 at --tile 1: 25 s and 2.9 GB for a 0.1 s frame). At most 2^20.
+// were ~800 GB (1024x1024 at --tile 1: gigabytes, hundreds of times the frame). At most 2^20.
 TEST(BadInput, TileCountAboveTheLimitIsAnError) {
   const Scene scene = loadSceneFromString(kTinyScene, "tiny.json");
   CliRenderFlags f;
