@@ -36,7 +36,7 @@ class SceneRng {
 };
 
 struct DifferentialOptions {
-  int width = 48, height = 32;
+  int width = 64, height = 40;
   std::filesystem::path octahedron;  // tests/meshes/octahedron.obj
   std::filesystem::path teapot;      // tests/meshes/teapot.obj
 };

@@ -11,7 +11,7 @@
 // its own (`tegel sweep` measures it); here it would only hide errors behind silhouettes. The ray backend at spp 4 uses the reference's
 // stratified pattern (the same hash).
 //
-// TEGEL_DIFF_COUNT (default 200) and TEGEL_DIFF_FIRST (default 1) choose the seeds;
+// TEGEL_DIFF_COUNT (default 300) and TEGEL_DIFF_FIRST (default 1) choose the seeds;
 // TEGEL_DIFF_SAVE names a folder where every failing scene is written as seed_N.json (with
 // its mesh paths relative to the source tree), for tests/data/differential/;
 // scripts/differential_long.sh runs 10,000.
@@ -112,7 +112,7 @@ nlohmann::json portable(nlohmann::json j) {
 }
 
 TEST(Differential, RandomScenesAgreeWithTheReference) {
-  const uint64_t first = envOr("TEGEL_DIFF_FIRST", 1), count = envOr("TEGEL_DIFF_COUNT", 200);
+  const uint64_t first = envOr("TEGEL_DIFF_FIRST", 1), count = envOr("TEGEL_DIFF_COUNT", 300);
   const char* save = std::getenv("TEGEL_DIFF_SAVE");
   const fs::path tmp = fs::temp_directory_path() / ("tegel_diff_" + std::to_string(::getpid()));
   fs::create_directories(tmp);
