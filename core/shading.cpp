@@ -34,6 +34,20 @@ ShadingSetup ShadingSetup::make(const Scene& scene, SpecularModel spec, MathMode
     m.ambient = scene.ambient;
     s.materials.push_back(m);
   }
+  // each checker material's two cell colours as plain materials (solidVariant)
+  const size_t nScene = s.materials.size();
+  s.solidBase.assign(nScene, UINT32_MAX);
+  for (size_t i = 0; i < nScene; ++i) {
+    if (!s.materials[i].checker) continue;
+    s.solidBase[i] = uint32_t(s.materials.size());
+    for (int parity = 0; parity < 2; ++parity) {
+      Material m = s.materials[i];
+      m.diffuse = parity == 0 ? m.checker->a : m.checker->b;
+      m.checker.reset();
+      m.name += parity == 0 ? " (checker a)" : " (checker b)";
+      s.materials.push_back(m);
+    }
+  }
 
   // lights in shading space (positions relative to origin)
   for (const Light& l : scene.lights) {
@@ -81,6 +95,10 @@ ShadingSetup ShadingSetup::make(const Scene& scene, SpecularModel spec, MathMode
       double ix = std::floor(ox), iz = std::floor(oz);
       s.chkOffX[i] = float(ox - ix);
       s.chkOffZ[i] = float(oz - iz);
+      // a fraction just below 1 rounds to 1.0f: that is the next integer (else every cell
+      // of the material would take the other colour)
+      if (s.chkOffX[i] >= 1.0f) s.chkOffX[i] = 0.0f, ix += 1;
+      if (s.chkOffZ[i] >= 1.0f) s.chkOffZ[i] = 0.0f, iz += 1;
       s.chkParity[i] = (parityOf(ix) + parityOf(iz)) & 1;
     }
   }
@@ -102,6 +120,15 @@ ShadingSetup ShadingSetup::make(const Scene& scene, SpecularModel spec, MathMode
     s.lIsPoint[i] = l.point ? 1.0f : 0.0f;
   }
   return s;
+}
+
+int checkerParity(const Checker& c, const Vec3& pWorld) {
+  return parityOf(std::floor(pWorld.x / c.scale) + std::floor(pWorld.z / c.scale));
+}
+
+uint32_t ShadingSetup::solidVariant(uint32_t material, const Vec3& pWorld) const {
+  if (material >= solidBase.size() || solidBase[material] == UINT32_MAX) return material;
+  return solidBase[material] + uint32_t(checkerParity(*materials[material].checker, pWorld));
 }
 
 Vec3 diffuseAt(const Material& m, const Vec3& pWorld) {

@@ -49,9 +49,20 @@ struct ShadingSetup {
   std::vector<float> chkOffX, chkOffZ;
   std::vector<int32_t> chkParity;
 
+  // Per scene material: the first of its two checker cell colours as plain materials
+  // (appended after the scene's materials: a, then b), or UINT32_MAX without a checker.
+  std::vector<uint32_t> solidBase;
+  // The material to shade a point of world position pWorld with when its checker cell is
+  // decided in double precision by the caller (flat centroids and Gouraud vertices: the
+  // cells of a large triangle's far vertices are below float resolution in shading space):
+  // the plain variant of the cell's colour; `material` itself where it has no checker.
+  uint32_t solidVariant(uint32_t material, const Vec3& pWorld) const;
+
   static ShadingSetup make(const Scene& scene, SpecularModel spec, MathMode math, const Vec3& origin);
 };
 
+// Checker cell parity at a world-space point (0: colour a, 1: colour b).
+int checkerParity(const Checker& c, const Vec3& pWorld);
 // Diffuse colour of a material at a world-space point (checker in world x/z).
 Vec3 diffuseAt(const Material& m, const Vec3& pWorld);
 

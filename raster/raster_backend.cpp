@@ -165,6 +165,10 @@ class RasterBackend final : public Backend {
       return scene.materials[material].shading.value_or(opt.shading);
     };
     cullObjects_.clear();
+    // flat centroids and Gouraud vertices take their checker cell from double world
+    // positions (ShadingSetup::solidVariant; the variants' indices do not depend on the
+    // per-frame origin)
+    const ShadingSetup cells = ShadingSetup::make(scene, opt.specular, opt.math, Vec3(0.0));
     auto addMesh = [&](const Mesh& m, ShadingModel model) {
       const uint32_t base = uint32_t(wx_.size());
       {  // for render.cull_backfaces "auto" (cullFlags)
@@ -181,7 +185,8 @@ class RasterBackend final : public Backend {
         nx_.push_back(float(n.x));
         ny_.push_back(float(n.y));
         nz_.push_back(float(n.z));
-        vertMaterial_.push_back(m.material);
+        vertMaterial_.push_back(model == ShadingModel::Gouraud ? cells.solidVariant(m.material, m.positions[i])
+                                                               : m.material);
       }
       if (model == ShadingModel::Gouraud) gouraudRanges_.push_back({base, uint32_t(wx_.size())});
       for (const auto& t : m.indices) {
@@ -201,7 +206,8 @@ class RasterBackend final : public Backend {
           }
         }
         indices_.push_back(g);
-        triMaterial_.push_back(m.material);
+        triMaterial_.push_back(model == ShadingModel::Flat ? cells.solidVariant(m.material, (a + b + c) / 3.0)
+                                                           : m.material);
         triModel_.push_back(model == ShadingModel::Phong && zeroNormal ? kModelPhongFace : uint32_t(model));
         fnx_.push_back(float(fn.x));
         fny_.push_back(float(fn.y));

@@ -167,6 +167,9 @@ class RayBackend final : public Backend {
     float bary[3][3];  // bary[corner][original vertex]
   };
   std::vector<int32_t> splitOf_;  // per triangle: index into split_, or -1
+  // ShadingSetup::solidVariant of each vertex (Gouraud) and of each triangle's original
+  // centroid (flat): checker cells decided in double
+  std::vector<uint32_t> vertMat_, flatMat_;
   std::vector<SplitInfo> split_;
   uint32_t nTri_ = 0;
   // per material
@@ -201,10 +204,13 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
   centre_ = lo.x <= hi.x ? glm::clamp(scene.camera.eye, lo, hi) : Vec3(0.0);
   const double extent = lo.x <= hi.x ? std::max({hi.x - lo.x, hi.y - lo.y, hi.z - lo.z}) : 1.0;
 
+  setup_ = ShadingSetup::make(scene, opt.specular, opt.math, centre_);
+
   // geometry in BVH space; triangles large against their distance from the origin split
   // first (split_triangles.h), so that every hit's float error follows its own distance
   pos_.clear(); nrm_.clear(); tris_.clear(); triMaterial_.clear();
   sphere_.clear(); sphereMaterial_.clear(); primScale_.clear(); splitOf_.clear(); split_.clear();
+  vertMat_.clear(); flatMat_.clear();
   const uint32_t nMat = uint32_t(std::max<size_t>(1, scene.materials.size()));
   auto matIndex = [&](uint32_t m) { return std::min(m, nMat - 1); };
   BvhInput in;
@@ -221,6 +227,17 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
       N[i] = hasN ? m.normals[i] : Vec3(0.0);
     }
     const SplitResult sr = splitLargeTriangles(P, N, m.indices, extent * 0x1p-30);
+    // the checker cell of each original vertex (Gouraud) and centroid (flat), in double
+    // world coordinates as the reference decides it (ShadingSetup::solidVariant)
+    const uint32_t mat = matIndex(m.material);
+    const bool chk = mat < setup_.solidBase.size() && setup_.solidBase[mat] != UINT32_MAX;
+    std::vector<uint32_t> origFlat(chk ? m.indices.size() : 0);
+    for (size_t i = 0; i < origFlat.size(); ++i) {
+      const auto& t = m.indices[i];
+      origFlat[i] = setup_.solidVariant(mat, (m.positions[t[0]] + m.positions[t[1]] + m.positions[t[2]]) / 3.0);
+    }
+    for (size_t i = 0; i < P.size(); ++i)
+      vertMat_.push_back(chk && i < m.positions.size() ? setup_.solidVariant(mat, m.positions[i]) : mat);
     for (size_t i = 0; i < P.size(); ++i) {
       pos_.insert(pos_.end(), {float(P[i].x), float(P[i].y), float(P[i].z)});
       nrm_.insert(nrm_.end(), {float(N[i].x), float(N[i].y), float(N[i].z)});
@@ -238,7 +255,8 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
         mag = std::max({mag, std::fabs(v[0]), std::fabs(v[1]), std::fabs(v[2])});
       }
       primScale_.push_back(mag);
-      triMaterial_.push_back(matIndex(m.material));
+      triMaterial_.push_back(mat);
+      flatMat_.push_back(chk ? origFlat[refined ? sr.parent[ti] : ti] : mat);
       if (refined && sr.splitOriginals > 0 &&
           !(sr.cornerBary[ti][0] == Vec3(1, 0, 0) && sr.cornerBary[ti][1] == Vec3(0, 1, 0) &&
             sr.cornerBary[ti][2] == Vec3(0, 0, 1))) {
@@ -267,7 +285,6 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
   }
   bvh_.build(in, opt.sahBins, opt.threads);
 
-  setup_ = ShadingSetup::make(scene, opt.specular, opt.math, centre_);
   const Vec3& bg = scene.image.background;
   background_[0] = float(bg.x);
   background_[1] = float(bg.y);
@@ -461,11 +478,12 @@ void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
     const Surface& s = sc.surf[i];
     const Ray1& r = rays[i].ray;
     size_t j = sc.sampleOf[i];
+    uint32_t mat = s.material;  // flat and Gouraud: the checker cell decided at prepare
     auto put = [&](const float* p, const float* nn, const float* e, uint32_t mask) {
       sb.px[j] = p[0]; sb.py[j] = p[1]; sb.pz[j] = p[2];
       sb.nx[j] = nn[0]; sb.ny[j] = nn[1]; sb.nz[j] = nn[2];
       sb.ex[j] = e[0]; sb.ey[j] = e[1]; sb.ez[j] = e[2];
-      sb.material[j] = s.material;
+      sb.material[j] = mat;
       sb.lightMask[j] = mask;
       ++j;
     };
@@ -482,6 +500,7 @@ void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
         cen[a] = (v0[a] + v1[a] + v2[a]) / 3.0f;
         e[a] = r.o[a] - cen[a];
       }
+      mat = flatMat_[s.prim];
       put(cen, s.ng, e, ~0u);
     } else {
       // the original triangle's vertices (before splitLargeTriangles)
@@ -491,6 +510,7 @@ void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
         const float* v = vertex(ix[k]);
         const float e[3] = {r.o[0] - v[0], r.o[1] - v[1], r.o[2] - v[2]};
         const float* vn = &nrm_[3 * size_t(ix[k])];
+        mat = vertMat_[ix[k]];
         put(v, dot3(vn, vn) > 1e-20f ? vn : s.ng, e, ~0u);
       }
     }
