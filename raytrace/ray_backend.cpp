@@ -138,9 +138,33 @@ class RayBackend final : public Backend {
   void surfaceAt(const Ray1& r, const Hit1& h, Surface& s) const;
   SurfaceGeometry geometry() const { return {pos_.data(), nrm_.data(), tris_.data(), triMaterial_.data()}; }
   // the rest of a triangle hit's Surface, once its TriangleSurface part is set
-  void finishTriangleSurface(Surface& s) const {
+  // (d: the direction of the ray that found it)
+  void finishTriangleSurface(Surface& s, const float* d) const {
     s.model = model_[s.material];
     s.triangle = true;
+    if (splitOf_[s.prim] >= 0) splitShadingPosition(s, d);
+  }
+  // The terminator fix of a triangle splitLargeTriangles made: Hanika's shading position on
+  // the original triangle (the lift is not linear, so the refined triangles' interpolated
+  // normals would lift differently), in double from the float BVH-space values (the
+  // original's vertices may be far from the hit).
+  void splitShadingPosition(Surface& s, const float* d) const {
+    const SplitInfo& sp = split_[size_t(splitOf_[s.prim])];
+    double b[3];
+    for (int k = 0; k < 3; ++k) b[k] = double(s.b[0]) * sp.bary[0][k] + double(s.b[1]) * sp.bary[1][k] + double(s.b[2]) * sp.bary[2][k];
+    const double side = double(d[0]) * s.ng[0] + double(d[1]) * s.ng[1] + double(d[2]) * s.ng[2] < 0 ? 1.0 : -1.0;
+    double q[3] = {s.p[0], s.p[1], s.p[2]};
+    for (int k = 0; k < 3; ++k) {
+      const float* v = vertex(sp.orig[k]);
+      const float* vn = &nrm_[3 * size_t(sp.orig[k])];
+      const float* nk = dot3(vn, vn) > 1e-20f ? vn : s.ng;
+      const double sk = (double(nk[0]) * s.ng[0] + double(nk[1]) * s.ng[1] + double(nk[2]) * s.ng[2]) * side >= 0 ? 1.0 : -1.0;
+      double dot = 0;
+      for (int a = 0; a < 3; ++a) dot += (double(s.p[a]) - v[a]) * (sk * nk[a]);
+      const double below = std::min(0.0, dot);
+      for (int a = 0; a < 3; ++a) q[a] -= b[k] * below * (sk * nk[a]);
+    }
+    for (int a = 0; a < 3; ++a) s.shadowFrom[a] = float(q[a]);
   }
   const float* vertex(uint32_t i) const { return &pos_[3 * size_t(i)]; }
   using Kernel = void (RayBackend::*)(const Tile&, Framebuffer&, Counters&);
@@ -356,7 +380,7 @@ void RayBackend::surfaceAt(const Ray1& r, const Hit1& h, Surface& s) const {
   s.prim = h.prim;
   if (h.prim < nTri_) {
     triangleSurface(geometry(), r, h.prim, s);
-    finishTriangleSurface(s);
+    finishTriangleSurface(s, r.d);
   } else {
     const uint32_t si = h.prim - nTri_;
     const float* c = &sphere_[4 * size_t(si)];
@@ -411,7 +435,7 @@ void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
     if (batch && hits[i].prim < nTri_) {
       sc.surfaces.get(sc.surfaceOf[i], s);
       s.prim = hits[i].prim;
-      finishTriangleSurface(s);
+      finishTriangleSurface(s, pr.ray.d);
     } else {
       surfaceAt(pr.ray, hits[i], s);
     }
