@@ -10,10 +10,12 @@
 #include "raster/raster_backend.h"
 #include "raster/raster_internal.h"
 #include "raytrace/reference_backend.h"
+#include "tests/pixel_agreement.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <random>
 #include <tuple>
@@ -544,12 +546,26 @@ TEST(RasterAgreement, DenseCrumpledMeshPerPixel) {
 }
 
 // Per-material shading keys (no --shading): the three spheres of shading.json, one model each.
+// shading.json draws one sphere per material, flat, Gouraud and Phong: the rasterizer agrees
+// with the reference pixel for pixel (at most 0.5% of the pixels off by more than 0.05),
+// and a renderer that ignored the keys (every sphere in one model, as --shading forces)
+// would not: whichever model it used, two of the three spheres would be wrong.
 TEST(RasterAgreement, PerMaterialShadingKeys) {
   auto load = [] { return std::make_unique<Scene>(loadScene(TEGEL_SOURCE_DIR "/scenes/shading.json")); };
-  auto small = [](RenderOptions& o) { o.width = 160; o.height = 90; };
+  auto small = [](RenderOptions& o) { o.width = 320; o.height = 180; };
   const Rendered ras = renderScene(load(), small, createRasterBackend());
   const Rendered ref = renderScene(load(), small, createReferenceBackend());
-  EXPECT_GE(computeSimpleMetrics(toImage(ref.fb), toImage(ras.fb)).psnr, 35.0);
+  const double off = fractionOff(ref.fb, ras.fb);
+  EXPECT_LE(off, kAgreeMaxFraction);
+  for (const ShadingModel m : {ShadingModel::Flat, ShadingModel::Gouraud, ShadingModel::Phong}) {
+    auto ignoring = [&](RenderOptions& o) { small(o); o.shading = m; o.shadingForced = true; };
+    const Rendered one = renderScene(load(), ignoring, createRasterBackend());
+    const double offOne = fractionOff(ref.fb, one.fb);
+    // the criterion tells them apart by a wide margin
+    EXPECT_GT(offOne, 4 * kAgreeMaxFraction) << "keys ignored, model " << int(m);
+    std::printf("shading keys: %.4f%% of pixels off with the keys, %.2f%% with every sphere in model %d\n",
+                100 * off, 100 * offOne, int(m));
+  }
 }
 
 // Output is a function of the scene alone: threads, tile size and hierarchical z change
