@@ -1,6 +1,7 @@
 // The packet ray tracer backend (issue 4 "Must show"): watertightness, no acne at any scale,
 // shadow terminator, refraction and total internal reflection against the reference,
-// PSNR >= 40 dB against the reference on whitted.json and cornell.json at 640x360,
+// agreement with the reference on whitted.json and cornell.json at 640x360 (pixels and
+// ray counts),
 // bit-identical images for any thread count and tile size, effect-specialised kernels and
 // counters.
 #include "core/camera.h"
@@ -15,11 +16,13 @@
 #include "raytrace/ray_surface.h"
 #include "raytrace/reference_backend.h"
 #include "raytrace/traverse.h"
+#include "tests/pixel_agreement.h"
 
 #include <gtest/gtest.h>
 
 #include <bit>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <random>
@@ -54,6 +57,11 @@ void dumpOnFailure(const std::string& name, const Framebuffer& test, const Frame
   if (!::testing::Test::HasFailure()) return;
   writeImage(name + "_ray.png", test);
   if (ref) writeImage(name + "_reference.png", *ref);
+}
+
+// Relative difference of two ray counts (0 when both are 0).
+double countDiff(uint64_t a, uint64_t b) {
+  return a == b ? 0.0 : std::abs(double(a) - double(b)) / double(std::max(a, b));
 }
 
 double psnr(const Framebuffer& ref, const Framebuffer& test) {
@@ -336,7 +344,9 @@ TEST(RayRefraction, GlassSphereMatchesReference) {
   const RenderOptions o = smallOptions(s);
   const Rendered ray = render(s, o), ref = render(s, o, true);
   EXPECT_GT(ray.stats.counters.raysRefract, 0u);
-  EXPECT_GE(psnr(ref.fb, ray.fb), 40.0);
+  EXPECT_LE(countDiff(ray.stats.counters.raysRefract, ref.stats.counters.raysRefract), 0.01);
+  EXPECT_LE(countDiff(ray.stats.counters.raysReflect, ref.stats.counters.raysReflect), 0.01);
+  EXPECT_LE(fractionOff(ref.fb, ray.fb), kAgreeMaxFraction);
   dumpOnFailure("glass_sphere", ray.fb, &ref.fb);
 }
 
@@ -352,7 +362,8 @@ TEST(RayRefraction, TotalInternalReflectionSlabMatchesReference) {
   // slab (1 of 13,166 rays)
   EXPECT_NEAR(double(ray.stats.counters.raysReflect), double(ref.stats.counters.raysReflect),
               1e-3 * double(ref.stats.counters.raysReflect));
-  EXPECT_GE(psnr(ref.fb, ray.fb), 40.0);
+  EXPECT_LE(countDiff(ray.stats.counters.raysRefract, ref.stats.counters.raysRefract), 0.01);
+  EXPECT_LE(fractionOff(ref.fb, ray.fb), kAgreeMaxFraction);
   dumpOnFailure("tir_slab", ray.fb, &ref.fb);
 }
 
@@ -361,20 +372,45 @@ TEST(RayRefraction, TotalInternalReflectionSlabMatchesReference) {
 
 class RayBundledScene : public ::testing::TestWithParam<const char*> {};
 
-TEST_P(RayBundledScene, PsnrAtLeast40dBAgainstReference) {
+// The ray backend against the reference, both at the scene's own max_depth: at most 0.5% of
+// the pixels off by more than 0.05, and the same rays of every kind (up to 1%: a ray that
+// grazes a silhouette may hit in one backend and miss in the other, and its whole subtree
+// goes with it). PSNR alone let ray at max_depth 3 pass against the depth-6 reference.
+TEST_P(RayBundledScene, AgreesWithReferencePixelsAndRays) {
   const Scene s = loadScene(kScenes / GetParam());
   RenderOptions o = optionsFromScene(s);
   o.width = 640;
   o.height = 360;
   o.threads = 2;
   const Rendered ray = render(s, o), ref = render(s, o, true);
-  const double p = psnr(ref.fb, ray.fb);
-  EXPECT_GE(p, 40.0) << GetParam();
-  // same rays: the same scene decisions at every hit (a few may differ at silhouettes)
-  EXPECT_EQ(ray.stats.counters.raysPrimary, ref.stats.counters.raysPrimary);
-  const double shadowRatio = double(ray.stats.counters.raysShadow) / double(std::max<uint64_t>(1, ref.stats.counters.raysShadow));
-  EXPECT_NEAR(shadowRatio, 1.0, 0.01);
+  const double off = fractionOff(ref.fb, ray.fb);
+  EXPECT_LE(off, kAgreeMaxFraction) << GetParam();
+  const Counters &a = ray.stats.counters, &b = ref.stats.counters;
+  EXPECT_EQ(a.raysPrimary, b.raysPrimary);
+  EXPECT_LE(countDiff(a.raysShadow, b.raysShadow), 0.01) << a.raysShadow << " vs " << b.raysShadow;
+  EXPECT_LE(countDiff(a.raysReflect, b.raysReflect), 0.01) << a.raysReflect << " vs " << b.raysReflect;
+  EXPECT_LE(countDiff(a.raysRefract, b.raysRefract), 0.01) << a.raysRefract << " vs " << b.raysRefract;
+  std::printf("%s: %.4f%% of pixels off (%.1f dB); rays ray/reference: shadow %llu/%llu, reflect %llu/%llu, "
+              "refract %llu/%llu\n",
+              GetParam(), 100 * off, psnr(ref.fb, ray.fb), (unsigned long long)a.raysShadow,
+              (unsigned long long)b.raysShadow, (unsigned long long)a.raysReflect, (unsigned long long)b.raysReflect,
+              (unsigned long long)a.raysRefract, (unsigned long long)b.raysRefract);
   dumpOnFailure(std::string("bundled_") + GetParam(), ray.fb, &ref.fb);
+
+  // the check can fail: whitted.json's glass and mirror chain reflections and refractions
+  // beyond depth 3, and the ray backend at max_depth 3 (44.8 dB against the depth-6
+  // reference, enough for the old 40 dB check) is caught by its pixels or ray counts
+  if (std::string(GetParam()) == "whitted.json") {
+    RenderOptions shallow = o;
+    shallow.maxDepth = 3;
+    const Rendered sh = render(s, shallow);
+    const Counters& c = sh.stats.counters;
+    const double shOff = fractionOff(ref.fb, sh.fb);
+    EXPECT_TRUE(shOff > kAgreeMaxFraction || countDiff(c.raysReflect, b.raysReflect) > 0.01 ||
+                countDiff(c.raysRefract, b.raysRefract) > 0.01);
+    std::printf("  ray at max_depth 3: %.3f%% of pixels off, reflect %llu, refract %llu\n", 100 * shOff,
+                (unsigned long long)c.raysReflect, (unsigned long long)c.raysRefract);
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Scenes, RayBundledScene, ::testing::Values("whitted.json", "cornell.json"));
