@@ -62,10 +62,13 @@ EffectSet analyzeEffects(const Scene& scene, int maxDepth, int spp, bool forceAl
   bool nonConvex = false;
   for (const Mesh& m : scene.meshes) nonConvex |= !m.convex;
   const bool canOcclude = objects >= 2 || nonConvex;
+  // Per light, the same decision with or without --effects all: forcing the shadow path
+  // into the kernel must not cast shadows for a light marked "shadows": false (that would
+  // change the image and the work the auto-vs-all comparison measures).
   set.lightShadows.assign(scene.lights.size(), false);
   int shadowLights = 0;
   for (size_t i = 0; i < scene.lights.size(); ++i) {
-    set.lightShadows[i] = (scene.lights[i].shadows && canOcclude) || forceAll;
+    set.lightShadows[i] = scene.lights[i].shadows && canOcclude;
     shadowLights += scene.lights[i].shadows ? 1 : 0;
   }
   std::string why;

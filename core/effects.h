@@ -42,7 +42,8 @@ struct EffectSet {
 };
 
 // maxDepth/spp are the resolved render settings (scene values with command-line overrides).
-// `forceAll` turns on every effect (the general kernel) while keeping the reasons.
+// `forceAll` turns on every effect in the mask (the general kernel) while keeping the
+// reasons; the per-light shadow decisions stay the scene's, so the image is the same.
 EffectSet analyzeEffects(const Scene& scene, int maxDepth, int spp, bool forceAll = false);
 
 }  // namespace tegel

@@ -162,13 +162,33 @@ TEST(Effects, ForceAllTurnsEverythingOnAndSaysSo) {
   expectWellFormed(s);
   EXPECT_EQ(s.mask, uint32_t(kAllEffects));
   EXPECT_TRUE(s.forcedAll);
-  EXPECT_TRUE(s.lightShadows[0]);
+  // the per-light shadow decisions stay the scene's: a single convex object casts none
+  EXPECT_FALSE(s.lightShadows[0]);
   for (Effect e : kEvery) {
     const auto& en = entry(s, e);
     EXPECT_TRUE(en.on);
     EXPECT_NE(en.reason.find("forced"), std::string::npos) << effectName(e);
   }
   EXPECT_FALSE(analyze(one, 0, 1, false).forcedAll);
+}
+
+// --effects all forces the shadow path into the kernel, never shadows for a light marked
+// "shadows": false (that changed the image and doubled bunny.json's shadow rays).
+TEST(Effects, ForceAllKeepsEveryLightsShadowDecision) {
+  SceneText two;
+  two.lights = R"([ { "type": "point", "position": [0, 5, 0] },
+                   { "type": "point", "position": [3, 5, 0], "shadows": false } ])";
+  for (const bool all : {false, true}) {
+    const EffectSet s = analyze(two, 3, 1, all);
+    ASSERT_EQ(s.lightShadows.size(), 2u);
+    EXPECT_TRUE(s.has(kShadows));
+    EXPECT_TRUE(s.lightShadows[0]) << all;
+    EXPECT_FALSE(s.lightShadows[1]) << all;
+  }
+  two.lights = R"([ { "type": "point", "position": [0, 5, 0], "shadows": false } ])";
+  const EffectSet s = analyze(two, 3, 1, true);
+  EXPECT_TRUE(s.has(kShadows));  // the path is in the kernel
+  EXPECT_FALSE(s.lightShadows[0]);
 }
 
 TEST(Effects, DropKeepsTheEntryWithTheReason) {

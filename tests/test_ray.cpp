@@ -10,6 +10,7 @@
 #include "core/image_metrics.h"
 #include "core/render.h"
 #include "core/shading.h"
+#include "raster/raster_backend.h"
 #include "raytrace/bvh.h"
 #include "raytrace/ray_backend.h"
 #include "raytrace/ray_offset.h"
@@ -466,12 +467,52 @@ TEST(RayEffects, OnlyTheEffectsTheSceneNeeds) {
   EXPECT_FALSE(n.stats.effects.has(kShadows));
   EXPECT_EQ(n.stats.counters.raysShadow, 0u);
 
-  // --effects all: the general kernel; the same picture where the extra effects are inert
-  RenderOptions all = o;
-  all.effectsAll = true;
-  const Rendered a = render(s, all);
-  EXPECT_NE(a.stats.extra["ray"]["kernel"].get<std::string>().find("general"), std::string::npos);
-  EXPECT_GE(psnr(r.fb, a.fb), 60.0);
+}
+
+// --effects all compiles every path into the kernel (the general kernel) and changes nothing
+// else: the same image bit for bit and the same rays of every kind, in every backend. bunny.json
+// has a light marked "shadows": false, which --effects all once lit with shadow rays
+// (twice the shadow rays, a different image); cornell without mirrors has effects to force.
+TEST(RayEffects, AllIsTheGeneralKernelWithTheSameImage) {
+  Scene plain = loadScene(kScenes / "cornell.json");
+  for (Material& m : plain.materials) m.reflect = m.transmit = 0;
+  const Scene bunny = loadScene(kScenes / "bunny.json");
+  for (const Scene* s : {&bunny, static_cast<const Scene*>(&plain)}) {
+    for (const int which : {0, 1, 2}) {
+      auto make = [&] {
+        return which == 0 ? createRayBackend() : which == 1 ? createReferenceBackend() : createRasterBackend();
+      };
+      RenderOptions o = smallOptions(*s, 96, 54);
+      Rendered r[2];
+      for (const bool all : {false, true}) {
+        o.effectsAll = all;
+        Renderer rr(*s, o, make());
+        rr.renderFrame(s->camera, r[all].fb, r[all].stats);
+      }
+      const std::string where = s->file.string() + " backend " + std::to_string(which);
+      if (which != 2) {  // the rasterizer drops some
+        EXPECT_EQ(r[1].stats.effects.mask, uint32_t(kAllEffects)) << where;
+      }
+      EXPECT_TRUE(r[1].stats.effects.forcedAll) << where;
+      EXPECT_TRUE(r[0].fb.rgb == r[1].fb.rgb) << where;
+      EXPECT_TRUE(r[0].fb.depth == r[1].fb.depth) << where;
+      const Counters &a = r[0].stats.counters, &b = r[1].stats.counters;
+      EXPECT_EQ(a.raysPrimary, b.raysPrimary) << where;
+      EXPECT_EQ(a.raysShadow, b.raysShadow) << where;
+      EXPECT_EQ(a.raysReflect, b.raysReflect) << where;
+      EXPECT_EQ(a.raysRefract, b.raysRefract) << where;
+      EXPECT_EQ(a.samplesShaded, b.samplesShaded) << where;
+      if (which == 0) {
+        // the work differs in the kernel: auto runs a specialised one, all the general one
+        const std::string ka = r[0].stats.extra["ray"]["kernel"], kb = r[1].stats.extra["ray"]["kernel"];
+        EXPECT_EQ(ka.find("general"), std::string::npos) << ka;
+        EXPECT_EQ(kb.rfind("general (--effects all): shadows+reflection+refraction+specular+checker", 0), 0u) << kb;
+      }
+      if (s == &bunny && which == 0) {
+        EXPECT_GT(a.raysShadow, 0u);
+      }
+    }
+  }
 }
 
 TEST(RayCounters, RaysByKindAndSpp) {
