@@ -1,6 +1,6 @@
 // Test helpers for the instrument tests (trace, heatmap, batch, bench): run a `tegel`
-// subcommand in-process with captured stdout/stderr, pick a backend that exists, and write
-// tiny scene files into a fresh temporary folder.
+// subcommand in-process with captured stdout/stderr, the list of backends to run them
+// through, and tiny scene files in a fresh temporary folder.
 #pragma once
 
 #include "cli/backends.h"
@@ -12,7 +12,6 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
-#include <optional>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -52,33 +51,20 @@ inline CliResult runTegel(const std::vector<std::string>& args) {
   return r;
 }
 
-// The first backend whose factory works (reference: committed first and simplest; then ray,
-// raster), or nullopt. The instruments under test are backend-agnostic.
-inline std::optional<std::string> availableBackend() {
-  for (const char* name : {"reference", "ray", "raster"}) {
-    try {
-      (void)createBackend(parseBackend(name, "test"));
-      return std::string(name);
-    } catch (const InputError&) {
-    }
-  }
-  return std::nullopt;
-}
+// Every backend. The instruments under test are backend-agnostic, so their tests run through
+// each one (TEST_P over kBackends): a backend whose factory throws fails them, never skips.
+inline const std::vector<std::string> kBackends = {"reference", "ray", "raster"};
 
-inline bool backendAvailable(const std::string& name) {
-  try {
-    (void)createBackend(parseBackend(name, "test"));
-    return true;
-  } catch (const InputError&) {
-    return false;
-  }
-}
+// gtest parameter names: the backend's name.
+inline std::string backendParamName(const ::testing::TestParamInfo<std::string>& info) { return info.param; }
 
 // A fresh, empty folder under the system temp dir (removed by the caller or left for debugging).
 inline std::filesystem::path freshDir(const std::string& name) {
+  std::string test = ::testing::UnitTest::GetInstance()->current_test_info()->name();
+  std::replace(test.begin(), test.end(), '/', '_');  // parameterized: "Name/raster"
   const auto d = std::filesystem::temp_directory_path() /
                  ("tegel_" + name + "_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
-                  "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+                  "_" + test);
   std::filesystem::remove_all(d);
   std::filesystem::create_directories(d);
   return d;

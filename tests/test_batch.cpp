@@ -15,7 +15,6 @@ namespace tegel {
 namespace {
 
 namespace fs = std::filesystem;
-using testing::availableBackend;
 using testing::freshDir;
 using testing::listDir;
 using testing::runTegel;
@@ -74,12 +73,11 @@ TEST(BatchNames, FrameRangeParsing) {
   }
 }
 
-class BatchRender : public ::testing::Test {
+// Every test runs through every backend.
+class BatchRender : public ::testing::TestWithParam<std::string> {
  protected:
   void SetUp() override {
-    const auto b = availableBackend();
-    if (!b) GTEST_SKIP() << "no backend available yet";
-    backend_ = *b;
+    backend_ = GetParam();
     dir_ = freshDir("batch");
   }
   void TearDown() override {
@@ -95,7 +93,7 @@ class BatchRender : public ::testing::Test {
   fs::path dir_;
 };
 
-TEST_F(BatchRender, FrameSubRangeEqualsFullSequence) {
+TEST_P(BatchRender, FrameSubRangeEqualsFullSequence) {
   const fs::path scene = dir_ / "orbit.json";
   writeFile(scene, tinyScene(40, 24, 8));
   fs::create_directories(dir_ / "full");
@@ -117,7 +115,7 @@ TEST_F(BatchRender, FrameSubRangeEqualsFullSequence) {
   EXPECT_NE(readImage(dir_ / "full" / "o_0003.png").rgb, readImage(dir_ / "full" / "o_0004.png").rgb);
 }
 
-TEST_F(BatchRender, AnimatedSceneWithoutPatternGetsFrameNumbers) {
+TEST_P(BatchRender, AnimatedSceneWithoutPatternGetsFrameNumbers) {
   const fs::path scene = dir_ / "orbit.json";
   writeFile(scene, tinyScene(32, 18, 4));
   fs::create_directories(dir_ / "out");
@@ -135,7 +133,7 @@ TEST_F(BatchRender, AnimatedSceneWithoutPatternGetsFrameNumbers) {
   EXPECT_TRUE(j["seconds"].contains("render"));
 }
 
-TEST_F(BatchRender, BadFrameRangesExitTwoAndWriteNothing) {
+TEST_P(BatchRender, BadFrameRangesExitTwoAndWriteNothing) {
   const fs::path scene = dir_ / "orbit.json";
   const fs::path still = dir_ / "still.json";
   writeFile(scene, tinyScene(32, 18, 6));
@@ -153,7 +151,7 @@ TEST_F(BatchRender, BadFrameRangesExitTwoAndWriteNothing) {
   EXPECT_TRUE(listDir(dir_ / "out").empty());
 }
 
-TEST_F(BatchRender, SeveralScenesInOneCall) {
+TEST_P(BatchRender, SeveralScenesInOneCall) {
   writeFile(dir_ / "a.json", tinyScene(32, 18));
   writeFile(dir_ / "b.json", tinyScene(24, 16));
   fs::create_directories(dir_ / "out");
@@ -182,7 +180,7 @@ TEST_F(BatchRender, SeveralScenesInOneCall) {
 // check before rendering, made for the first frame's name only, does not see) left frames 0
 // and 1 and their heatmaps behind, exit 2: a folder that looked like a finished shorter
 // run. A call's outputs appear together or not at all, also across scenes.
-TEST_F(BatchRender, WriteFailurePartWayLeavesNoFrames) {
+TEST_P(BatchRender, WriteFailurePartWayLeavesNoFrames) {
   writeFile(dir_ / "orbit.json", tinyScene(32, 18, 4));
   writeFile(dir_ / "still.json", tinyScene(32, 18));
   fs::create_directories(dir_ / "out" / "orbit_0002.png");
@@ -252,7 +250,7 @@ TEST(StagedOutputs, SignalRemovesTheTemporaries) {
   fs::remove_all(dir);
 }
 
-TEST_F(BatchRender, CollidingOutputsAreAnErrorBeforeRendering) {
+TEST_P(BatchRender, CollidingOutputsAreAnErrorBeforeRendering) {
   fs::create_directories(dir_ / "x");
   fs::create_directories(dir_ / "y");
   writeFile(dir_ / "x" / "s.json", tinyScene(32, 18));
@@ -274,6 +272,8 @@ TEST_F(BatchRender, CollidingOutputsAreAnErrorBeforeRendering) {
   EXPECT_EQ(r.exitCode, 2);
   EXPECT_TRUE(listDir(dir_ / "out").empty());
 }
+
+INSTANTIATE_TEST_SUITE_P(Backends, BatchRender, ::testing::ValuesIn(testing::kBackends), testing::backendParamName);
 
 }  // namespace
 }  // namespace tegel

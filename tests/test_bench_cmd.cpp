@@ -11,12 +11,11 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-class BenchCmd : public ::testing::Test {
+// Every test runs through every backend.
+class BenchCmd : public ::testing::TestWithParam<std::string> {
  protected:
   void SetUp() override {
-    const auto b = testing::availableBackend();
-    if (!b) GTEST_SKIP() << "no backend available yet";
-    backend_ = *b;
+    backend_ = GetParam();
     dir_ = testing::freshDir("bench");
     scene_ = (dir_ / "s.json").string();
     testing::writeFile(scene_, testing::tinyScene(32, 18));
@@ -36,7 +35,7 @@ void expectSummary(const json& s, const std::string& what) {
   EXPECT_GT(s["min"].get<double>(), 0.0) << what;
 }
 
-TEST_F(BenchCmd, JsonOutputParsesAndHoldsItsFields) {
+TEST_P(BenchCmd, JsonOutputParsesAndHoldsItsFields) {
   const auto r = testing::runTegel(
       {"bench", scene_, "--backend", backend_, "--reps", "3", "--warmup", "1", "--json", "--threads", "2"});
   ASSERT_EQ(r.exitCode, 0) << r.err;
@@ -70,7 +69,7 @@ TEST_F(BenchCmd, JsonOutputParsesAndHoldsItsFields) {
   EXPECT_FALSE(res.contains("scaling"));
 }
 
-TEST_F(BenchCmd, ScalingHasOneRowPerThreadCount) {
+TEST_P(BenchCmd, ScalingHasOneRowPerThreadCount) {
   const auto r = testing::runTegel({"bench", scene_, "--backend", backend_, "--reps", "1", "--warmup", "0", "--json",
                                     "--scaling", "--width", "16", "--height", "16"});
   ASSERT_EQ(r.exitCode, 0) << r.err;
@@ -89,28 +88,40 @@ TEST_F(BenchCmd, ScalingHasOneRowPerThreadCount) {
   EXPECT_EQ(sc.back()["threads"], hw);
 }
 
-TEST_F(BenchCmd, TableOutputNamesPhasesAndThroughput) {
+TEST_P(BenchCmd, TableOutputNamesPhasesAndThroughput) {
   const auto r = testing::runTegel({"bench", scene_, "--backend", backend_, "--reps", "1", "--warmup", "0"});
   ASSERT_EQ(r.exitCode, 0) << r.err;
   for (const char* s : {"prepare", "render", "total", "Mrays/s", "Mtriangles/s", "Mpixels/s"})
     EXPECT_NE(r.out.find(s), std::string::npos) << s << " missing in:\n" << r.out;
 }
 
-TEST_F(BenchCmd, AllBackendsRunsOrSkipsEach) {
-  const auto r = testing::runTegel({"bench", scene_, "--backend", "all", "--reps", "1", "--warmup", "0", "--json",
+// `--backend all` runs every backend once (none is skipped).
+TEST(BenchCmdAll, RunsEveryBackend) {
+  const fs::path dir = testing::freshDir("bench_all");
+  const std::string scene = (dir / "s.json").string();
+  testing::writeFile(scene, testing::tinyScene(32, 18));
+  const auto r = testing::runTegel({"bench", scene, "--backend", "all", "--reps", "1", "--warmup", "0", "--json",
                                     "--width", "16", "--height", "16"});
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const json j = json::parse(r.out);
-  EXPECT_EQ(j["results"].size() + j["skipped"].size(), 3u);
-  for (const json& s : j["skipped"]) EXPECT_FALSE(testing::backendAvailable(s["backend"]));
+  EXPECT_TRUE(j["skipped"].empty()) << j["skipped"].dump();
+  std::vector<std::string> ran;
+  for (const json& res : j["results"]) ran.push_back(res["backend"]);
+  std::sort(ran.begin(), ran.end());
+  std::vector<std::string> all = testing::kBackends;
+  std::sort(all.begin(), all.end());
+  EXPECT_EQ(ran, all);
+  if (!HasFailure()) fs::remove_all(dir);
 }
 
-TEST_F(BenchCmd, BadFlagsExitTwo) {
+TEST_P(BenchCmd, BadFlagsExitTwo) {
   EXPECT_EQ(testing::runTegel({"bench", scene_, "--reps", "0"}).exitCode, 2);
   EXPECT_EQ(testing::runTegel({"bench", scene_, "--warmup", "-1"}).exitCode, 2);
   EXPECT_EQ(testing::runTegel({"bench", scene_, "--backend", "bogus"}).exitCode, 2);
   EXPECT_EQ(testing::runTegel({"bench", (dir_ / "missing.json").string()}).exitCode, 2);
 }
+
+INSTANTIATE_TEST_SUITE_P(Backends, BenchCmd, ::testing::ValuesIn(testing::kBackends), testing::backendParamName);
 
 }  // namespace
 }  // namespace tegel

@@ -2,7 +2,7 @@
 // docs/hard-cases.md H17): every backend renders the same bits with 1 and 2 threads, tiles of
 // 8/32/64 pixels (partial tiles at the borders), row-major or Morton order, and on a
 // second run. The scene turns on every effect, with spp 2 so the per-pixel jitter is
-// covered. A backend whose factory says "not available yet" is skipped.
+// covered. Every backend runs: one whose factory throws fails the tests.
 #include "cli/backends.h"
 #include "core/render.h"
 
@@ -11,7 +11,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <optional>
 
 namespace tegel {
 namespace {
@@ -46,23 +45,16 @@ struct Frame {
   RenderStats stats;
 };
 
-// Renders kScene with the given threads/tile/order; nullopt when the backend is not there yet.
+// Renders kScene with the given threads/tile/order.
 // `reuse`: render into this framebuffer's storage (contents and all) instead of a new one.
-std::optional<Frame> renderWith(const Scene& scene, const std::string& backend, int threads, int tile,
-                                TileOrder order = TileOrder::RowMajor, Framebuffer* reuse = nullptr) {
+Frame renderWith(const Scene& scene, const std::string& backend, int threads, int tile,
+                 TileOrder order = TileOrder::RowMajor, Framebuffer* reuse = nullptr) {
   RenderOptions opt = optionsFromScene(scene);
   opt.backend = parseBackend(backend, "test");
   opt.threads = threads;
   opt.tile = tile;
   opt.tileOrder = order;
-  std::unique_ptr<Backend> b;
-  try {
-    b = createBackend(opt.backend);
-  } catch (const InputError& e) {
-    if (std::string(e.what()).find("not available yet") != std::string::npos) return std::nullopt;
-    throw;
-  }
-  Renderer r(scene, opt, std::move(b));
+  Renderer r(scene, opt, createBackend(opt.backend));
   Frame f;
   if (reuse) f.fb = *reuse;
   r.renderFrame(scene.camera, f.fb, f.stats);
@@ -90,12 +82,11 @@ class Determinism : public ::testing::TestWithParam<const char*> {};
 TEST_P(Determinism, BitIdenticalForThreadsTilesAndOrder) {
   const Scene scene = loadSceneFromString(kScene, "determinism.json");
   const std::string backend = GetParam();
-  const std::optional<Frame> base = renderWith(scene, backend, 1, 32);
-  if (!base) GTEST_SKIP() << "backend '" << backend << "' is not available yet";
-  ASSERT_EQ(base->fb.firstInvalidPixel(), std::make_pair(-1, -1));
+  const Frame base = renderWith(scene, backend, 1, 32);
+  ASSERT_EQ(base.fb.firstInvalidPixel(), std::make_pair(-1, -1));
   // the scene is not blank: some pixels differ from the background
   int covered = 0;
-  for (float d : base->fb.depth) covered += std::isfinite(d);
+  for (float d : base.fb.depth) covered += std::isfinite(d);
   EXPECT_GT(covered, 100 * 60 / 2);
 
   struct Config { int threads, tile; TileOrder order; };
@@ -104,17 +95,16 @@ TEST_P(Determinism, BitIdenticalForThreadsTilesAndOrder) {
                             {2, 64, TileOrder::RowMajor}, {2, 32, TileOrder::Morton},
                             {1, 32, TileOrder::RowMajor}};
   for (const Config& c : configs) {
-    const std::optional<Frame> f = renderWith(scene, backend, c.threads, c.tile, c.order);
-    ASSERT_TRUE(f);
+    const Frame f = renderWith(scene, backend, c.threads, c.tile, c.order);
     const std::string what = backend + " threads " + std::to_string(c.threads) + " tile " +
                              std::to_string(c.tile) + (c.order == TileOrder::Morton ? " morton" : "");
-    EXPECT_TRUE(sameBits(base->fb.rgb, f->fb.rgb)) << what << ": colour differs at " << firstDifference(base->fb, f->fb);
-    EXPECT_TRUE(sameBits(base->fb.depth, f->fb.depth)) << what << ": depth differs at " << firstDifference(base->fb, f->fb);
-    if (backend == "reference") {
+    EXPECT_TRUE(sameBits(base.fb.rgb, f.fb.rgb)) << what << ": colour differs at " << firstDifference(base.fb, f.fb);
+    EXPECT_TRUE(sameBits(base.fb.depth, f.fb.depth)) << what << ": depth differs at " << firstDifference(base.fb, f.fb);
+    if (backend != "raster") {
       // per-pixel work and the ray counters do not depend on the tiling either
-      EXPECT_EQ(base->fb.cost, f->fb.cost) << what;
-      EXPECT_EQ(base->stats.counters.rays(), f->stats.counters.rays()) << what;
-      EXPECT_EQ(base->stats.counters.samplesShaded, f->stats.counters.samplesShaded) << what;
+      EXPECT_EQ(base.fb.cost, f.fb.cost) << what;
+      EXPECT_EQ(base.stats.counters.rays(), f.stats.counters.rays()) << what;
+      EXPECT_EQ(base.stats.counters.samplesShaded, f.stats.counters.samplesShaded) << what;
     }
   }
 }
@@ -123,14 +113,13 @@ TEST_P(Determinism, JitterDependsOnlyOnThePixel) {
   // spp 2 and spp 1 differ (the jitter is there), and rendering twice gives the same bits
   const Scene scene = loadSceneFromString(kScene, "determinism.json");
   const std::string backend = GetParam();
-  const std::optional<Frame> a = renderWith(scene, backend, 2, 16);
-  if (!a) GTEST_SKIP() << "backend '" << backend << "' is not available yet";
-  const std::optional<Frame> b = renderWith(scene, backend, 2, 16);
-  EXPECT_TRUE(sameBits(a->fb.rgb, b->fb.rgb));
+  const Frame a = renderWith(scene, backend, 2, 16);
+  const Frame b = renderWith(scene, backend, 2, 16);
+  EXPECT_TRUE(sameBits(a.fb.rgb, b.fb.rgb));
   Scene one = scene;
   one.render.spp = 1;
-  const std::optional<Frame> c = renderWith(one, backend, 2, 16);
-  EXPECT_FALSE(sameBits(a->fb.rgb, c->fb.rgb));
+  const Frame c = renderWith(one, backend, 2, 16);
+  EXPECT_FALSE(sameBits(a.fb.rgb, c.fb.rgb));
 }
 
 // A framebuffer of the right size holding garbage (NaN colour, negative depth, cost words
@@ -142,18 +131,17 @@ TEST_P(Determinism, ReusedFramebufferGivesTheSameBits) {
   for (const int spp : {1, 2}) {
     Scene scene = loadSceneFromString(kScene, "determinism.json");
     scene.render.spp = spp;
-    const std::optional<Frame> fresh = renderWith(scene, backend, 2, 32);
-    if (!fresh) GTEST_SKIP() << "backend '" << backend << "' is not available yet";
+    const Frame fresh = renderWith(scene, backend, 2, 32);
     Framebuffer junk(scene.image.width, scene.image.height);
     std::fill(junk.rgb.begin(), junk.rgb.end(), std::nanf(""));
     std::fill(junk.depth.begin(), junk.depth.end(), -1.0f);
     std::fill(junk.cost.begin(), junk.cost.end(), 0xdeadbeefu);
     junk.costZero = false;
-    const std::optional<Frame> reused = renderWith(scene, backend, 2, 32, TileOrder::RowMajor, &junk);
+    const Frame reused = renderWith(scene, backend, 2, 32, TileOrder::RowMajor, &junk);
     const std::string what = backend + " spp " + std::to_string(spp);
-    EXPECT_TRUE(sameBits(fresh->fb.rgb, reused->fb.rgb)) << what << ": colour differs at " << firstDifference(fresh->fb, reused->fb);
-    EXPECT_TRUE(sameBits(fresh->fb.depth, reused->fb.depth)) << what << ": depth differs at " << firstDifference(fresh->fb, reused->fb);
-    EXPECT_EQ(fresh->fb.cost, reused->fb.cost) << what;
+    EXPECT_TRUE(sameBits(fresh.fb.rgb, reused.fb.rgb)) << what << ": colour differs at " << firstDifference(fresh.fb, reused.fb);
+    EXPECT_TRUE(sameBits(fresh.fb.depth, reused.fb.depth)) << what << ": depth differs at " << firstDifference(fresh.fb, reused.fb);
+    EXPECT_EQ(fresh.fb.cost, reused.fb.cost) << what;
   }
 }
 

@@ -142,15 +142,17 @@ TEST(Heatmap, ValueFormatting) {
   EXPECT_EQ(textWidth("", 3), 0);
 }
 
-TEST(Heatmap, RenderCommandWritesFrameSizedHeatmap) {
-  const auto backend = testing::availableBackend();
-  if (!backend) GTEST_SKIP() << "no backend available yet";
+// The render command's heatmaps, through every backend.
+class HeatmapRender : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(HeatmapRender, RenderCommandWritesFrameSizedHeatmap) {
+  const std::string backend = GetParam();
   const fs::path dir = testing::freshDir("heatmap");
   testing::writeFile(dir / "s.json", testing::tinyScene(64, 36));
   const auto r = testing::runTegel({"render", (dir / "s.json").string(), "-o", (dir / "img.png").string(),
                                     "--heatmap", (dir / "heat.png").string(), "--width", "80", "--height", "45",
                                     "--heatmap-scale", "log",
-                                    "--backend", *backend, "--tile", "16", "-q"});
+                                    "--backend", backend, "--tile", "16", "-q"});
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const Image heat = readImage(dir / "heat.png");
   EXPECT_EQ(heat.width, 80);
@@ -160,7 +162,7 @@ TEST(Heatmap, RenderCommandWritesFrameSizedHeatmap) {
   // the CPU-time variant: same size
   const auto c = testing::runTegel({"render", (dir / "s.json").string(), "-o", (dir / "img.png").string(),
                                     "--heatmap", (dir / "cpu.png").string(), "--heatmap-mode", "tile-cpu",
-                                    "--width", "80", "--height", "45", "--backend", *backend, "-q"});
+                                    "--width", "80", "--height", "45", "--backend", backend, "-q"});
   ASSERT_EQ(c.exitCode, 0) << c.err;
   const Image cpu = readImage(dir / "cpu.png");
   EXPECT_EQ(cpu.width, 80);
@@ -168,22 +170,35 @@ TEST(Heatmap, RenderCommandWritesFrameSizedHeatmap) {
   fs::remove_all(dir);
 }
 
-TEST(Heatmap, CostModeWithoutCostDataWritesNothing) {
-  const auto backend = testing::availableBackend();
-  if (!backend) GTEST_SKIP() << "no backend available yet";
+// The ray tracers count the rays of every pixel; the rasterizer records per-pixel cost only
+// with --coverage-debug (coverage counts), so without it a cost map is an input error that
+// writes nothing (not the image either).
+TEST_P(HeatmapRender, CostModeWithoutCostDataWritesNothing) {
+  const std::string backend = GetParam();
+  const bool hasCost = backend != "raster";
   const fs::path dir = testing::freshDir("heatmap_cost");
   testing::writeFile(dir / "s.json", testing::tinyScene(32, 18));
   fs::create_directories(dir / "out");
-  const auto r = testing::runTegel({"render", (dir / "s.json").string(), "-o", (dir / "out" / "img.png").string(),
-                                    "--heatmap", (dir / "out" / "heat.png").string(), "--heatmap-mode", "cost",
-                                    "--backend", *backend, "-q"});
-  if (r.exitCode == 0) {
-    // this backend records per-pixel cost: the map exists with the frame's size
+  auto costRun = [&](std::vector<std::string> extra) {
+    std::vector<std::string> args = {"render", (dir / "s.json").string(), "-o", (dir / "out" / "img.png").string(),
+                                     "--heatmap", (dir / "out" / "heat.png").string(), "--heatmap-mode", "cost",
+                                     "--backend", backend, "-q"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return testing::runTegel(args);
+  };
+  const auto r = costRun({});
+  if (hasCost) {
+    ASSERT_EQ(r.exitCode, 0) << r.err;
     EXPECT_EQ(readImage(dir / "out" / "heat.png").width, 32);
+    EXPECT_EQ(readImage(dir / "out" / "heat.png").height, 18);
   } else {
     EXPECT_EQ(r.exitCode, 2) << r.err;
     EXPECT_NE(r.err.find("per-pixel cost"), std::string::npos) << r.err;
     EXPECT_TRUE(testing::listDir(dir / "out").empty());
+    // with its coverage counts as the cost, the rasterizer has a cost map
+    const auto c = costRun({"--coverage-debug"});
+    ASSERT_EQ(c.exitCode, 0) << c.err;
+    EXPECT_EQ(readImage(dir / "out" / "heat.png").width, 32);
   }
   const auto bad = testing::runTegel({"render", (dir / "s.json").string(), "-o", (dir / "out" / "i.png").string(),
                                       "--heatmap", (dir / "out" / "h.png").string(), "--heatmap-mode", "bogus"});
@@ -194,6 +209,8 @@ TEST(Heatmap, CostModeWithoutCostDataWritesNothing) {
   EXPECT_NE(badScale.err.find("--heatmap-scale"), std::string::npos) << badScale.err;
   fs::remove_all(dir);
 }
+
+INSTANTIATE_TEST_SUITE_P(Backends, HeatmapRender, ::testing::ValuesIn(testing::kBackends), testing::backendParamName);
 
 }  // namespace
 }  // namespace tegel

@@ -93,14 +93,15 @@ TEST(Trace, CountersToJsonKeepsNonZeroOnly) {
   EXPECT_EQ(j["fragments"], 9);
 }
 
-TEST(Trace, RenderCommandWritesPhasesAndTiles) {
-  const auto backend = testing::availableBackend();
-  if (!backend) GTEST_SKIP() << "no backend available yet";
+class TraceRender : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(TraceRender, RenderCommandWritesPhasesAndTiles) {
+  const std::string backend = GetParam();
   const fs::path dir = testing::freshDir("trace");
   testing::writeFile(dir / "orbit.json", testing::tinyScene(48, 27, 3));
   const fs::path tracePath = dir / "trace.json";
   const auto r = testing::runTegel({"render", (dir / "orbit.json").string(), "-o", (dir / "o_%04d.png").string(),
-                                    "--frames", "0-1", "--trace", tracePath.string(), "--backend", *backend,
+                                    "--frames", "0-1", "--trace", tracePath.string(), "--backend", backend,
                                     "--threads", "2", "--tile", "16", "-q"});
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const json j = json::parse(testing::readAll(tracePath));
@@ -132,9 +133,11 @@ TEST(Trace, RenderCommandWritesPhasesAndTiles) {
     ASSERT_TRUE(e["args"].contains("cpu_ms"));
     EXPECT_GE(e["args"]["cpu_ms"].get<double>(), 0.0);
   }
-  EXPECT_EQ(j["otherData"]["backend"], *backend);
+  EXPECT_EQ(j["otherData"]["backend"], backend);
   fs::remove_all(dir);
 }
+
+INSTANTIATE_TEST_SUITE_P(Backends, TraceRender, ::testing::ValuesIn(testing::kBackends), testing::backendParamName);
 
 }  // namespace
 }  // namespace tegel
