@@ -12,9 +12,16 @@
 // RasterConfig::depthOnly. Each figure is the median (and the minimum) of `frames` frames
 // after one warm-up, llvmpipe and tegel frames interleaved so that other load on a shared
 // machine falls on both alike; llvmpipe frames end with glFinish. The depth-only passes are
-// also set beside the Masked Occlusion Culling figures quoted in issue 3 (not built here). The two images are compared (PSNR) as a check that
-// both draw the same thing (llvmpipe's colour buffer is 8-bit linear RGBA, its fastest
-// format, so dark tones are quantised: the PSNR is bounded by that, not by disagreement).
+// printed next to the Masked Occlusion Culling figures that issue 3 quotes, as quotes: they
+// were measured on another machine (a Sapphire Rapids one), and MOC is not packaged for
+// Debian, so it is neither built nor run here and no ratio is formed with them.
+//
+// Both renderers must draw the same thing, or the timings compare different work; the
+// program exits 1 when they do not: on every case the coverage (llvmpipe depth < 1 against
+// tegel's finite depth) may differ on at most kMaxCoverageOff of the pixels (edge pixels),
+// and the Blinn-Phong images must agree to kMinPsnr (llvmpipe's colour buffer is 8-bit
+// linear RGBA, its fastest format, so dark tones are quantised: the PSNR is bounded by
+// that, about 50 dB here, not by disagreement).
 //
 // Usage: bench_llvmpipe_compare [frames=20]
 #define GL_GLEXT_PROTOTYPES 1
@@ -32,6 +39,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -126,8 +134,13 @@ struct GlMesh {
   uint32_t material = 0;
 };
 
+constexpr double kMinPsnr = 40.0;          // dB, Blinn-Phong cases
+constexpr double kMaxCoverageOff = 0.001;  // fraction of pixels covered in one renderer only
+
 struct Result {
-  double glMs = 0, tegelMs = 0, glMin = 0, tegelMin = 0, psnr = 0;
+  double glMs = 0, tegelMs = 0, glMin = 0, tegelMin = 0;
+  double psnr = 0;         // Blinn-Phong cases (0 for depth-only)
+  double coverageOff = 0;  // fraction of pixels covered by one renderer only
 };
 
 Result compare(const Scene& scene, bool depthOnly, int frames, int threads = 2, bool gl = true) {
@@ -240,7 +253,12 @@ Result compare(const Scene& scene, bool depthOnly, int frames, int threads = 2, 
     tegelTimes.push_back(std::chrono::duration<double, std::milli>(Clock::now() - a).count());
   }
   Image glImg;
-  if (!depthOnly) {
+  std::vector<float> glDepth;
+  if (gl) {
+    glDepth.resize(size_t(kW) * kH);
+    glReadPixels(0, 0, kW, kH, GL_DEPTH_COMPONENT, GL_FLOAT, glDepth.data());
+  }
+  if (gl && !depthOnly) {
     std::vector<float> px(size_t(kW) * kH * 4);
     glReadPixels(0, 0, kW, kH, GL_RGBA, GL_FLOAT, px.data());
     glImg.width = kW;
@@ -262,6 +280,16 @@ Result compare(const Scene& scene, bool depthOnly, int frames, int threads = 2, 
   r.glMin = gl ? *std::min_element(glTimes.begin(), glTimes.end()) : 0;
   r.tegelMin = *std::min_element(tegelTimes.begin(), tegelTimes.end());
   r.psnr = depthOnly || !gl ? 0 : computeSimpleMetrics(glImg, toImage(fb)).psnr;
+  if (gl) {
+    size_t off = 0;
+    for (int y = 0; y < kH; ++y)
+      for (int x = 0; x < kW; ++x) {
+        const bool glCovered = glDepth[size_t(kH - 1 - y) * kW + x] < 1.0f;
+        const bool tegelCovered = std::isfinite(fb.depth[size_t(y) * kW + x]);
+        off += glCovered != tegelCovered ? 1 : 0;
+      }
+    r.coverageOff = double(off) / (double(kW) * kH);
+  }
   return r;
 }
 
@@ -304,29 +332,52 @@ int main(int argc, char** argv) {
               reinterpret_cast<const char*>(glGetString(GL_VERSION)), currentSimdTarget().c_str(), frames);
   const Scene ico = loadSceneFromString(kIcosphereScene, "icosphere8.json");
   const Scene bunny = loadScene(TEGEL_SOURCE_DIR "/scenes/bunny.json");
-  std::printf("%-28s %10s %10s %8s %9s   %s\n", "case (1920x1080)", "llvmpipe", "tegel", "ratio", "PSNR",
-              "(min llvmpipe / min tegel / ratio of minima)");
+  std::printf("%-28s %10s %10s %8s %9s %9s   %s\n", "case (1920x1080)", "llvmpipe", "tegel", "ratio", "PSNR",
+              "cov. off", "(min llvmpipe / min tegel / ratio of minima)");
+  std::vector<std::string> failures;
   for (const auto& [name, scene] : {std::pair<const char*, const Scene*>{"icosphere8 (1.31M tris)", &ico},
                                     std::pair<const char*, const Scene*>{"bunny (69k tris + floor)", &bunny}}) {
     for (const bool depthOnly : {false, true}) {
       const Result r = compare(*scene, depthOnly, frames);
-      std::printf("%-20s %-7s %8.2f ms %7.2f ms %7.2fx %7.1f dB   (%.2f / %.2f / %.2fx)\n", name,
-                  depthOnly ? "depth" : "phong", r.glMs, r.tegelMs, r.glMs / r.tegelMs, r.psnr, r.glMin,
-                  r.tegelMin, r.glMin / r.tegelMin);
+      char psnr[32];
+      if (depthOnly) std::snprintf(psnr, sizeof psnr, "%7s", "-");
+      else std::snprintf(psnr, sizeof psnr, "%7.1f dB", r.psnr);
+      std::printf("%-20s %-7s %8.2f ms %7.2f ms %7.2fx %9s %8.4f%%   (%.2f / %.2f / %.2fx)\n", name,
+                  depthOnly ? "depth" : "phong", r.glMs, r.tegelMs, r.glMs / r.tegelMs, psnr, 100 * r.coverageOff,
+                  r.glMin, r.tegelMin, r.glMin / r.tegelMin);
       std::fflush(stdout);
+      const std::string what = std::string(name) + (depthOnly ? " depth" : " phong");
+      char msg[200];
+      if (!depthOnly && !(r.psnr >= kMinPsnr)) {
+        std::snprintf(msg, sizeof msg, "%s: PSNR %.1f dB, below %.0f dB", what.c_str(), r.psnr, kMinPsnr);
+        failures.push_back(msg);
+      }
+      if (!(r.coverageOff <= kMaxCoverageOff)) {
+        std::snprintf(msg, sizeof msg, "%s: %.4f%% of the pixels covered by one renderer only (at most %.2f%%)",
+                      what.c_str(), 100 * r.coverageOff, 100 * kMaxCoverageOff);
+        failures.push_back(msg);
+      }
     }
   }
-  // Intel's Masked Occlusion Culling is not packaged for Debian, so it is not built here: its
-  // figures on these meshes and cameras (issue 3, measured on this machine by the issue's
-  // author) are printed as the anchor beside tegel's exact-coverage depth-only pass.
+  // Intel's Masked Occlusion Culling is not packaged for Debian, so it is not built here. Its
+  // figures, quoted in issue 3, were measured on a Sapphire Rapids machine, not this one:
+  // they are printed as quotes, and tegel's depth-only pass on this machine on its own line,
+  // with no ratio between figures from different machines.
   const Result ico2 = compare(ico, true, frames, 2, false);
   const Result bunny1 = compare(bunny, true, frames, 1, false);
-  std::printf("\ndepth-only anchor: Masked Occlusion Culling (precise coverage; issue 3's figures, not built here)\n");
-  std::printf("%-28s %10s %10s %8s\n", "case (1920x1080)", "MOC", "tegel", "ratio");
-  std::printf("%-28s %7.2f ms %7.2f ms %7.2fx   (tegel min %.2f ms)\n", "icosphere8 depth, 2 threads", 15.0,
-              ico2.tegelMs, 15.0 / ico2.tegelMs, ico2.tegelMin);
-  std::printf("%-28s %7.2f ms %7.2f ms %7.2fx   (tegel min %.2f ms)\n", "bunny depth, 1 thread", 1.4,
-              bunny1.tegelMs, 1.4 / bunny1.tegelMs, bunny1.tegelMin);
+  std::printf("\nMasked Occlusion Culling (precise coverage), quoted from issue 3: measured on a Sapphire Rapids\n"
+              "machine, not this one, and not built or run here, so no ratio is formed\n");
+  std::printf("%-28s %14s %22s\n", "case (1920x1080)", "MOC (quoted)", "tegel depth (here)");
+  std::printf("%-28s %11s    %10.2f ms (min %.2f)\n", "icosphere8 depth, 2 threads", "about 15 ms", ico2.tegelMs,
+              ico2.tegelMin);
+  std::printf("%-28s %11s    %10.2f ms (min %.2f)\n", "bunny depth, 1 thread", "about 1.4 ms", bunny1.tegelMs,
+              bunny1.tegelMin);
+  if (!failures.empty()) {
+    OSMesaDestroyContext(ctx);
+    for (const std::string& f : failures) std::fprintf(stderr, "bench_llvmpipe_compare: %s\n", f.c_str());
+    std::fprintf(stderr, "bench_llvmpipe_compare: the two renderers do not draw the same picture, so the timings compare different work\n");
+    return 1;
+  }
   OSMesaDestroyContext(ctx);
   return 0;
 }
