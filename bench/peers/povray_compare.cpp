@@ -20,10 +20,17 @@
 // and bounding-box build reported apart) against tegel's renderFrame (rendering only; its
 // BVH build is in prepare), each the median of `reps` runs, interleaved so that other load
 // on a shared machine falls on both alike. POV-Ray is a separate process per run; its
-// startup is outside the trace timer. The lighting differs in details tegel's model fixes and
-// POV-Ray does not share (shadows of transparent objects tinted instead of opaque, the
-// diffuse and ambient of a transmissive surface scaled by 1 - kt, its highlight details), so the PSNR between the two images is a check that
-// both draw the same scene, not an agreement test. The images are kept with --out DIR.
+// startup is outside the trace timer. Where tegel's lighting model (docs/scene-format.md)
+// differs from POV-Ray's defaults, the translation follows tegel's: shadows of
+// transmissive objects are opaque in tegel, so such an object is `no_shadow` in POV-Ray
+// and an opaque, slightly smaller twin that is `no_image no_reflection` casts its shadow;
+// and `conserve_energy`
+// makes POV-Ray transmit kt (1 - F) as tegel does. The images of both tegel backends (ray
+// and reference) are compared with POV-Ray's by PSNR: below 40 dB on a scene the
+// translation can match, the program exits 1. Where it cannot match, it names why
+// (tegel's flat and Gouraud shading light each triangle at its centroid or vertices,
+// unshadowed, where POV-Ray lights every pixel; a `shadowless` light drops highlights).
+// The images are kept with --out DIR (and after a failure).
 //
 // Usage: bench_povray_compare [--reps N] [--width W] [--height H] [--threads T] [--out DIR] [scene.json ...]
 //        (defaults: 5 reps, 1920x1080, 2 threads, scenes/whitted.json and scenes/cornell.json)
@@ -34,6 +41,7 @@
 #include "core/render.h"
 #include "core/shading.h"
 #include "raytrace/ray_backend.h"
+#include "raytrace/reference_backend.h"
 
 #include <fcntl.h>
 #include <spawn.h>
@@ -61,6 +69,10 @@ namespace {
 using namespace tegel;
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
+
+// Both backends must be within this of POV-Ray's image on every scene the translation can
+// match, or the timings compare different pictures.
+constexpr double kMinPsnr = 40.0;
 
 std::string vec(const Vec3& v) {
   char b[128];
@@ -92,7 +104,10 @@ std::string texture(const Scene& sc, const RenderOptions& opt, const Material& m
     if (opt.specular == SpecularModel::Blinn) s << " specular " << ks << " roughness " << 1.0 / std::max(m.shininess, 1e-4);
     else s << " phong " << ks << " phong_size " << m.shininess;
   }
-  if (m.transmit > 0) s << " reflection { " << m.reflect << ", " << m.reflect + m.transmit << " fresnel on }";
+  // conserve_energy: POV-Ray then transmits kt (1 - F) beside the reflected kr + kt F, as
+  // tegel does; without it the transmitted kt is added whole (a brighter glass)
+  if (m.transmit > 0)
+    s << " reflection { " << m.reflect << ", " << m.reflect + m.transmit << " fresnel on } conserve_energy";
   else if (m.reflect > 0) s << " reflection { " << m.reflect << " }";
   s << " } }";
   if (m.transmit > 0) s << " interior { ior " << m.ior << " }";
@@ -133,16 +148,32 @@ std::string writePov(const Scene& sc, const RenderOptions& opt) {
     if (!l.shadows && anyShadows) s << " shadowless";
     s << " }\n";
   }
-  for (const Sphere& sp : sc.spheres)
-    s << "sphere { " << vec(sp.center) << ", " << sp.radius << " " << texture(sc, opt, sc.materials[sp.material], checkerH, objectExtra)
-      << " }\n";
-  for (const Mesh& m : sc.meshes) {
+  // Shadows of transmissive objects are opaque in tegel (docs/scene-format.md); POV-Ray
+  // lets light through them. Such an object is `no_shadow`, and an opaque twin that only casts
+  // shadows (`no_image no_reflection`: not seen directly, through refraction or in
+  // mirrors) stands in for it, shrunk by kTwinShrink so that it never meets the shadow
+  // rays leaving the object's own lit surface (the rays leaving its inner surface, as
+  // tegel's do, still meet it).
+  constexpr double kTwinShrink = 1e-4;
+  auto twin = [&](const Material& mat) { return anyShadows && mat.transmit > 0; };
+  for (const Sphere& sp : sc.spheres) {
+    const Material& mat = sc.materials[sp.material];
+    s << "sphere { " << vec(sp.center) << ", " << sp.radius << " "
+      << texture(sc, opt, mat, checkerH, objectExtra + (twin(mat) ? " no_shadow" : "")) << " }\n";
+    if (twin(mat))
+      s << "sphere { " << vec(sp.center) << ", " << sp.radius * (1.0 - kTwinShrink)
+        << " pigment { rgb 0 } no_image no_reflection }\n";
+  }
+  for (size_t mi = 0; mi < sc.meshes.size(); ++mi) {
+    const Mesh& m = sc.meshes[mi];
     const Material& mat = sc.materials[m.material];
     const ShadingModel model = opt.shadingForced ? opt.shading : mat.shading.value_or(opt.shading);
     // vertex normals, unless the material is flat or some vertex has none (tegel then uses
     // the face normal there; POV-Ray's mesh2 has no such fallback, so the mesh goes flat)
     bool smooth = model != ShadingModel::Flat && m.normals.size() == m.positions.size();
     for (size_t i = 0; smooth && i < m.normals.size(); ++i) smooth = glm::length(m.normals[i]) > 0;
+    const bool tw = twin(mat);
+    if (tw) s << "#declare TegelMesh" << mi << " = ";
     s << "mesh2 {\n  vertex_vectors { " << m.positions.size();
     for (const Vec3& p : m.positions) s << ",\n    " << vec(p);
     s << " }\n";
@@ -153,7 +184,20 @@ std::string writePov(const Scene& sc, const RenderOptions& opt) {
     }
     s << "  face_indices { " << m.indices.size();
     for (const auto& t : m.indices) s << ",\n    <" << t[0] << ", " << t[1] << ", " << t[2] << ">";
-    s << " }\n  " << texture(sc, opt, mat, checkerH, objectExtra) << "\n}\n";
+    if (!tw) {
+      s << " }\n  " << texture(sc, opt, mat, checkerH, objectExtra) << "\n}\n";
+      continue;
+    }
+    Vec3 lo(1e300), hi(-1e300);
+    for (const Vec3& p : m.positions) {
+      lo = glm::min(lo, p);
+      hi = glm::max(hi, p);
+    }
+    const Vec3 c = 0.5 * (lo + hi);
+    s << " }\n}\n";
+    s << "object { TegelMesh" << mi << " " << texture(sc, opt, mat, checkerH, objectExtra + " no_shadow") << " }\n";
+    s << "object { TegelMesh" << mi << " pigment { rgb 0 } no_image no_reflection translate " << vec(-c) << " scale "
+      << 1.0 - kTwinShrink << " translate " << vec(c) << " }\n";
   }
   return s.str();
 }
@@ -240,10 +284,44 @@ std::string fileName(size_t i, const fs::path& scene) {
   return std::to_string(i) + "_" + stem;
 }
 
-// Renders every scene with both and prints one line each; 2 on a bad scene file, 0 otherwise
-// (failures throw).
+// Why the POV-Ray translation of a scene cannot draw the same picture (empty: it can).
+std::vector<std::string> cannotMatch(const Scene& sc, const RenderOptions& opt) {
+  std::vector<std::string> why;
+  bool anyShadows = false, allShadows = true;
+  for (const Light& l : sc.lights) {
+    anyShadows |= l.shadows;
+    allShadows &= l.shadows;
+  }
+  bool specular = false;
+  for (const Material& m : sc.materials) specular |= m.specular.x > 0 || m.specular.y > 0 || m.specular.z > 0;
+  if (anyShadows && !allShadows && specular)
+    why.push_back("its unshadowed lights are `shadowless` in POV-Ray, which drops their highlights");
+  // tegel lights a flat triangle once, at its centroid, and a Gouraud triangle at its
+  // vertices, both unshadowed; POV-Ray lights every pixel (with the face normal, or the
+  // interpolated one: it has no Gouraud shading)
+  bool flat = false, gouraud = false;
+  std::string flatName, gouraudName;
+  for (const Mesh& m : sc.meshes) {
+    const Material& mat = sc.materials[m.material];
+    const ShadingModel model = opt.shadingForced ? opt.shading : mat.shading.value_or(opt.shading);
+    if (model == ShadingModel::Flat && !flat) flat = true, flatName = mat.name;
+    if (model == ShadingModel::Gouraud && !gouraud) gouraud = true, gouraudName = mat.name;
+  }
+  if (flat)
+    why.push_back("material '" + flatName + "' is flat-shaded: tegel lights each triangle once at its centroid, "
+                  "unshadowed, POV-Ray every pixel");
+  if (gouraud)
+    why.push_back("material '" + gouraudName + "' is Gouraud-shaded, which POV-Ray has not (it draws the mesh with "
+                  "interpolated normals, as Phong)");
+  return why;
+}
+
+// Renders every scene with both and prints one line each; 2 on a bad scene file, 1 when a
+// scene that the translation can match is below kMinPsnr from POV-Ray (ray or reference
+// backend), 0 otherwise (failures throw).
 int compareScenes(const std::vector<fs::path>& scenes, const fs::path& dir, int reps, int width, int height,
                   int threads) {
+  bool failures = false;
   for (const fs::path& file : scenes) {
     Scene sc;
     try {
@@ -258,14 +336,8 @@ int compareScenes(const std::vector<fs::path>& scenes, const fs::path& dir, int 
     opt.height = height;
     opt.threads = threads;
     const std::string name = fileName(&file - scenes.data(), file);
-    bool anyShadows = false, allShadows = true;
-    for (const Light& l : sc.lights) {
-      anyShadows |= l.shadows;
-      allShadows &= l.shadows;
-    }
-    if (anyShadows && !allShadows)
-      std::printf("(%s: its unshadowed lights are `shadowless` in POV-Ray, which drops their highlights)\n",
-                  name.c_str());
+    const std::vector<std::string> reasons = cannotMatch(sc, opt);
+    for (const std::string& r : reasons) std::printf("(%s: %s)\n", name.c_str(), r.c_str());
     {
       std::ofstream pov(dir / (name + ".pov"));
       pov << writePov(sc, opt);
@@ -288,14 +360,39 @@ int compareScenes(const std::vector<fs::path>& scenes, const fs::path& dir, int 
       tegelT.push_back(std::chrono::duration<double>(Clock::now() - f0).count());
     }
     writeImage(dir / (name + "_tegel.png"), fb);
-    const double psnr = computeSimpleMetrics(readImage(dir / (name + ".png")), toImage(fb), name).psnr;
+    // the reference backend, the second side of the check: POV-Ray and the reference agree
+    // where the converted scene matches, so a ray-backend-only error shows as a gap
+    // between the two PSNRs
+    RenderOptions refOpt = opt;
+    refOpt.backend = BackendKind::Reference;
+    Framebuffer refFb;
+    {
+      Renderer ref(sc, refOpt, createReferenceBackend());
+      RenderStats refStats;
+      ref.renderFrame(sc.camera, refFb, refStats);
+    }
+    writeImage(dir / (name + "_reference.png"), refFb);
+    const Image povImg = readImage(dir / (name + ".png"));
+    const double psnr = computeSimpleMetrics(povImg, toImage(fb), name).psnr;
+    const double psnrRef = computeSimpleMetrics(povImg, toImage(refFb), name).psnr;
     const double pm = median(povT), tm = median(tegelT);
-    std::printf("%-14s %9.1f ms %9.1f ms %7.2fx %6.1f dB   (%.1f ms / %.1f ms; rays %.2fM + %.2fM / %.2fM)\n",
-                name.c_str(), 1e3 * pm, 1e3 * tm, pm / tm, psnr, 1e3 * (last.parse + last.bounding), 1e3 * prepare,
-                1e-6 * last.rays, 1e-6 * last.shadowTests, 1e-6 * double(stats.counters.rays()));
+    std::printf("%-14s %9.1f ms %9.1f ms %7.2fx %6.1f dB %6.1f dB   (%.1f ms / %.1f ms; rays %.2fM + %.2fM / %.2fM)\n",
+                name.c_str(), 1e3 * pm, 1e3 * tm, pm / tm, psnr, psnrRef, 1e3 * (last.parse + last.bounding),
+                1e3 * prepare, 1e-6 * last.rays, 1e-6 * last.shadowTests, 1e-6 * double(stats.counters.rays()));
     std::fflush(stdout);
+    for (const auto& [who, p] : {std::pair<const char*, double>{"ray backend", psnr}, {"reference backend", psnrRef}}) {
+      if (p >= kMinPsnr) continue;
+      if (reasons.empty()) {
+        std::fprintf(stderr, "bench_povray_compare: %s: the %s is %.1f dB from POV-Ray, below %.0f dB (images in %s)\n",
+                     file.c_str(), who, p, kMinPsnr, dir.c_str());
+        failures = true;
+      } else {
+        std::printf("(%s: the %s is %.1f dB from POV-Ray, below %.0f dB: the converted scene cannot match, see above)\n",
+                    name.c_str(), who, p, kMinPsnr);
+      }
+    }
   }
-  return 0;
+  return failures ? 1 : 0;
 }
 
 int usageError(const std::string& msg, const char* usage) {
@@ -365,7 +462,7 @@ int main(int argc, char** argv) {
 
   std::printf("tegel ray backend (--threads %d, %s) vs %s (+WT%d, -A), %dx%d, median of %d interleaved runs\n",
               threads, currentSimdTarget().c_str(), TEGEL_POVRAY, threads, width, height, reps);
-  std::printf("%-14s %12s %12s %8s %9s   %s\n", "scene", "POV-Ray", "tegel", "ratio", "PSNR",
+  std::printf("%-14s %12s %12s %8s %9s %9s   %s\n", "scene", "POV-Ray", "tegel", "ratio", "PSNR", "ref PSNR",
               "(POV-Ray parse + bounding / tegel prepare; rays: POV-Ray rays + shadow tests / tegel)");
   int rc = 1;
   try {
@@ -374,7 +471,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "bench_povray_compare: %s\n", e.what());
     rc = 1;
   }
-  if (removeDir) fs::remove_all(dir, ec);
-  else if (rc == 0) std::printf("images, logs and .pov files in %s\n", dir.c_str());
+  // a failure keeps the temporary folder: its images show the disagreement
+  if (removeDir && rc != 1) fs::remove_all(dir, ec);
+  else if (rc != 2) std::printf("images, logs and .pov files in %s\n", dir.c_str());
   return rc;
 }
