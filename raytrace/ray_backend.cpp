@@ -142,7 +142,10 @@ class RayBackend final : public Backend {
   void finishTriangleSurface(Surface& s, const float* d) const {
     s.model = model_[s.material];
     s.triangle = true;
-    if (splitOf_[s.prim] >= 0) splitShadingPosition(s, d);
+    if (const int32_t si = splitOf_[s.prim]; si >= 0) {
+      if (split_[size_t(si)].lifts) splitShadingPosition(s, d);
+      else for (int a = 0; a < 3; ++a) s.shadowFrom[a] = s.p[a];  // the lift is zero
+    }
   }
   // The terminator fix of a triangle splitLargeTriangles made: Hanika's shading position on
   // the original triangle (the lift is not linear, so the refined triangles' interpolated
@@ -189,6 +192,7 @@ class RayBackend final : public Backend {
   struct SplitInfo {
     uint32_t orig[3];
     float bary[3][3];  // bary[corner][original vertex]
+    bool lifts;        // some vertex normal of the original differs from its face normal
   };
   std::vector<int32_t> splitOf_;  // per triangle: index into split_, or -1
   // ShadingSetup::solidVariant of each vertex (Gouraud) and of each triangle's original
@@ -286,9 +290,13 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
             sr.cornerBary[ti][2] == Vec3(0, 0, 1))) {
         SplitInfo si;
         const auto& o = m.indices[sr.parent[ti]];
+        const Vec3 fn = glm::normalize(glm::cross(m.positions[o[1]] - m.positions[o[0]], m.positions[o[2]] - m.positions[o[0]]));
+        si.lifts = false;
         for (int k = 0; k < 3; ++k) {
           si.orig[k] = base + o[k];
           for (int j = 0; j < 3; ++j) si.bary[k][j] = float(sr.cornerBary[ti][k][j]);
+          if (hasN && std::abs(glm::dot(m.normals[o[k]], fn)) < 1.0 - 1e-9 && glm::dot(m.normals[o[k]], m.normals[o[k]]) > 1e-20)
+            si.lifts = true;
         }
         splitOf_.push_back(int32_t(split_.size()));
         split_.push_back(si);

@@ -29,7 +29,7 @@
 
 namespace tegel {
 
-constexpr double kSplitRatio = 4.0;
+constexpr double kSplitRatio = 8.0;
 
 struct SplitResult {
   // the refined triangles (indices into the positions, which gained the new vertices)
