@@ -1,17 +1,15 @@
 // JSON scene loader (DESIGN.md "Scene format", version 1), with nlohmann-json; mesh files
-// through assimp (OBJ, PLY, glTF). Every error is an InputError "<file>: <json path>: <what>",
-// an unknown key too; dropped triangles become warnings in Scene::warnings. Every number read
-// is checked with std::isfinite (JSON has no NaN literal, but 1e999 parses as inf).
+// through mesh_reader.h (PLY a reader of its own, OBJ and glTF assimp). Every error is an
+// InputError "<file>: <json path>: <what>", an unknown key too; dropped triangles become
+// warnings in Scene::warnings. Every number read is checked with std::isfinite (JSON has no
+// NaN literal, but 1e999 parses as inf).
 #include "geometry.h"
+#include "mesh_reader.h"
 #include "scene.h"
 
 #include <cstdio>
 #include <limits>
 
-#include <assimp/DefaultIOSystem.h>
-#include <assimp/Importer.hpp>
-#include <assimp/postprocess.h>
-#include <assimp/scene.h>
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
@@ -46,21 +44,6 @@ constexpr double kMaxColor = 1e6;
 // used to run out of memory (std::bad_alloc, exit 1, or the OOM killer).
 
 const char* typeName(const Json& j) { return j.type_name(); }
-
-// assimp's file access, recording every file it opens: a mesh file names others (an OBJ's
-// mtllib, a glTF's buffer URIs) that are inputs of the scene as much as the mesh is.
-class RecordingIOSystem : public Assimp::DefaultIOSystem {
- public:
-  explicit RecordingIOSystem(std::vector<std::string>& opened) : opened_(opened) {}
-  Assimp::IOStream* Open(const char* file, const char* mode) override {
-    Assimp::IOStream* s = DefaultIOSystem::Open(file, mode);
-    if (s && std::find(opened_.begin(), opened_.end(), file) == opened_.end()) opened_.push_back(file);
-    return s;
-  }
-
- private:
-  std::vector<std::string>& opened_;
-};
 
 class Loader {
  public:
@@ -469,138 +452,6 @@ Mesh Loader::loadTriangles(const Json& o, const std::string& path) {
   return m;
 }
 
-// A PLY file declares its element counts in the header and each face's index count in the
-// data; assimp reserves memory for both before reading, so a 200-byte file declaring 2e9
-// vertices, or one face of 2e9 indices, took 8-24 GB (or std::bad_alloc). Every count must
-// fit the bytes it would need: a binary element the sizes of its scalar properties (a list
-// at least its count, each item its size), an ASCII one at least 2 bytes per value ("0 ").
-// Returns the problem, or "" (also for files that are not PLY, and for malformed headers:
-// assimp names those itself).
-std::string plyProblem(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::string line;
-  if (!std::getline(f, line) || (line.rfind("ply", 0) != 0 && line.rfind("PLY", 0) != 0)) return "";
-  std::string format = "ascii";
-  struct Property {
-    bool list = false;
-    uint64_t countSize = 0, size = 0;  // binary sizes: list count, item (or scalar)
-  };
-  struct Element {
-    std::string name;
-    uint64_t count = 0, minBytes = 0;
-    bool hasList = false;
-    std::vector<Property> properties;
-  };
-  std::vector<Element> elements;
-  auto typeSize = [](const std::string& t) -> uint64_t {
-    if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
-    if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
-    if (t == "double" || t == "float64") return 8;
-    return 4;  // int, uint, float and their sized names
-  };
-  for (int lines = 0; std::getline(f, line) && lines < 10000; ++lines) {
-    std::istringstream ls(line);
-    std::string word;
-    ls >> word;
-    if (word == "end_header") break;
-    if (word == "format") {
-      ls >> format;
-    } else if (word == "element") {
-      Element e;
-      ls >> e.name >> e.count;
-      if (!ls) return "";
-      elements.push_back(e);
-    } else if (word == "property" && !elements.empty()) {
-      Property q;
-      std::string type, item;
-      ls >> type;
-      if (type == "list") {
-        ls >> type >> item;
-        q.list = true;
-        q.countSize = typeSize(type);
-        q.size = typeSize(item);
-        elements.back().hasList = true;
-      } else {
-        q.size = typeSize(type);
-      }
-      elements.back().minBytes += format == "ascii" ? 2 : q.list ? q.countSize : q.size;
-      elements.back().properties.push_back(q);
-    }
-  }
-  const std::streamoff dataStart = f.tellg();
-  std::error_code ec;
-  const uint64_t fileSize = fs::file_size(p, ec);
-  if (ec || dataStart < 0 || uint64_t(dataStart) > fileSize) return "";
-  const bool ascii = format == "ascii", bigEndian = format == "binary_big_endian";
-  // bytes after the header (ASCII: + 1, the last line may lack its newline)
-  const uint64_t size = fileSize - uint64_t(dataStart) + (ascii ? 1 : 0);
-  uint64_t need = 0;
-  for (const Element& e : elements) {
-    if (e.minBytes > 0 && e.count > size / e.minBytes)
-      return "its header declares " + std::to_string(e.count) + " '" + e.name + "' elements, more than its " +
-             std::to_string(size) + " bytes of data can hold";
-    need += e.count * e.minBytes;
-    if (need > size)
-      return "its header declares more elements than its " + std::to_string(size) + " bytes of data can hold";
-  }
-  // the lists in the data (the element counts are now bounded by the file size)
-  uint64_t pos = uint64_t(dataStart);
-  auto tooLong = [&](const Element& e, uint64_t i, uint64_t n, uint64_t left) {
-    return "its '" + e.name + "' element " + std::to_string(i) + " has a list of " + std::to_string(n) +
-           " items, more than the " + std::to_string(left) + " bytes left can hold";
-  };
-  for (const Element& e : elements) {
-    if (!e.hasList) {  // fixed size: skipped whole (ASCII: one line per element)
-      if (ascii) {
-        for (uint64_t i = 0; i < e.count && std::getline(f, line); ++i) pos += line.size() + 1;
-      } else {
-        f.ignore(std::streamsize(e.count * e.minBytes));
-        pos += e.count * e.minBytes;
-      }
-      if (!f) return "";
-      continue;
-    }
-    for (uint64_t i = 0; i < e.count; ++i) {
-      if (ascii) {
-        if (!std::getline(f, line)) return "";
-        pos += line.size() + 1;
-        std::istringstream ls(line);
-        std::string token;
-        for (const Property& q : e.properties) {
-          if (!q.list) {
-            ls >> token;
-            continue;
-          }
-          uint64_t n = 0;
-          if (!(ls >> n)) return "";
-          if (n > line.size() / 2) return tooLong(e, i, n, line.size());
-          for (uint64_t k = 0; k < n; ++k) ls >> token;
-        }
-      } else {
-        for (const Property& q : e.properties) {
-          if (!q.list) {
-            f.ignore(std::streamsize(q.size));
-            pos += q.size;
-            continue;
-          }
-          unsigned char b[8] = {};
-          if (!f.read(reinterpret_cast<char*>(b), std::streamsize(q.countSize))) return "";
-          pos += q.countSize;
-          uint64_t n = 0;  // unsigned: a negative signed count is huge, and refused
-          for (uint64_t k = 0; k < q.countSize; ++k)
-            n |= uint64_t(b[bigEndian ? q.countSize - 1 - k : k]) << (8 * k);
-          const uint64_t left = fileSize > pos ? fileSize - pos : 0;
-          if (n > left / q.size) return tooLong(e, i, n, left);
-          f.ignore(std::streamsize(n * q.size));
-          pos += n * q.size;
-        }
-        if (!f) return "";
-      }
-    }
-  }
-  return "";
-}
-
 Mesh Loader::loadMeshFile(const Json& o, const std::string& path) {
   const std::string fp = key(path, "file");
   const std::string name = string(require(o, path, "file"), fp);
@@ -615,73 +466,24 @@ Mesh Loader::loadMeshFile(const Json& o, const std::string& path) {
   if (ext != ".obj" && ext != ".ply" && ext != ".gltf" && ext != ".glb")
     fail(fp, "unsupported mesh format '" + p.extension().string() + "' in " + p.string() +
                  " (OBJ, PLY, glTF: .obj .ply .gltf .glb)");
-  if (const std::string why = plyProblem(p); !why.empty()) fail(fp, "cannot read mesh " + p.string() + ": " + why);
   // one read per file: a scene placing the bunny 1000 times read and welded it 1000 times
   // (100 s) before kMaxSceneTriangles stopped it
   const std::string cacheKey = p.lexically_normal().string();
   if (auto it = meshFiles_.find(cacheKey); it != meshFiles_.end()) return it->second;
-
-  std::vector<std::string> opened;  // declared first: it outlives the importer's IO handler
-  Assimp::Importer importer;
-  importer.SetIOHandler(new RecordingIOSystem(opened));  // the importer owns and deletes it
-  // Keep only triangles: points and lines are removed by SortByPType.
-  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
-  const aiScene* as = importer.ReadFile(
-      p.string(), aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType);
-  if (!as || !as->mRootNode || (as->mFlags & AI_SCENE_FLAGS_INCOMPLETE))
-    fail(fp, "cannot read mesh " + p.string() + ": " + importer.GetErrorString());
-  scene_.inputs.push_back({p, fp});
-  for (const std::string& f : opened)
-    if (f != p.string()) scene_.inputs.push_back({f, fp + ", read with " + p.string()});
-
-  Mesh out;
-  // Walk the node hierarchy so glTF node transforms are honoured.
-  struct Item {
-    const aiNode* node;
-    aiMatrix4x4 xf;
-  };
-  std::vector<Item> stack{{as->mRootNode, as->mRootNode->mTransformation}};
-  while (!stack.empty()) {
-    const Item it = stack.back();
-    stack.pop_back();
-    for (unsigned c = it.node->mNumChildren; c-- > 0;)
-      stack.push_back({it.node->mChildren[c], it.xf * it.node->mChildren[c]->mTransformation});
-    for (unsigned k = 0; k < it.node->mNumMeshes; ++k) {
-      const aiMesh* am = as->mMeshes[it.node->mMeshes[k]];
-      Mesh sub;
-      sub.positions.reserve(am->mNumVertices);
-      for (unsigned v = 0; v < am->mNumVertices; ++v)
-        sub.positions.push_back({am->mVertices[v].x, am->mVertices[v].y, am->mVertices[v].z});
-      for (unsigned f = 0; f < am->mNumFaces; ++f) {
-        const aiFace& face = am->mFaces[f];
-        if (face.mNumIndices != 3) continue;
-        bool ok = true;
-        for (int q = 0; q < 3; ++q) ok = ok && face.mIndices[q] < am->mNumVertices;
-        if (ok) sub.indices.push_back({face.mIndices[0], face.mIndices[1], face.mIndices[2]});
-      }
-      if (am->HasNormals()) {
-        sub.normals.reserve(am->mNumVertices);
-        for (unsigned v = 0; v < am->mNumVertices; ++v) {
-          const Vec3 n(am->mNormals[v].x, am->mNormals[v].y, am->mNormals[v].z);
-          const double len = glm::length(n);
-          sub.normals.push_back(len > 0 && std::isfinite(len) ? n / len : Vec3(0));
-        }
-      } else {
-        computeVertexNormals(sub);
-      }
-      Mat4 xf(1.0);  // aiMatrix4x4 is row-major (a1..a4 is the first row); glm is column-major
-      for (int r = 0; r < 4; ++r)
-        for (int c = 0; c < 4; ++c) xf[c][r] = it.xf[r][c];
-      if (xf != Mat4(1.0)) transformMesh(sub, xf);
-      const uint32_t offset = uint32_t(out.positions.size());
-      out.positions.insert(out.positions.end(), sub.positions.begin(), sub.positions.end());
-      out.normals.insert(out.normals.end(), sub.normals.begin(), sub.normals.end());
-      for (auto t : sub.indices) out.indices.push_back({t[0] + offset, t[1] + offset, t[2] + offset});
-    }
+  MeshFile mf;
+  try {
+    mf = readMeshFile(p, kMaxSceneTriangles);  // mesh_reader.cpp: bounded, no hang, no abort
+  } catch (const InputError& e) {
+    fail(fp, e.what());
   }
-  if (out.indices.empty()) fail(fp, "mesh file " + p.string() + " contains no triangles");
-  meshFiles_[cacheKey] = out;
-  return out;
+  scene_.inputs.push_back({p, fp});
+  for (const std::string& f : mf.opened)
+    if (f != p.string()) scene_.inputs.push_back({f, fp + ", read with " + p.string()});
+  if (mf.droppedFaces > 0)
+    warn(fp, "dropped " + std::to_string(mf.droppedFaces) + " faces of fewer than 3 vertices in " + p.string());
+  if (mf.mesh.indices.empty()) fail(fp, "mesh file " + p.string() + " contains no triangles");
+  meshFiles_[cacheKey] = mf.mesh;
+  return std::move(mf.mesh);
 }
 
 void Loader::loadObject(const Json& o, const std::string& path) {
