@@ -15,7 +15,12 @@
 //    --heatmap, ...) are an error (exit 2), found before anything is rendered.
 #pragma once
 
+#include <cstdint>
+#include <filesystem>
+#include <map>
 #include <string>
+#include <string_view>
+#include <vector>
 
 namespace tegel {
 
@@ -39,5 +44,52 @@ struct FrameRange {
 };
 // "A-B" (inclusive) or "A"; InputError naming `where` for anything else or B < A.
 FrameRange parseFrameRange(const std::string& s, const std::string& where);
+
+}  // namespace tegel
+
+// ---------------------------------------------------------------------------------------
+// Resumable batches (`tegel render --resume`, docs/reliability.md). Each finished frame is
+// renamed into place on its own and recorded in a manifest beside the outputs; a rerun of the
+// same command skips the frames whose files still match their record and renders the rest.
+
+namespace tegel {
+
+// FNV-1a, 64 bits: the content hash of the manifest (damage and truncation, not adversaries).
+uint64_t fnv1a64(std::string_view data, uint64_t h = 0xcbf29ce484222325ull);
+std::string hex64(uint64_t h);
+
+// The manifest of the outputs of one image pattern: "<folder>/.<name>.tegel-resume" where
+// <name> is the pattern's file name with its frame pattern as "#" (out/f_%04d.png ->
+// out/.f_#.png.tegel-resume).
+std::filesystem::path resumeManifestPath(const std::string& imagePattern);
+
+// Temporaries of earlier, killed runs for these final paths (files.h temporaryFor:
+// ".<name>.tmp<pid><ext>", any pid), removed; returns how many.
+size_t removeStaleTemporaries(const std::vector<std::filesystem::path>& finals);
+
+class ResumeManifest {
+ public:
+  // `config`: the hash of the scene, the files it reads and the options that change pixels.
+  ResumeManifest(std::filesystem::path path, std::string config);
+  // Reads the manifest if there is one (a torn last line, from a kill during its append, is
+  // ignored). A manifest of another config is an InputError naming it, unless `force`.
+  // Rewrites it (atomically) with the records still valid, then appends to it.
+  void open(bool force);
+  // Whether every file of `frame` is on disk as recorded (size and content hash).
+  bool done(int frame, const std::vector<std::string>& files) const;
+  // Records `frame` with its files as they are on disk now (one appended line).
+  void record(int frame, const std::vector<std::string>& files);
+  const std::filesystem::path& path() const { return path_; }
+
+ private:
+  struct FileRecord {
+    std::string file;
+    uint64_t size = 0;
+    std::string hash;
+  };
+  std::filesystem::path path_;
+  std::string config_;
+  std::map<int, std::vector<FileRecord>> frames_;
+};
 
 }  // namespace tegel

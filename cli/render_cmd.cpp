@@ -2,8 +2,9 @@
 // once (static geometry, BVH), renders the still image or every animation frame (or the
 // `--frames A-B` sub-range), writes images and the optional stats JSON, Chrome trace and
 // cost heatmap, each to a temporary file, and renames them all into place at the end (all
-// or nothing: StagedOutputs). All scenes and output names are checked before the first
-// frame renders. Exit 0 ok, 2 bad input, 1 internal error.
+// or nothing: StagedOutputs), or, with --resume, frame by frame with a manifest (batch.h).
+// All scenes and output names are checked before the first frame renders. Exit 0 ok, 2 bad
+// input, 1 internal error.
 #include "backends.h"
 #include "batch.h"
 #include "commands.h"
@@ -36,6 +37,7 @@ struct RenderArgs {
   std::string heatmapScale = "linear";
   std::string frames;
   bool quiet = false;
+  std::string resume;  // "" (all or nothing), "on" (--resume), "force" (--resume=force)
   CliRenderFlags flags;
 };
 
@@ -188,13 +190,56 @@ std::string costUnit(const RenderStats& stats) {
   return "cost";
 }
 
+// What --resume compares: the scene file, every file it reads (meshes, an OBJ's .mtl, a
+// glTF's buffers), and the options that change pixels (not threads, tile size or order: the
+// output is bit-identical for any of them), with the heatmap's mode and scale.
+std::string resumeConfig(const RenderArgs& a, const Job& j) {
+  uint64_t h = fnv1a64("tegel-resume-1");
+  auto add = [&h](std::string_view s) {
+    h = fnv1a64(std::to_string(s.size()) + ":", h);
+    h = fnv1a64(s, h);
+  };
+  add(readTextFile(j.file));
+  for (const SceneInput& in : j.scene.inputs) add(readTextFile(in.path));
+  const RenderOptions& o = j.opt;
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "%d %d %d %d %d %d %d %d %d %d %d %a %d %d %d %d %d %d %d %d %d",
+                int(o.backend), int(o.shading), int(o.shadingForced), int(o.specular), o.maxDepth, o.spp,
+                int(o.cullBackfaces), o.width, o.height, int(o.effectsAll), int(o.math), o.minWeight, o.sahBins,
+                o.tessellation, int(o.hiz), int(o.coverageDebug), int(o.terminatorFix), o.cropX, o.cropY, o.cropW,
+                o.cropH);
+  add(buf);
+  add(j.heatmapPattern.empty() ? std::string("-") : a.heatmapMode + " " + a.heatmapScale);
+  return hex64(h);
+}
+
 void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const HeatmapOptions& heatmapOpt,
-               Clock::time_point t0, Progress& progress, StagedOutputs& staged) {
+               Clock::time_point t0, Progress& progress, StagedOutputs* staged, ResumeManifest* manifest) {
   const RenderOptions& opt = j.opt;
   TraceRecorder trace(t0);
   trace.complete("load", "phase", trace.micros(j.loadStart), secondsBetween(j.loadStart, j.loadEnd) * 1e6,
                  {{"scene", j.file}, {"triangles", j.scene.triangleCount()}, {"spheres", j.scene.spheres.size()}});
 
+  // --resume: the frames whose files match the manifest are done
+  auto frameFiles = [&j](int f) {
+    std::vector<std::string> files{substituteFrame(j.imagePattern, f)};
+    if (!j.heatmapPattern.empty()) files.push_back(substituteFrame(j.heatmapPattern, f));
+    return files;
+  };
+  std::vector<int> todo;
+  for (int f = j.firstFrame; f <= j.lastFrame; ++f)
+    if (!manifest || !manifest->done(f, frameFiles(f))) todo.push_back(f);
+  const int frames = int(todo.size());
+  if (manifest && frames == 0) {
+    if (!a.quiet)
+      std::cerr << "tegel render: --resume: every frame of " << j.file << " is already done ("
+                << manifest->path().string() << "); nothing rendered\n";
+    return;
+  }
+  if (manifest && !a.quiet)
+    std::cerr << "tegel render: --resume: " << (j.lastFrame - j.firstFrame + 1 - frames) << " of "
+              << (j.lastFrame - j.firstFrame + 1) << " frames of " << j.file << " already done ("
+              << manifest->path().string() << ")\n";
   auto profiled = std::make_unique<ProfilingBackend>(createBackend(opt.backend));
   ProfilingBackend* prof = profiled.get();
   Renderer renderer(j.scene, opt, std::move(profiled));
@@ -206,7 +251,6 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
                   {"what", opt.backend == BackendKind::Raster ? "static geometry" : "BVH build"},
                   {"extra", renderer.baseStats().extra}});
 
-  const int frames = j.lastFrame - j.firstFrame + 1;
   const TileGrid grid = TileGrid::make(opt.width, opt.height, opt.tile, opt.tileOrder);
   progress.start(frames, int64_t(grid.tiles.size()), "tegel render " + j.stem + ":");
 
@@ -215,7 +259,7 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
   nlohmann::json frameList = nlohmann::json::array();
   double renderSum = 0, writeSum = 0;
   Counters total;
-  for (int f = j.firstFrame; f <= j.lastFrame; ++f) {
+  for (const int f : todo) {
     const Camera cam = j.animated ? j.scene.cameraAtFrame(f) : j.scene.camera;
     const auto fs = Clock::now();
     renderer.renderFrame(cam, fb, stats, [&progress] { progress.tileDone(); });
@@ -240,12 +284,15 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
     const std::string img = substituteFrame(j.imagePattern, f);
     const auto ws = Clock::now();
     try {
-      writeImage(img, fb, &staged);
-      if (heat) writeHeatmap(substituteFrame(j.heatmapPattern, f), *heat, &staged);
+      // staged: renamed into place together at the end; --resume: each file now, then recorded
+      writeImage(img, fb, staged);
+      if (heat) writeHeatmap(substituteFrame(j.heatmapPattern, f), *heat, staged);
+      if (manifest) manifest->record(f, frameFiles(f));
     } catch (const InputError& e) {
       if (!j.animated) throw;
       throw InputError(j.file + " frame " + std::to_string(f) + ": " + e.what() +
-                       " (no frame is kept: the outputs of a call appear together or not at all)");
+                       (manifest ? " (the frames before it are kept: rerun with --resume)"
+                                 : " (no frame is kept: the outputs of a call appear together or not at all)"));
     }
     const auto we = Clock::now();
 
@@ -288,7 +335,7 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
       s["rays_all_frames"] = total.rays();
       s["samples_shaded_all_frames"] = total.samplesShaded;
     }
-    writeTextAtomic(j.statsPath, s.dump(2) + "\n", &staged);
+    writeTextAtomic(j.statsPath, s.dump(2) + "\n", staged);
   }
   if (!j.tracePath.empty()) {
     trace.nameThreads(renderer.scheduler().threads(), "tegel render " + j.file);
@@ -299,7 +346,7 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
     trace.setMetadata("height", opt.height);
     trace.setMetadata("tile", opt.tile);
     trace.setMetadata("frames", frameList.size());
-    writeTextAtomic(j.tracePath, trace.toJson().dump() + "\n", &staged);
+    writeTextAtomic(j.tracePath, trace.toJson().dump() + "\n", staged);
   }
   if (!a.quiet) {
     const std::string what = j.animated ? std::to_string(frames) + " frames " + j.imagePattern
@@ -318,10 +365,27 @@ int runRender(const RenderArgs& a) {
   pc.quiet = a.quiet;
   pc.terminal = ::isatty(::fileno(stderr)) != 0;
   Progress progress(stderr, pc);
+  if (!a.resume.empty()) {
+    // --resume: every frame is committed on its own and recorded in its job's manifest; each
+    // manifest is checked (a changed scene or option refused) before the first frame renders
+    if (a.resume != "on" && a.resume != "force")
+      throw InputError("--resume: unknown value '" + a.resume + "' (--resume, or --resume=force)");
+    std::vector<std::filesystem::path> finals = plan.outputs;
+    std::vector<ResumeManifest> manifests;
+    for (const Job& j : plan.jobs) {
+      manifests.emplace_back(resumeManifestPath(j.imagePattern), resumeConfig(a, j));
+      finals.push_back(manifests.back().path());
+    }
+    removeStaleTemporaries(finals);  // what killed runs left (SIGKILL runs no handler)
+    for (ResumeManifest& m : manifests) m.open(a.resume == "force");
+    for (size_t i = 0; i < plan.jobs.size(); ++i)
+      renderJob(a, plan.jobs[i], heatmapMode, heatmapOpt, t0, progress, nullptr, &manifests[i]);
+    return 0;
+  }
   // every output goes to its temporary and is renamed into place after the last one: a write
   // failing at frame 900 leaves no 899 frames that look like a finished run (files.h)
   StagedOutputs staged(plan.outputs);
-  for (Job& j : plan.jobs) renderJob(a, j, heatmapMode, heatmapOpt, t0, progress, staged);
+  for (Job& j : plan.jobs) renderJob(a, j, heatmapMode, heatmapOpt, t0, progress, &staged, nullptr);
   staged.commit();
   return 0;
 }
@@ -363,6 +427,12 @@ void registerRenderCommand(CLI::App& app, int& exitCode) {
                   "sequence across jobs, e.g. a Slurm array")
       ->check(nonEmpty());
   cmd->add_flag("-q,--quiet", args->quiet, "no progress or summary on stderr");
+  cmd->add_flag("--resume{on}", args->resume,
+                "resumable batch: each frame is renamed into place as it finishes and recorded in a "
+                "manifest beside the outputs (.<name>.tegel-resume); the same command run again skips "
+                "the frames whose files match it and renders the rest. A changed scene, mesh or "
+                "render option is refused (exit 2) unless --resume=force. Without it a call's outputs "
+                "appear together or not at all");
   args->flags.add(*cmd);
   cmd->callback([args, &exitCode] { exitCode = runGuarded("render", [&] { return runRender(*args); }); });
 }
