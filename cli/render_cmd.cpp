@@ -9,6 +9,7 @@
 #include "batch.h"
 #include "commands.h"
 #include "options.h"
+#include "resources.h"
 
 #include "core/files.h"
 #include "core/heatmap.h"
@@ -130,6 +131,7 @@ Plan planJobs(const RenderArgs& a, HeatmapMode& heatmapMode, HeatmapOptions& hea
     j.loadStart = Clock::now();
     j.scene = loadScene(file);
     j.opt = a.flags.resolve(j.scene);
+    checkRenderMemory(j.scene, j.opt, file);  // refused up front, not OOM-killed half way
     j.loadEnd = Clock::now();
     j.animated = j.scene.animation.frames > 0;
     if (range) {
@@ -257,6 +259,8 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
   Framebuffer fb;
   RenderStats stats;
   nlohmann::json frameList = nlohmann::json::array();
+  const bool tracing = !j.tracePath.empty();
+  size_t framesRendered = 0;
   double renderSum = 0, writeSum = 0;
   Counters total;
   for (const int f : todo) {
@@ -296,28 +300,34 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
     }
     const auto we = Clock::now();
 
-    // trace: render phase (with the frame setup nested in it), tiles, write
-    const nlohmann::json counters = countersToJson(stats.counters);
-    trace.complete("render", "phase", trace.micros(fs), secondsBetween(fs, fe) * 1e6,
-                   {{"frame", f}, {"tiles", stats.tiles.size()}, {"counters", counters}});
-    trace.complete("setup", "phase", trace.micros(prof->setupStart()),
-                   secondsBetween(prof->setupStart(), prof->setupEnd()) * 1e6,
-                   {{"frame", f}, {"what", "beginFrame: vertex stage, binning (camera-dependent work)"}});
-    trace.tiles(stats.tiles, trace.micros(prof->schedulerStart(stats.tiles)), f, prof->tileCounters(),
-                prof->tileCpuSeconds());
-    trace.complete("write", "phase", trace.micros(ws), secondsBetween(ws, we) * 1e6,
-                   {{"frame", f}, {"file", img}});
-    trace.counter("rays", trace.micros(fe), {{"rays", stats.counters.rays()}});
-    trace.counter("samples_shaded", trace.micros(fe), {{"samples", stats.counters.samplesShaded}});
+    // trace: render phase (with the frame setup nested in it), tiles, write. Recorded only for
+    // --trace, and the per-frame stats only for --stats: a 10,000-frame run kept them all
+    // (RSS 141 MB at frame 100, 242 MB at frame 10,000, scripts/long_run.py)
+    ++framesRendered;
+    if (tracing) {
+      const nlohmann::json counters = countersToJson(stats.counters);
+      trace.complete("render", "phase", trace.micros(fs), secondsBetween(fs, fe) * 1e6,
+                     {{"frame", f}, {"tiles", stats.tiles.size()}, {"counters", counters}});
+      trace.complete("setup", "phase", trace.micros(prof->setupStart()),
+                     secondsBetween(prof->setupStart(), prof->setupEnd()) * 1e6,
+                     {{"frame", f}, {"what", "beginFrame: vertex stage, binning (camera-dependent work)"}});
+      trace.tiles(stats.tiles, trace.micros(prof->schedulerStart(stats.tiles)), f, prof->tileCounters(),
+                  prof->tileCpuSeconds());
+      trace.complete("write", "phase", trace.micros(ws), secondsBetween(ws, we) * 1e6,
+                     {{"frame", f}, {"file", img}});
+      trace.counter("rays", trace.micros(fe), {{"rays", stats.counters.rays()}});
+      trace.counter("samples_shaded", trace.micros(fe), {{"samples", stats.counters.samplesShaded}});
+    }
 
     renderSum += stats.seconds.render;
     writeSum += secondsBetween(ws, we);
     total += stats.counters;
-    frameList.push_back({{"frame", f},
-                         {"output", img},
-                         {"seconds", {{"render", stats.seconds.render}, {"write", secondsBetween(ws, we)}}},
-                         {"rays", stats.counters.rays()},
-                         {"samples_shaded", stats.counters.samplesShaded}});
+    if (!j.statsPath.empty())
+      frameList.push_back({{"frame", f},
+                           {"output", img},
+                           {"seconds", {{"render", stats.seconds.render}, {"write", secondsBetween(ws, we)}}},
+                           {"rays", stats.counters.rays()},
+                           {"samples_shaded", stats.counters.samplesShaded}});
     progress.frameDone(f, img, secondsBetween(fs, we));
   }
   progress.finish();
@@ -345,7 +355,7 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
     trace.setMetadata("width", opt.width);
     trace.setMetadata("height", opt.height);
     trace.setMetadata("tile", opt.tile);
-    trace.setMetadata("frames", frameList.size());
+    trace.setMetadata("frames", framesRendered);
     writeTextAtomic(j.tracePath, trace.toJson().dump() + "\n", staged);
   }
   if (!a.quiet) {
