@@ -152,11 +152,15 @@ class PlyReader {
         const auto r = std::from_chars(w[2].data(), w[2].data() + w[2].size(), e.count);
         if (r.ec != std::errc() || r.ptr != w[2].data() + w[2].size())
           fail(at + "element count '" + std::string(w[2]) + "' is not a non-negative integer");
+        // real files have 2 to 5 elements of a few properties; the bound keeps the header
+        // checks linear (a megabyte of "element" lines would be compared pairwise)
+        if (elems_.size() >= 256) fail(at + "more than 256 elements");
         for (const Elem& o : elems_)
           if (o.name == e.name) fail(at + "a second '" + e.name + "' element");
         elems_.push_back(std::move(e));
       } else if (w[0] == "property") {
         if (elems_.empty()) fail(at + "a property before any element");
+        if (elems_.back().props.size() >= 256) fail(at + "more than 256 properties in one element");
         Prop p;
         if (w.size() == 5 && w[1] == "list") {
           p.list = true;

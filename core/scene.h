@@ -141,7 +141,12 @@ struct Scene {
 
 // Most triangles a scene may have (the loader's meshes; the rasterizer's tessellated spheres
 // are checked against it too, in the command line's options): 2^26 = 67M.
+#ifndef TEGEL_FUZZING
 constexpr uint64_t kMaxSceneTriangles = uint64_t(1) << 26;
+#else  // the fuzz build (fuzz/): a legitimately large scene is not a finding, 2^26 triangles
+       // take 4 GB, past libFuzzer's memory limit
+constexpr uint64_t kMaxSceneTriangles = uint64_t(1) << 16;
+#endif
 
 // Loads a scene file (DESIGN.md format, version 1). Throws InputError naming file and JSON
 // path (an unknown key too). Warnings (dropped degenerate triangles) go to scene.warnings.

@@ -1,5 +1,7 @@
 #include "scheduler.h"
 
+#include "tsan.h"
+
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -61,6 +63,7 @@ void setFlushToZero() {
 
 struct Scheduler::Impl {
   tbb::task_arena arena;
+  char fork = 0, join = 0;  // TSan sync addresses (core/tsan.h): spawn and join of the tasks
   explicit Impl(int n) : arena(n) {}
 };
 
@@ -79,9 +82,11 @@ std::vector<TileRecord> Scheduler::run(const TileGrid& grid,
   // raster tile (a 1080p depth-only frame with nothing on screen, one thread: 0.68 -> 0.48 ms).
   const size_t grain =
       std::clamp<size_t>(grid.tiles.size() / (size_t(std::max(1, threads_)) * 32), 1, 16);
+  TEGEL_TSAN_RELEASE(&impl_->fork);
   impl_->arena.execute([&] {
     tbb::parallel_for(tbb::blocked_range<size_t>(0, grid.tiles.size(), grain),
                       [&](const tbb::blocked_range<size_t>& r) {
+                        TEGEL_TSAN_ACQUIRE(&impl_->fork);
                         setFlushToZero();
                         const int slot = std::max(0, tbb::this_task_arena::current_thread_index());
                         // one clock read per tile: a tile starts when the one before it ended
@@ -101,22 +106,28 @@ std::vector<TileRecord> Scheduler::run(const TileGrid& grid,
                             a = b;
                           }
                         }
+                        TEGEL_TSAN_RELEASE(&impl_->join);
                       },
                       tbb::simple_partitioner());
   });
+  TEGEL_TSAN_ACQUIRE(&impl_->join);
   std::erase_if(records, [](const TileRecord& r) { return r.index < 0; });
   return records;
 }
 
 void Scheduler::parallelFor(size_t n, size_t grain, const std::function<void(size_t, size_t)>& fn) {
+  TEGEL_TSAN_RELEASE(&impl_->fork);
   impl_->arena.execute([&] {
     tbb::parallel_for(tbb::blocked_range<size_t>(0, n, std::max<size_t>(1, grain)),
                       [&](const tbb::blocked_range<size_t>& r) {
+                        TEGEL_TSAN_ACQUIRE(&impl_->fork);
                         setFlushToZero();
                         fn(r.begin(), r.end());
+                        TEGEL_TSAN_RELEASE(&impl_->join);
                       },
                       tbb::simple_partitioner());
   });
+  TEGEL_TSAN_ACQUIRE(&impl_->join);
 }
 
 }  // namespace tegel

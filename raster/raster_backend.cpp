@@ -476,7 +476,7 @@ class RasterBackend final : public Backend {
     const Vec3 eye = cam_.eye;
     for (const auto& [b0, e0] : gouraudRanges_) {
       const size_t n = e0 - b0;
-      sched.parallelFor((n + 1023) / 1024, 1, [&, b0 = b0](size_t cb, size_t ce) {
+      sched.parallelFor((n + 1023) / 1024, 1, [&, b0 = b0, e0 = e0](size_t cb, size_t ce) {
         for (size_t c = cb; c < ce; ++c) {
           const size_t b = b0 + c * 1024, e = std::min<size_t>(e0, b + 1024);
           for (size_t i = b; i < e; ++i) {
