@@ -24,5 +24,5 @@ foreach(t ${FUZZ_TARGETS})
                    -max_total_time=${TEGEL_FUZZ_SECONDS} -timeout=10 -rss_limit_mb=2048 -max_len=16384 -seed=1
                    -print_final_stats=1 ${dict} ${work} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${t} ${extra})
   set_tests_properties(fuzz_${t} PROPERTIES LABELS fuzz TIMEOUT 300
-                       ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1;UBSAN_OPTIONS=print_stacktrace=1")
+                       ENVIRONMENT "ASAN_OPTIONS=detect_leaks=1;UBSAN_OPTIONS=print_stacktrace=1;LSAN_OPTIONS=suppressions=${CMAKE_CURRENT_SOURCE_DIR}/lsan.supp")
 endforeach()

@@ -597,10 +597,12 @@ void ResolveTileImpl(ResolveJob& job) {
   const size_t np = size_t(job.blocksX) * job.blocksY * kBlockPixels;
   thread_local std::vector<int32_t> recBuf;
   if (job.gatherAhead && recBuf.size() < 4 * np) recBuf.resize(4 * np);
+  // offsets only into the scratch that exists: without gatherAhead recBuf may be empty, and
+  // data() + np on its null pointer is undefined (UBSan, fuzz/corpus/pipeline/regress-*)
   int32_t* rec0 = recBuf.data();
-  int32_t* rec1 = rec0 + np;
-  int32_t* rec2 = rec1 + np;
-  int32_t* recM = rec2 + np;
+  int32_t* rec1 = job.gatherAhead ? rec0 + np : rec0;
+  int32_t* rec2 = job.gatherAhead ? rec1 + np : rec0;
+  int32_t* recM = job.gatherAhead ? rec2 + np : rec0;
   for (size_t off = 0; job.gatherAhead && off < np; off += N) {
     const auto idv = hn::LoadU(du, job.id + off);
     const auto validU = hn::Ne(idv, none);

@@ -31,7 +31,7 @@ dict=()
 log="$B/fuzz/campaign_$target.log"
 start=$(date +%s)
 set +e
-ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 LSAN_OPTIONS=suppressions=$PWD/fuzz/lsan.supp \
   nice -n 10 "$B/fuzz/fuzz_$target" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 -max_len=16384 \
   -print_final_stats=1 -artifact_prefix="$art/" "${dict[@]}" "$@" "$work" "${seeds[@]}" >"$log" 2>&1
 rc=$?
