@@ -205,9 +205,9 @@ std::string resumeConfig(const RenderArgs& a, const Job& j) {
   for (const SceneInput& in : j.scene.inputs) add(readTextFile(in.path));
   const RenderOptions& o = j.opt;
   char buf[512];
-  std::snprintf(buf, sizeof buf, "%d %d %d %d %d %d %d %d %d %d %d %a %d %d %d %d %d %d %d %d %d",
+  std::snprintf(buf, sizeof buf, "%d %d %d %d %d %d %d %d %d %d %d %d %a %d %d %d %d %d %d %d %d %d",
                 int(o.backend), int(o.shading), int(o.shadingForced), int(o.specular), o.maxDepth, o.spp,
-                int(o.cullBackfaces), o.width, o.height, int(o.effectsAll), int(o.math), o.minWeight, o.sahBins,
+                int(o.cull), int(o.aa), o.width, o.height, int(o.effectsAll), int(o.math), o.minWeight, o.sahBins,
                 o.tessellation, int(o.hiz), int(o.coverageDebug), int(o.terminatorFix), o.cropX, o.cropY, o.cropW,
                 o.cropH);
   add(buf);

@@ -9,8 +9,7 @@
 // reference's local lighting.
 #include "hard_case_util.h"
 
-#include "core/image_io.h"
-#include "core/image_metrics.h"
+#include "../pixel_agreement.h"
 
 namespace tegel::hc {
 namespace {
@@ -35,56 +34,49 @@ std::string floorScene(double floorHalf, double s, const Vec3& o, int maxDepth, 
       { "type": "sphere", "center": )" + P(0.75, 0.75, -0.6) + R"(, "radius": )" + num(0.75 * s) + R"(, "material": "glass" } ] })";
 }
 
-Image image(const Framebuffer& fb) {
-  Image img;
-  img.width = fb.width;
-  img.height = fb.height;
-  img.rgb.assign(fb.rgb.begin(), fb.rgb.end());
-  return img;
-}
-
-double offFraction(const Framebuffer& ref, const Framebuffer& test) {
-  return double(countOffPixels(image(ref), image(test))) / double(size_t(ref.width) * ref.height);
-}
-
 struct Place {
   double scale;
   Vec3 origin;
 };
 const Place kPlaces[] = {{1.0, Vec3(0)}, {1e-3, Vec3(2e3, -50, 7e2)}};
 
+// fn(place, ratio) for both places and floors of 1e1..1e7 times the objects (every `step`-th decade)
+void forEachFloor(double step, const std::function<void(const Place&, double)>& fn) {
+  for (const Place& pl : kPlaces)
+    for (double ratio = 1e1; ratio <= 1e7 * 1.01; ratio *= step) {
+      SCOPED_TRACE("floor " + num(ratio) + " x, scale " + num(pl.scale));
+      fn(pl, ratio);
+    }
+}
+
 TEST(H18HugeFloor, RayBackendAgreesWithTheReferenceForFloorsUpTo1e7) {
   double worst = 0;
-  for (const Place& pl : kPlaces)
-    for (double ratio = 1e1; ratio <= 1e7 * 1.01; ratio *= 10) {
-      SCOPED_TRACE("floor " + num(ratio) + " x, scale " + num(pl.scale));
+  forEachFloor(10, [&](const Place& pl, double ratio) {
       const Scene s = sceneFromJson(floorScene(ratio, pl.scale, pl.origin, 4, true));
       const Rendered ref = render(s, BackendKind::Reference, 2);
       forEachConfig([&](const Config& c) {
         const Rendered ray = render(s, BackendKind::Ray, c.threads);
         HC_EXPECT_FINITE(ray.fb);
-        const double off = offFraction(ref.fb, ray.fb);
+        const double off = fractionOff(ref.fb, ray.fb);
         worst = std::max(worst, off);
         EXPECT_LE(off, 0.005);
         // the same work: every shadow ray of the reference is traced (a few differ at edges)
         EXPECT_NEAR(double(ray.stats.counters.raysShadow), double(ref.stats.counters.raysShadow),
                     0.005 * double(ref.stats.counters.raysShadow));
       });
-    }
+  });
   std::printf("H18 ray vs reference: worst %.4f%% of pixels off\n", 100 * worst);
 }
 
 // Shadows only (max_depth 0): what the floor's own shadow rays do, at every floor size.
 TEST(H18HugeFloor, ShadowsOnlyAgreeAndTheFloorHasNoAcne) {
-  for (const Place& pl : kPlaces)
-    for (double ratio = 1e1; ratio <= 1e7 * 1.01; ratio *= 10) {
-      SCOPED_TRACE("floor " + num(ratio) + " x, scale " + num(pl.scale));
+  forEachFloor(10, [&](const Place& pl, double ratio) {
       const Scene s = sceneFromJson(floorScene(ratio, pl.scale, pl.origin, 0, true));
       const Scene lit = sceneFromJson(floorScene(ratio, pl.scale, pl.origin, 0, false));
       const Rendered ref = render(s, BackendKind::Reference, 2);
       const Rendered ray = render(s, BackendKind::Ray, 2);
       const Rendered ray0 = render(lit, BackendKind::Ray, 2);
-      EXPECT_LE(offFraction(ref.fb, ray.fb), 0.005);
+      EXPECT_LE(fractionOff(ref.fb, ray.fb), 0.005);
       // acne: a floor pixel darker with shadows than without, where the reference is lit
       size_t acne = 0;
       for (size_t i = 0; i < ref.fb.rgb.size(); i += 3) {
@@ -92,13 +84,11 @@ TEST(H18HugeFloor, ShadowsOnlyAgreeAndTheFloorHasNoAcne) {
         acne += refLit && ray.fb.rgb[i] < ray0.fb.rgb[i] - 0.02f ? 1 : 0;
       }
       EXPECT_EQ(acne, 0u);
-    }
+  });
 }
 
 TEST(H18HugeFloor, RasterDrawsTheOpenFloorAndAgreesWithLocalLighting) {
-  for (const Place& pl : kPlaces)
-    for (double ratio = 1e1; ratio <= 1e7 * 1.01; ratio *= 100) {
-      SCOPED_TRACE("floor " + num(ratio) + " x, scale " + num(pl.scale));
+  forEachFloor(100, [&](const Place& pl, double ratio) {
       const Scene s = sceneFromJson(floorScene(ratio, pl.scale, pl.origin, 0, false));
       const Rendered ref = render(s, BackendKind::Reference, 2);
       forEachConfig([&](const Config& c) {
@@ -108,9 +98,9 @@ TEST(H18HugeFloor, RasterDrawsTheOpenFloorAndAgreesWithLocalLighting) {
         EXPECT_EQ(cull["two_sided_open"], 1);
         EXPECT_EQ(cull["objects_culled"], 2);
         // sphere silhouettes are tessellated: a few pixels at their rims
-        EXPECT_LE(offFraction(ref.fb, ras.fb), 0.01);
+        EXPECT_LE(fractionOff(ref.fb, ras.fb), 0.01);
       });
-    }
+  });
 }
 
 }  // namespace
