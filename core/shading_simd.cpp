@@ -47,15 +47,12 @@
 //    the term is above 1e-3 of its maximum (|y| < 10).
 //  Fast-mode results differ between targets (each has its own rsqrt estimate); on one
 //  machine they are still deterministic (same target for every tile and thread).
+#include "core/hwy_policy.h"
+
 #include "shading.h"
 
 #include <array>
 #include <utility>
-
-// AVX3_DL (Ice Lake and later) would compile the same float code again as AVX3: skip it.
-#ifndef HWY_DISABLED_TARGETS
-#define HWY_DISABLED_TARGETS HWY_AVX3_DL
-#endif
 
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "core/shading_simd.cpp"

@@ -57,6 +57,10 @@ alignas(16) inline constexpr std::array<std::array<uint32_t, 4>, 16> kCompress4 
 #define TEGEL_SIMD_COMPRESS_INL_H_
 #endif
 
+#ifndef TEGEL_CORE_HWY_POLICY_H_
+#error "include core/hwy_policy.h first in the translation unit (the Highway target policy)"
+#endif
+
 #include <hwy/highway.h>
 
 HWY_BEFORE_NAMESPACE();

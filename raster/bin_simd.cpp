@@ -5,6 +5,8 @@
 // reach the scalar binner, which for a 1.3M-triangle closed mesh is a third of them.
 // Written once against Highway descriptors, compiled for every x86 target with runtime
 // dispatch; filterTrianglesScalar is the one-triangle reference.
+#include "core/hwy_policy.h"
+
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "raster/bin_simd.cpp"
 #include <hwy/foreach_target.h>  // IWYU pragma: keep

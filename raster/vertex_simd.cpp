@@ -3,6 +3,8 @@
 // to the fixed-point grid and flagged for clipping (conventions in raster_internal.h),
 // written once against Highway descriptors and compiled for every x86 target with runtime
 // dispatch.
+#include "core/hwy_policy.h"
+
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "raster/vertex_simd.cpp"
 #include <hwy/foreach_target.h>  // IWYU pragma: keep

@@ -9,6 +9,10 @@
 #define TEGEL_RAY_SIMD_INL_H_
 #endif
 
+#ifndef TEGEL_CORE_HWY_POLICY_H_
+#error "include core/hwy_policy.h first in the translation unit (the Highway target policy)"
+#endif
+
 #include <hwy/highway.h>
 
 #include "raytrace/intersect.h"

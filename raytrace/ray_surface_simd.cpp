@@ -2,9 +2,7 @@
 // foreach_target and dispatched at run time, as the traversal kernels are. Compiled without
 // fused multiply-add contraction (raytrace/CMakeLists.txt): every lane performs the scalar
 // triangleSurface()'s float operations in its order, so the results are the same bits.
-#ifndef HWY_DISABLED_TARGETS
-#define HWY_DISABLED_TARGETS HWY_AVX3_DL
-#endif
+#include "core/hwy_policy.h"
 
 #undef HWY_TARGET_INCLUDE
 #define HWY_TARGET_INCLUDE "raytrace/ray_surface_simd.cpp"
