@@ -134,6 +134,16 @@ class RayBackend final : public Backend {
   void shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays, const std::vector<Hit1>& hits,
                       float (*accum)[3], uint32_t* rayCount, float* depth, bool primary,
                       Counters& c, TraversalCounters& tc);
+  // the stages of shadeWavefront
+  size_t wavefrontSurfaces(Scratch& sc, const std::vector<PathRay>& rays, const std::vector<Hit1>& hits,
+                           float (*accum)[3], float* depth, bool primary) const;
+  void traceShadowRays(Scratch& sc, const std::vector<PathRay>& rays, const std::vector<Hit1>& hits,
+                       uint32_t* rayCount, Counters& c, TraversalCounters& tc) const;
+  void shadeLocal(Scratch& sc, const std::vector<PathRay>& rays, const std::vector<Hit1>& hits, size_t entries,
+                  float (*accum)[3], Counters& c) const;
+  template <bool kReflect, bool kRefract>
+  void spawnSecondaryRays(Scratch& sc, const std::vector<PathRay>& rays, const std::vector<Hit1>& hits,
+                          Counters& c) const;
 
   void surfaceAt(const Ray1& r, const Hit1& h, Surface& s) const;
   SurfaceGeometry geometry() const { return {pos_.data(), nrm_.data(), tris_.data(), triMaterial_.data()}; }
@@ -398,12 +408,24 @@ void RayBackend::surfaceAt(const Ray1& r, const Hit1& h, Surface& s) const {
   }
 }
 
+// Shading of one wavefront (rays and their hits): the hits' surfaces, shadow rays, local
+// lighting into accum, and the next level's secondary rays into sc.next.
 template <bool kShadows, bool kReflect, bool kRefract>
 void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
                                 const std::vector<Hit1>& hits, float (*accum)[3],
                                 uint32_t* rayCount, float* depth, bool primary, Counters& c,
                                 TraversalCounters& tc) {
-  constexpr bool kSecondary = kReflect || kRefract;
+  const size_t entries = wavefrontSurfaces(sc, rays, hits, accum, depth, primary);
+  if constexpr (kShadows) traceShadowRays(sc, rays, hits, rayCount, c, tc);
+  shadeLocal(sc, rays, hits, entries, accum, c);
+  if constexpr (kReflect || kRefract) spawnSecondaryRays<kReflect, kRefract>(sc, rays, hits, c);
+}
+
+// The surfaces of a wavefront's hits into sc.surf (and each one's first lighting batch entry
+// into sc.sampleOf); misses add the background to accum at once, primary hits their view
+// depth to depth. Returns the lighting batch entries the surfaces need.
+size_t RayBackend::wavefrontSurfaces(Scratch& sc, const std::vector<PathRay>& rays, const std::vector<Hit1>& hits,
+                                     float (*accum)[3], float* depth, bool primary) const {
   const size_t n = rays.size();
   sc.surf.resize(n);
   sc.lightMask.assign(n, ~0u);
@@ -448,52 +470,61 @@ void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
       depth[pr.lane] = std::min(depth[pr.lane], float(dv));
     }
   }
+  return entries;
+}
 
-  // shadow rays, one packet per light and 16 Phong-shaded hits (any hit, early exit), set up
-  // in SIMD (shadowRays(): direction, side, offset origin, distance)
-  if constexpr (kShadows) {
-    RayPacket pk;  // every lane written by shadowRays()
-    alignas(64) float from[3][kPacketSize], ng[3][kPacketSize], scale[kPacketSize];
-    uint32_t idx[kPacketSize];
-    for (size_t l = 0; l < lights_.size() && l < size_t(kMaxLights); ++l) {
-      const LightF& L = lights_[l];
-      if (!L.shadows) continue;
-      int k = 0;
-      uint32_t active = 0;
-      auto flush = [&] {
-        if (!active) return;
-        for (int j = k; j < kPacketSize; ++j) {  // unused lanes: any finite values
-          scale[j] = 1.0f;
-          for (int a = 0; a < 3; ++a) from[a][j] = ng[a][j] = 0.0f;
-        }
-        shadowRays(L.light, scale, from, ng, pk.o, pk.d, pk.tmax, active);
-        c.raysShadow += std::popcount(active);
-        const uint32_t occ = occludedPacket(bvh_, pk, active, tc);
-        for (int j = 0; j < k; ++j) {
-          if ((active >> j) & 1) rayCount[rays[idx[j]].lane]++;
-          if ((occ >> j) & 1) sc.lightMask[idx[j]] &= ~(1u << l);
-        }
-        k = 0;
-        active = 0;
-      };
-      for (size_t i = 0; i < n; ++i) {
-        if (hits[i].prim == kNoHit || sc.surf[i].model != ShadingModel::Phong) continue;
-        const Surface& s = sc.surf[i];
-        const float* f = s.triangle && opt_.terminatorFix ? s.shadowFrom : s.p;
-        for (int a = 0; a < 3; ++a) {
-          from[a][k] = f[a];
-          ng[a][k] = s.ng[a];
-        }
-        scale[k] = primScale_[s.prim];
-        idx[k] = uint32_t(i);
-        active |= 1u << k;
-        if (++k == kPacketSize) flush();
+// Shadow rays, one packet per light and 16 Phong-shaded hits (any hit, early exit), set up
+// in SIMD (shadowRays(): direction, side, offset origin, distance): each occluded light's
+// bit cleared in sc.lightMask.
+void RayBackend::traceShadowRays(Scratch& sc, const std::vector<PathRay>& rays, const std::vector<Hit1>& hits,
+                                 uint32_t* rayCount, Counters& c, TraversalCounters& tc) const {
+  const size_t n = rays.size();
+  RayPacket pk;  // every lane written by shadowRays()
+  alignas(64) float from[3][kPacketSize], ng[3][kPacketSize], scale[kPacketSize];
+  uint32_t idx[kPacketSize];
+  for (size_t l = 0; l < lights_.size() && l < size_t(kMaxLights); ++l) {
+    const LightF& L = lights_[l];
+    if (!L.shadows) continue;
+    int k = 0;
+    uint32_t active = 0;
+    auto flush = [&] {
+      if (!active) return;
+      for (int j = k; j < kPacketSize; ++j) {  // unused lanes: any finite values
+        scale[j] = 1.0f;
+        for (int a = 0; a < 3; ++a) from[a][j] = ng[a][j] = 0.0f;
       }
-      flush();
+      shadowRays(L.light, scale, from, ng, pk.o, pk.d, pk.tmax, active);
+      c.raysShadow += std::popcount(active);
+      const uint32_t occ = occludedPacket(bvh_, pk, active, tc);
+      for (int j = 0; j < k; ++j) {
+        if ((active >> j) & 1) rayCount[rays[idx[j]].lane]++;
+        if ((occ >> j) & 1) sc.lightMask[idx[j]] &= ~(1u << l);
+      }
+      k = 0;
+      active = 0;
+    };
+    for (size_t i = 0; i < n; ++i) {
+      if (hits[i].prim == kNoHit || sc.surf[i].model != ShadingModel::Phong) continue;
+      const Surface& s = sc.surf[i];
+      const float* f = s.triangle && opt_.terminatorFix ? s.shadowFrom : s.p;
+      for (int a = 0; a < 3; ++a) {
+        from[a][k] = f[a];
+        ng[a][k] = s.ng[a];
+      }
+      scale[k] = primScale_[s.prim];
+      idx[k] = uint32_t(i);
+      active |= 1u << k;
+      if (++k == kPacketSize) flush();
     }
+    flush();
   }
+}
 
-  // local lighting: one batch entry per Phong/flat hit, three per Gouraud hit
+// Local lighting: one batch entry per Phong/flat hit, three per Gouraud hit (entries in all),
+// shaded in one SIMD batch and added to accum with each ray's weight.
+void RayBackend::shadeLocal(Scratch& sc, const std::vector<PathRay>& rays, const std::vector<Hit1>& hits,
+                            size_t entries, float (*accum)[3], Counters& c) const {
+  const size_t n = rays.size();
   SampleBuffer& sb = sc.samples;
   sb.reserve(entries);
   sb.count = entries;
@@ -564,63 +595,67 @@ void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
     const uint16_t lane = rays[i].lane;
     for (int a = 0; a < 3; ++a) accum[lane][a] += rays[i].weight * col[a];
   }
+}
 
-  // secondary rays of the next level
-  if constexpr (kSecondary) {
-    for (size_t i = 0; i < n; ++i) {
-      const PathRay& pr = rays[i];
-      if (hits[i].prim == kNoHit || pr.depth >= opt_.maxDepth) continue;
-      const Surface& s = sc.surf[i];
-      const float kr = kReflect ? kr_[s.material] : 0.0f;
-      const float kt = kRefract ? kt_[s.material] : 0.0f;
-      if (kr <= 0 && kt <= 0) continue;
-      const float* d = pr.ray.d;
-      // incident side: the geometric normal decides entering or leaving
-      const bool entering = dot3(d, s.ng) < 0;
-      float nf[3], nn[3];
-      for (int a = 0; a < 3; ++a) {
-        nf[a] = entering ? s.ng[a] : -s.ng[a];
-        nn[a] = (s.model == ShadingModel::Flat && s.triangle) ? s.ng[a] : s.ns[a];
-      }
-      if (dot3(nn, nf) < 0)
-        for (float& x : nn) x = -x;
-      double F = 0, cosT = 0;
-      double cosI = 0, eta = 1;
-      if (kt > 0) {
-        cosI = std::clamp(-double(dot3(d, nn)), 0.0, 1.0);
-        eta = entering ? 1.0 / double(ior_[s.material]) : double(ior_[s.material]);
-        F = fresnelDielectric(cosI, eta, cosT);
-      }
-      const bool tir = kt > 0 && F >= 1.0 && eta * eta * (1.0 - cosI * cosI) >= 1.0;
-      const double wr = double(kr) + double(kt) * F;
-      const double wt = double(kt) * (1.0 - F);
-      auto spawn = [&](const float* dir, double w, bool reflect) {
-        PathRay nr;
-        const float side = dot3(dir, s.ng) >= 0 ? 1.0f : -1.0f;
-        const float on[3] = {side * s.ng[0], side * s.ng[1], side * s.ng[2]};
-        offsetRayOrigin(s.p, on, primScale_[s.prim], nr.ray.o);
-        for (int a = 0; a < 3; ++a) nr.ray.d[a] = dir[a];
-        nr.ray.tmax = kRayInf;
-        nr.weight = float(double(pr.weight) * w);
-        nr.lane = pr.lane;
-        nr.depth = uint8_t(pr.depth + 1);
-        sc.next.push_back(nr);
-        if (reflect) c.raysReflect++;
-        else c.raysRefract++;
-      };
-      if (wr > 0 && double(pr.weight) * wr >= opt_.minWeight) {
-        const float k2 = 2.0f * dot3(d, nn);
-        float dir[3] = {d[0] - k2 * nn[0], d[1] - k2 * nn[1], d[2] - k2 * nn[2]};
-        normalize3(dir);
-        spawn(dir, wr, true);
-      }
-      if (kt > 0 && !tir && wt > 0 && double(pr.weight) * wt >= opt_.minWeight) {
-        double dir[3];
-        for (int a = 0; a < 3; ++a) dir[a] = eta * d[a] + (eta * cosI - cosT) * nn[a];
-        const double l = std::sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
-        const float df[3] = {float(dir[0] / l), float(dir[1] / l), float(dir[2] / l)};
-        spawn(df, wt, false);
-      }
+// The secondary rays of the next level (reflection, refraction with Fresnel weights) into
+// sc.next, where a ray's weight stays above opt_.minWeight.
+template <bool kReflect, bool kRefract>
+void RayBackend::spawnSecondaryRays(Scratch& sc, const std::vector<PathRay>& rays, const std::vector<Hit1>& hits,
+                                    Counters& c) const {
+  const size_t n = rays.size();
+  for (size_t i = 0; i < n; ++i) {
+    const PathRay& pr = rays[i];
+    if (hits[i].prim == kNoHit || pr.depth >= opt_.maxDepth) continue;
+    const Surface& s = sc.surf[i];
+    const float kr = kReflect ? kr_[s.material] : 0.0f;
+    const float kt = kRefract ? kt_[s.material] : 0.0f;
+    if (kr <= 0 && kt <= 0) continue;
+    const float* d = pr.ray.d;
+    // incident side: the geometric normal decides entering or leaving
+    const bool entering = dot3(d, s.ng) < 0;
+    float nf[3], nn[3];
+    for (int a = 0; a < 3; ++a) {
+      nf[a] = entering ? s.ng[a] : -s.ng[a];
+      nn[a] = (s.model == ShadingModel::Flat && s.triangle) ? s.ng[a] : s.ns[a];
+    }
+    if (dot3(nn, nf) < 0)
+      for (float& x : nn) x = -x;
+    double F = 0, cosT = 0;
+    double cosI = 0, eta = 1;
+    if (kt > 0) {
+      cosI = std::clamp(-double(dot3(d, nn)), 0.0, 1.0);
+      eta = entering ? 1.0 / double(ior_[s.material]) : double(ior_[s.material]);
+      F = fresnelDielectric(cosI, eta, cosT);
+    }
+    const bool tir = kt > 0 && F >= 1.0 && eta * eta * (1.0 - cosI * cosI) >= 1.0;
+    const double wr = double(kr) + double(kt) * F;
+    const double wt = double(kt) * (1.0 - F);
+    auto spawn = [&](const float* dir, double w, bool reflect) {
+      PathRay nr;
+      const float side = dot3(dir, s.ng) >= 0 ? 1.0f : -1.0f;
+      const float on[3] = {side * s.ng[0], side * s.ng[1], side * s.ng[2]};
+      offsetRayOrigin(s.p, on, primScale_[s.prim], nr.ray.o);
+      for (int a = 0; a < 3; ++a) nr.ray.d[a] = dir[a];
+      nr.ray.tmax = kRayInf;
+      nr.weight = float(double(pr.weight) * w);
+      nr.lane = pr.lane;
+      nr.depth = uint8_t(pr.depth + 1);
+      sc.next.push_back(nr);
+      if (reflect) c.raysReflect++;
+      else c.raysRefract++;
+    };
+    if (wr > 0 && double(pr.weight) * wr >= opt_.minWeight) {
+      const float k2 = 2.0f * dot3(d, nn);
+      float dir[3] = {d[0] - k2 * nn[0], d[1] - k2 * nn[1], d[2] - k2 * nn[2]};
+      normalize3(dir);
+      spawn(dir, wr, true);
+    }
+    if (kt > 0 && !tir && wt > 0 && double(pr.weight) * wt >= opt_.minWeight) {
+      double dir[3];
+      for (int a = 0; a < 3; ++a) dir[a] = eta * d[a] + (eta * cosI - cosT) * nn[a];
+      const double l = std::sqrt(dir[0] * dir[0] + dir[1] * dir[1] + dir[2] * dir[2]);
+      const float df[3] = {float(dir[0] / l), float(dir[1] / l), float(dir[2] / l)};
+      spawn(df, wt, false);
     }
   }
 }
