@@ -1,5 +1,7 @@
 // Internal data of the raster backend shared between the scalar pipeline stages
-// (raster_backend.cpp, clip.cpp) and the SIMD kernels (raster_simd.cpp).
+// (raster_backend.cpp, clip.cpp) and the SIMD kernels (raster_simd.cpp and the per-stage
+// headers it instantiates: tri_setup-inl.h, tile_raster-inl.h, resolve-inl.h,
+// tile_output-inl.h).
 //
 // Conventions:
 //  - Raster space: x right, y down, pixel (i, j) has its centre at (i + 0.5, j + 0.5), the

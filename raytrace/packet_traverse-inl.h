@@ -2,7 +2,7 @@
 // the lanes of one vector, a frustum walk with lane-by-lane leaf tests, and the SIMD lane
 // check that picks the packet's dominant axis. Per-target header (Highway's -inl.h
 // pattern): include it after hwy/highway.h inside a foreach_target translation unit
-// (raytrace/traverse_simd.cpp), after raytrace/intersector-inl.h.
+// (raytrace/traverse_simd.cpp).
 #if defined(TEGEL_RAYTRACE_PACKET_TRAVERSE_INL_H_) == defined(HWY_TARGET_TOGGLE)
 #ifdef TEGEL_RAYTRACE_PACKET_TRAVERSE_INL_H_
 #undef TEGEL_RAYTRACE_PACKET_TRAVERSE_INL_H_

@@ -10,7 +10,7 @@
 // vectors). When the live rays agree on the direction sign of every axis (nearly every
 // coherent packet), traversal is by frustum: one 8-lane interval test per wide node bounds
 // the slab distances of all rays at once, conservatively in float (see makeFrustum() in
-// traverse_simd.cpp), children near to far by that bound; a leaf the frustum admits is
+// packet_traverse-inl.h), children near to far by that bound; a leaf the frustum admits is
 // tested ray by ray against its box before its triangles (Reshetov, Soupikov and Hurley
 // 2005; Embree's intersectCoherent). Otherwise each wide node tests all children against
 // all live rays and visits a child if any ray hits its box, near to far by the packet's
@@ -22,7 +22,7 @@
 // dominant axis (rare: a line across the image) is traced ray by ray, which gives the same
 // result bit for bit.
 // Single rays: one 8-lane slab test per node over the SoA child boxes (near and far planes
-// picked by the direction signs, see SingleLane in traverse_simd.cpp), the nearest hit child
+// picked by the direction signs, see SingleNodeTest in single_traverse-inl.h), the nearest hit child
 // next without a stack round trip, the others pushed far to near (and prefetched). A batch
 // (intersectRays(), occludedRays()) is traced two rays of the same dominant axis at a time,
 // their traversals interleaved node by node so that their cache misses overlap; any-hit rays
