@@ -40,7 +40,7 @@ namespace fs = std::filesystem;
 struct Config {
   fs::path scene;
   std::string stem;
-  BackendKind backend;
+  std::string backend;
   ShadingModel shading;
   int threads = 1;
   int width = 0, height = 0;  // 0: the scene's
@@ -84,7 +84,7 @@ Prepared& rendererFor(const Config& c) {
     opt.height = c.height;
   }
   validateOptions(opt, c.name);
-  p.renderer = std::make_unique<Renderer>(scene, opt, createBackend(c.backend));
+  p.renderer = std::make_unique<Renderer>(scene, opt, createBackend(opt));
   p.prepareSeconds = p.renderer->baseStats().seconds.prepare;
   p.key = c.name;
   return p;
@@ -115,7 +115,9 @@ void benchFrame(benchmark::State& state, const Config& c) {
   state.counters["Mpixels"] = Counter(double(o.width) * o.height * 1e-6, Counter::kIsIterationInvariantRate);
   state.counters["Mrays"] = Counter(double(stats.counters.rays()) * 1e-6, Counter::kIsIterationInvariantRate);
   // the rasterizer's input triangles (tessellated spheres included) where counted, else the scene's
-  const double tris = stats.counters.trianglesIn > 0 ? double(stats.counters.trianglesIn) : double(stats.triangles);
+  const CounterGroup* group = stats.counterGroup;
+  const uint64_t in = group && group->has("triangles_in") ? group->value(stats.counters, "triangles_in") : 0;
+  const double tris = in > 0 ? double(in) : double(stats.triangles);
   state.counters["Mtriangles"] = Counter(tris * 1e-6, Counter::kIsIterationInvariantRate);
   state.counters["triangles"] = double(stats.triangles);
   state.counters["prepare_ms"] = prepared->prepareSeconds * 1e3;
@@ -128,7 +130,7 @@ void benchFrame(benchmark::State& state, const Config& c) {
   }
 }
 
-bool backendAvailable(BackendKind k, std::string& why) {
+bool backendAvailable(const std::string& k, std::string& why) {
   try {
     (void)createBackend(k);
     return true;
@@ -215,7 +217,7 @@ int main(int argc, char** argv) {
     if (width > 0) benchmark::AddCustomContext("tegel_size", sizeArg);
 
     for (const std::string& b : splitList(backendsArg)) {
-      const BackendKind kind = parseBackend(b, "--tegel_backends");
+      const std::string kind = parseBackend(b, "--tegel_backends");
       std::string why;
       if (!backendAvailable(kind, why)) {
         std::cerr << "bench_frames: skipping backend " << b << ": " << why << "\n";

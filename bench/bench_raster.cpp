@@ -40,7 +40,7 @@ const Scene& sceneNamed(const std::string& name) {
 // shading model of `mode` forced (0 flat, 1 gouraud, 2 phong, 3 depth-only).
 RenderOptions benchOptions(const benchmark::State& state, const Scene& sc, int mode) {
   RenderOptions opt = optionsFromScene(sc);
-  opt.backend = BackendKind::Raster;
+  opt.backend = "raster";
   opt.width = 1920;
   opt.height = 1080;
   opt.threads = int(state.range(0));
@@ -69,7 +69,7 @@ void benchRaster(benchmark::State& state, const std::string& scene, int mode) {
                                                       benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
   state.counters["Mtriangles_per_s"] =
       benchmark::Counter(tris * 1e-6, benchmark::Counter::kIsIterationInvariantRate);
-  state.counters["pixels_shaded"] = double(stats.counters.pixelsShaded);
+  state.counters["pixels_shaded"] = double(stats.counters.backend[kPixelsShaded]);
   state.counters["tris_binned"] = stats.extra["raster"].value("bin_entries", 0.0);
   // phase split of the last frame: vertex stage, binning (both in beginFrame), tiles
   state.counters["vertex_ms"] = 1e3 * stats.extra["raster"].value("vertex_seconds", 0.0);
@@ -103,7 +103,7 @@ void benchFrontEnd(benchmark::State& state, const std::string& scene, int mode) 
   for (auto _ : state) {
     RenderStats frame;
     backend->beginFrame(cam, sched, frame);
-    benchmark::DoNotOptimize(frame.counters.trianglesIn);
+    benchmark::DoNotOptimize(frame.counters.backend[kTrianglesIn]);
     stats = frame;
   }
   state.counters["ms_per_frame"] = benchmark::Counter(double(state.iterations()) * 1e-3,

@@ -44,11 +44,9 @@ struct Summary {
 Summary summarize(std::vector<double> v) {
   Summary s;
   if (v.empty()) return s;
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  s.median = n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-  s.min = v.front();
-  s.max = v.back();
+  s.median = median(v);
+  s.min = *std::min_element(v.begin(), v.end());
+  s.max = *std::max_element(v.begin(), v.end());
   return s;
 }
 
@@ -73,7 +71,7 @@ Measurement measure(const Scene& scene, const RenderOptions& opt, int warmup, in
   Framebuffer fb;
   for (int i = 0; i < warmup + reps; ++i) {
     const auto t0 = Clock::now();
-    Renderer renderer(scene, opt, createBackend(opt.backend));
+    Renderer renderer(scene, opt, createBackend(opt));
     const auto t1 = Clock::now();
     RenderStats stats;
     const double c0 = processCpuSeconds();
@@ -111,7 +109,9 @@ std::vector<std::string> backendList(const std::optional<std::string>& given, bo
   if (!given) return {};
   if (*given == "all") {
     all = true;
-    return {"raster", "ray", "reference"};
+    std::vector<std::string> names;
+    for (const BackendEntry& e : backendRegistry()) names.push_back(e.name);
+    return names;
   }
   std::vector<std::string> out;
   std::stringstream ss(*given);
@@ -166,14 +166,14 @@ int runBench(const BenchArgs& a) {
   out["skipped"] = json::array();
   for (const Config& c : configs) {
     try {
-      (void)createBackend(c.opt.backend);
+      (void)createBackend(c.opt);
     } catch (const InputError& e) {
       if (!all) throw;
-      std::cerr << "tegel bench: skipping backend " << toString(c.opt.backend) << ": " << e.what() << "\n";
-      out["skipped"].push_back({{"scene", c.file}, {"backend", toString(c.opt.backend)}, {"reason", e.what()}});
+      std::cerr << "tegel bench: skipping backend " << c.opt.backend << ": " << e.what() << "\n";
+      out["skipped"].push_back({{"scene", c.file}, {"backend", c.opt.backend}, {"reason", e.what()}});
       continue;
     }
-    if (!a.json) std::cerr << "tegel bench: " << c.file << " " << toString(c.opt.backend) << " ...\n";
+    if (!a.json) std::cerr << "tegel bench: " << c.file << " " << c.opt.backend << " ...\n";
     const Measurement m = measure(*c.scene, c.opt, a.warmup, a.reps);
     const RenderStats& s = m.last;
     const double rt = m.render.median;
@@ -189,8 +189,14 @@ int runBench(const BenchArgs& a) {
     r["spp"] = s.spp;
     r["max_depth"] = s.maxDepth;
     r["triangles"] = s.triangles;
-    r["triangles_in"] = s.counters.trianglesIn;
-    const double tris = s.counters.trianglesIn > 0 ? double(s.counters.trianglesIn) : double(s.triangles);
+    // triangles after tessellation where the backend counts them (its counter group's
+    // triangles_in), else the scene's
+    const CounterGroup* group = findBackend(c.opt.backend)->counters;
+    uint64_t trianglesIn = 0;
+    if (group && group->has("triangles_in"))
+      trianglesIn = group->value(s.counters, "triangles_in");
+    r["triangles_in"] = trianglesIn;
+    const double tris = trianglesIn > 0 ? double(trianglesIn) : double(s.triangles);
     r["spheres"] = s.spheres;
     r["rays"] = s.counters.rays();
     r["samples_shaded"] = s.counters.samplesShaded;
@@ -290,7 +296,7 @@ void registerBenchCommand(CLI::App& app, int& exitCode) {
   args->flags.add(*cmd);
   // --backend takes a comma list or `all` here (unavailable backends are skipped with `all`)
   if (auto* o = cmd->get_option_no_throw("--backend"))
-    o->description("raster | ray | reference, a comma list, or all (default: the scene's)");
+    o->description(backendNames(" | ") + ", a comma list, or all (default: the scene's)");
   cmd->callback([args, &exitCode] { exitCode = runGuarded("bench", [&] { return runBench(*args); }); });
 }
 

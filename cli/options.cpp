@@ -1,5 +1,7 @@
 #include "options.h"
 
+#include "backends.h"
+
 #include <algorithm>
 #include <charconv>
 #include <cstdint>
@@ -15,7 +17,9 @@ CLI::Validator nonEmpty() {
 }
 
 void CliRenderFlags::add(CLI::App& cmd) {
-  cmd.add_option("--backend", backend, "raster | ray | reference (default: the scene's)");
+  std::string names;
+  for (const BackendEntry& e : backendRegistry()) names += (names.empty() ? "" : "; ") + e.name + ": " + e.description;
+  cmd.add_option("--backend", backend, names + " (default: the scene's)");
   cmd.add_option("--shading", shading, "flat | gouraud | phong (overrides scene and materials)");
   cmd.add_option("--specular", specular, "phong (reflection vector) | blinn (halfway vector)");
   cmd.add_option("--threads", threads, "worker threads (default: all cores)");
@@ -29,12 +33,16 @@ void CliRenderFlags::add(CLI::App& cmd) {
   cmd.add_option("--aa", aa, "stratified (jittered strata, the ray tracers' default) | fixed (the rasterizer's pattern) sample positions for spp > 1");
   cmd.add_option("--math", math, "exact | fast (approximate rsqrt and pow in the lighting kernel)");
   cmd.add_option("--min-weight", minWeight, "ray weight below which secondary rays stop (1/256)");
-  cmd.add_option("--sah-bins", sahBins, "BVH build quality: SAH bins (ray backend, default 16)");
-  cmd.add_option("--tessellation", tessellation, "sphere tessellation level for the rasterizer");
-  cmd.add_flag("--no-hiz", noHiz, "disable hierarchical-z culling (raster; for testing)");
   cmd.add_flag("--no-cull", noCull, "disable back-face culling (render.cull_backfaces false)");
-  cmd.add_flag("--no-terminator-fix", noTerminatorFix, "disable the shadow-terminator fix (ray)");
-  cmd.add_flag("--coverage-debug", coverageDebug, "raster: count coverage per pixel (debug)");
+  for (const KnobUse& u : allKnobs()) {
+    const BackendKnob& k = *u.knob;
+    std::string users;
+    for (const std::string& b : u.backends) users += (users.empty() ? "" : ", ") + b;
+    const std::string help = k.help + " (" + users + ")";
+    std::optional<int>* slot = &knobs[k.name];  // map nodes stay put
+    if (k.kind == BackendKnob::Kind::Int) cmd.add_option(k.flag, *slot, help);
+    else cmd.add_flag_callback(k.flag, [slot, on = k.kind == BackendKnob::Kind::FlagOn] { *slot = on ? 1 : 0; }, help);
+  }
   cmd.add_flag("--validate", validate, "check every buffer for NaN/Inf; report the first bad pixel (exit 1)");
   cmd.add_option("--crop", crop, "x,y,w,h: render only this rectangle (the rest stays background)");
   cmd.add_option("--pixel", pixel, "x,y: render only this pixel (same as --crop x,y,1,1)");
@@ -43,6 +51,8 @@ void CliRenderFlags::add(CLI::App& cmd) {
 RenderOptions CliRenderFlags::resolve(const Scene& scene) const {
   RenderOptions o = optionsFromScene(scene);
   if (backend) o.backend = parseBackend(*backend, "--backend");
+  else o.backend = parseBackend(o.backend, scene.file.string() + ": render.backend");
+  const BackendEntry& entry = *findBackend(o.backend);
   if (shading) {
     o.shading = parseShading(*shading, "--shading");
     o.shadingForced = true;
@@ -67,16 +77,19 @@ RenderOptions CliRenderFlags::resolve(const Scene& scene) const {
   if (maxDepth) o.maxDepth = *maxDepth;
   if (width) o.width = *width;
   if (height) o.height = *height;
-  if (sahBins) o.sahBins = *sahBins;
-  if (tessellation) {
-    if (*tessellation < 0 || *tessellation > 8) throw InputError("--tessellation: must be in 0..8");
-    o.tessellation = *tessellation;
-  }
   if (minWeight) o.minWeight = *minWeight;
-  o.hiz = !noHiz;
   if (noCull) o.cull = CullMode::Off;
-  o.terminatorFix = !noTerminatorFix;
-  o.coverageDebug = coverageDebug;
+  // every knob given is checked, whether or not the chosen backend has it; it is passed on
+  // only to a backend that does
+  for (const KnobUse& u : allKnobs()) {
+    const auto it = knobs.find(u.knob->name);
+    if (it == knobs.end() || !it->second) continue;
+    const int v = *it->second;
+    if (u.knob->kind == BackendKnob::Kind::Int && (v < u.knob->min || v > u.knob->max))
+      throw InputError(u.knob->flag + ": must be in " + std::to_string(u.knob->min) + ".." +
+                       std::to_string(u.knob->max) + ", got " + std::to_string(v));
+    if (entry.knob(u.knob->name)) o.knobs[u.knob->name] = v;
+  }
   o.validate = validate;
   auto parseInts = [](const std::string& s, size_t n, const char* flag) {
     std::vector<int> v;
@@ -123,18 +136,7 @@ RenderOptions CliRenderFlags::resolve(const Scene& scene) const {
     throw InputError("--tile: " + std::to_string(o.tile) + " cuts the " + std::to_string(o.width) + "x" +
                      std::to_string(o.height) + " image into " + std::to_string(tiles) + " tiles, more than " +
                      std::to_string(kMaxTiles) + " (use a larger tile)");
-  // the rasterizer tessellates every sphere (20 * 4^level triangles): 1000 spheres at level
-  // 8 were 1.3 billion triangles (out of memory) in a scene the ray tracers render as is
-  if (o.backend == BackendKind::Raster && !scene.spheres.empty()) {
-    uint64_t n = scene.triangleCount();
-    for (const Sphere& s : scene.spheres)
-      n += uint64_t(20) << (2 * std::clamp(o.tessellation >= 0 ? o.tessellation : s.tessellation, 0, 10));
-    if (n > kMaxSceneTriangles)
-      throw InputError(scene.file.string() + ": the raster backend would tessellate its " +
-                       std::to_string(scene.spheres.size()) + " spheres to " + std::to_string(n) +
-                       " triangles with the meshes, more than " + std::to_string(kMaxSceneTriangles) +
-                       " (lower --tessellation or the spheres' tessellation)");
-  }
+  if (entry.check) entry.check(scene, o);
   return o;
 }
 

@@ -6,6 +6,7 @@
 #include "core/render.h"
 
 #include <CLI/CLI.hpp>
+#include <map>
 #include <optional>
 #include <string>
 
@@ -17,12 +18,14 @@ CLI::Validator nonEmpty();
 
 struct CliRenderFlags {
   std::optional<std::string> backend, shading, specular, math, aa, effects, tileOrder;
-  std::optional<int> threads, tile, spp, maxDepth, width, height, sahBins, tessellation;
+  std::optional<int> threads, tile, spp, maxDepth, width, height;
   std::optional<double> minWeight;
-  bool noHiz = false, noCull = false, noTerminatorFix = false, coverageDebug = false;
+  bool noCull = false;
+  // The backends' knobs given (--sah-bins 8, --no-hiz), by knob name: the flags come from the
+  // registry (cli/backends.h); a knob the chosen backend lacks is ignored.
+  std::map<std::string, std::optional<int>> knobs;
   bool validate = false;
   std::optional<std::string> crop, pixel;  // "x,y,w,h" and "x,y"
-
 
   void add(CLI::App& cmd);  // registers the flags on a subcommand
   // Scene defaults with these overrides applied and validated (InputError names the flag).

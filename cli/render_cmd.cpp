@@ -195,7 +195,7 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
   trace.complete("load", "phase", trace.micros(j.loadStart), secondsBetween(j.loadStart, j.loadEnd) * 1e6,
                  {{"scene", j.file}, {"triangles", j.scene.triangleCount()}, {"spheres", j.scene.spheres.size()}});
 
-  auto profiled = std::make_unique<ProfilingBackend>(createBackend(opt.backend));
+  auto profiled = std::make_unique<ProfilingBackend>(createBackend(opt));
   ProfilingBackend* prof = profiled.get();
   Renderer renderer(j.scene, opt, std::move(profiled));
   for (const auto& d : renderer.baseStats().effects.dropped)
@@ -203,7 +203,7 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
   trace.complete("prepare", "phase", trace.micros(prof->prepareStart()),
                  secondsBetween(prof->prepareStart(), prof->prepareEnd()) * 1e6,
                  {{"backend", renderer.baseStats().backend},
-                  {"what", opt.backend == BackendKind::Raster ? "static geometry" : "BVH build"},
+                  {"what", findBackend(opt.backend)->prepareWhat},
                   {"extra", renderer.baseStats().extra}});
 
   const int frames = j.lastFrame - j.firstFrame + 1;
@@ -250,14 +250,14 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
     const auto we = Clock::now();
 
     // trace: render phase (with the frame setup nested in it), tiles, write
-    const nlohmann::json counters = countersToJson(stats.counters);
+    const nlohmann::json counters = countersToJson(stats.counters, stats.counterGroup);
     trace.complete("render", "phase", trace.micros(fs), secondsBetween(fs, fe) * 1e6,
                    {{"frame", f}, {"tiles", stats.tiles.size()}, {"counters", counters}});
     trace.complete("setup", "phase", trace.micros(prof->setupStart()),
                    secondsBetween(prof->setupStart(), prof->setupEnd()) * 1e6,
                    {{"frame", f}, {"what", "beginFrame: vertex stage, binning (camera-dependent work)"}});
     trace.tiles(stats.tiles, trace.micros(prof->schedulerStart(stats.tiles)), f, prof->tileCounters(),
-                prof->tileCpuSeconds());
+                prof->tileCpuSeconds(), stats.counterGroup);
     trace.complete("write", "phase", trace.micros(ws), secondsBetween(ws, we) * 1e6,
                    {{"frame", f}, {"file", img}});
     trace.counter("rays", trace.micros(fe), {{"rays", stats.counters.rays()}});

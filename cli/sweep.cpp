@@ -57,23 +57,51 @@ double parseDoubleValue(const std::string& axis, const std::string& v) {
   return d;
 }
 
-// Backends in which a knob acts (empty: all of them).
-std::vector<BackendKind> axisBackends(const std::string& axis) {
-  if (axis == "tessellation") return {BackendKind::Raster};
-  if (axis == "sah_bins") return {BackendKind::Ray};
-  if (axis == "math") return {BackendKind::Raster, BackendKind::Ray};
-  if (axis == "max_depth" || axis == "min_weight") return {BackendKind::Ray, BackendKind::Reference};
-  return {};
+// Backends in which an axis acts (empty: all of them): a backend knob in the backends that
+// have it, a core option in those that do not ignore it (BackendEntry::ignores).
+std::vector<std::string> axisBackends(const std::string& axis) {
+  std::vector<std::string> having, notIgnoring;
+  bool isKnob = false;
+  for (const BackendEntry& e : backendRegistry()) {
+    if (e.knob(axis)) {
+      isKnob = true;
+      having.push_back(e.name);
+    }
+    if (std::find(e.ignores.begin(), e.ignores.end(), axis) == e.ignores.end()) notIgnoring.push_back(e.name);
+  }
+  if (isKnob) return having;
+  if (notIgnoring.size() == backendRegistry().size()) return {};
+  return notIgnoring;
+}
+
+// The sweepable knobs (those with axis values), in registry order.
+std::vector<const BackendKnob*> knobAxes() {
+  std::vector<const BackendKnob*> out;
+  for (const KnobUse& u : allKnobs())
+    if (!u.knob->axisValues.empty()) out.push_back(u.knob);
+  return out;
+}
+const BackendKnob* knobAxis(const std::string& axis) {
+  for (const BackendKnob* k : knobAxes())
+    if (k->name == axis) return k;
+  return nullptr;
+}
+
+// A knob's value in a point's options, as the outputs show it (its default where the
+// point's backend leaves it unset or has no such knob).
+std::string knobText(const RenderOptions& o, const BackendKnob& k) {
+  const auto it = o.knobs.find(k.name);
+  return it == o.knobs.end() ? k.defaultText : std::to_string(it->second);
 }
 
 // Everything that changes the image or the time of a render: equal keys render once.
 std::string optionsKey(const RenderOptions& o) {
   std::ostringstream s;
-  s << int(o.backend) << '|' << int(o.shading) << o.shadingForced << '|' << int(o.specular) << '|'
+  s << o.backend << '|' << int(o.shading) << o.shadingForced << '|' << int(o.specular) << '|'
     << o.maxDepth << '|' << o.spp << '|' << toString(o.cull) << '|' << int(o.aa) << '|' << o.width << 'x' << o.height << '|'
     << o.threads << '|' << o.tile << '|' << int(o.tileOrder) << '|' << o.effectsAll << '|' << int(o.math)
-    << '|' << o.minWeight << '|' << o.sahBins << '|' << o.tessellation << '|' << o.hiz << o.coverageDebug
-    << o.terminatorFix;
+    << '|' << o.minWeight;
+  for (const auto& [k, v] : o.knobs) s << '|' << k << '=' << v;
   return s.str();
 }
 
@@ -85,12 +113,6 @@ std::string slug(const std::string& s) {
     else out += '_';
   }
   return out;
-}
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const size_t n = v.size();
-  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
 // FNV-1a of the scene file: the cached ground truth is tied to the scene's content.
@@ -131,16 +153,12 @@ std::string fmt(const char* f, double v) {
 std::string shadingText(const RenderOptions& o) {
   return o.shadingForced ? std::string(toString(o.shading)) : std::string("scene:") + toString(o.shading);
 }
-std::string tessellationText(const RenderOptions& o) {
-  return o.tessellation < 0 ? std::string("scene") : std::to_string(o.tessellation);
-}
-
 std::string describeOptions(const RenderOptions& o) {
   std::ostringstream s;
-  s << "backend " << toString(o.backend) << ", shading " << shadingText(o) << ", specular "
-    << toString(o.specular) << ", spp " << o.spp << ", max_depth " << o.maxDepth << ", min_weight "
-    << fmt("%g", o.minWeight) << ", tessellation " << tessellationText(o) << ", math " << toString(o.math)
-    << ", sah_bins " << o.sahBins << ", tile " << o.tile;
+  s << "backend " << o.backend << ", shading " << shadingText(o) << ", specular " << toString(o.specular)
+    << ", spp " << o.spp << ", max_depth " << o.maxDepth << ", min_weight " << fmt("%g", o.minWeight);
+  for (const BackendKnob* k : knobAxes()) s << ", " << k->name << " " << knobText(o, *k);
+  s << ", math " << toString(o.math) << ", tile " << o.tile;
   return s.str();
 }
 
@@ -158,7 +176,7 @@ Rendered renderReps(const Scene& scene, const RenderOptions& opt, int reps) {
   Rendered r;
   std::unique_ptr<Renderer> renderer;
   for (int i = 0; i < reps; ++i) {
-    renderer = std::make_unique<Renderer>(scene, opt, createBackend(opt.backend));
+    renderer = std::make_unique<Renderer>(scene, opt, createBackend(opt));
     prep.push_back(renderer->baseStats().seconds.prepare);
   }
   for (const auto& d : renderer->baseStats().effects.dropped)
@@ -204,14 +222,17 @@ nlohmann::json finiteOrNull(double v) { return std::isfinite(v) ? nlohmann::json
 void writeOutputs(const SweepConfig& cfg, const SweepResult& res, const std::string& cpu, int reps) {
   // CSV: measured points only, so that every row has a time and every metric
   std::ostringstream csv;
-  csv << "series,label,backend,shading,specular,spp,max_depth,min_weight,tessellation,math,sah_bins,tile,"
-         "threads,width,height,reps,prepare_s,render_s,render_min_s,total_s,flip_mean,psnr_db,mre,max_error,diff2,pareto,map\n";
+  csv << "series,label,backend,shading,specular,spp,max_depth,min_weight,";
+  for (const BackendKnob* k : knobAxes()) csv << k->name << ',';
+  csv << "math,tile,threads,width,height,reps,prepare_s,render_s,render_min_s,total_s,flip_mean,psnr_db,mre,"
+         "max_error,diff2,pareto,map\n";
   for (const SweepPoint& p : res.points) {
     if (p.skipped) continue;
     const RenderOptions& o = p.opt;
-    csv << p.series << ',' << p.label << ',' << toString(o.backend) << ',' << shadingText(o) << ','
-        << toString(o.specular) << ',' << o.spp << ',' << o.maxDepth << ',' << fmt("%g", o.minWeight) << ','
-        << tessellationText(o) << ',' << toString(o.math) << ',' << o.sahBins << ',' << o.tile << ','
+    csv << p.series << ',' << p.label << ',' << o.backend << ',' << shadingText(o) << ','
+        << toString(o.specular) << ',' << o.spp << ',' << o.maxDepth << ',' << fmt("%g", o.minWeight) << ',';
+    for (const BackendKnob* k : knobAxes()) csv << knobText(o, *k) << ',';
+    csv << toString(o.math) << ',' << o.tile << ','
         << res.threads << ',' << o.width << ',' << o.height << ',' << p.reps << ','
         << fmt("%.6g", p.prepareSeconds) << ',' << fmt("%.6g", p.renderSeconds) << ','
         << fmt("%.6g", p.renderMinSeconds) << ','
@@ -310,23 +331,30 @@ void writeOutputs(const SweepConfig& cfg, const SweepResult& res, const std::str
 }  // namespace
 
 const std::vector<std::string>& sweepAxisNames() {
-  static const std::vector<std::string> names = {"backend", "shading", "specular", "spp",
-                                                 "max_depth", "min_weight", "tessellation", "math",
-                                                 "sah_bins", "tile"};
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> n = {"backend", "shading", "specular", "spp", "max_depth", "min_weight"};
+    for (const BackendKnob* k : knobAxes()) n.push_back(k->name);  // tessellation, sah_bins, ...
+    n.push_back("math");
+    n.push_back("tile");
+    return n;
+  }();
   return names;
 }
 
 std::vector<std::string> defaultAxisValues(const std::string& axis) {
-  if (axis == "backend") return {"raster", "ray", "reference"};
+  if (axis == "backend") {
+    std::vector<std::string> all;
+    for (const BackendEntry& e : backendRegistry()) all.push_back(e.name);
+    return all;
+  }
   if (axis == "shading") return {"flat", "gouraud", "phong"};
   if (axis == "specular") return {"phong", "blinn"};
   if (axis == "spp") return {"1", "2", "4", "8", "16", "64"};
   if (axis == "max_depth") return {"0", "1", "2", "3", "5", "8"};
   if (axis == "min_weight") return {"0", "0.001", "0.0039", "0.01", "0.05", "0.2"};
-  if (axis == "tessellation") return {"0", "1", "2", "3", "4", "5"};
   if (axis == "math") return {"exact", "fast"};
-  if (axis == "sah_bins") return {"2", "4", "8", "16", "32"};
   if (axis == "tile") return {"8", "16", "32", "64", "128"};
+  if (const BackendKnob* k = knobAxis(axis)) return k->axisValues;
   throw InputError("--axis: unknown axis '" + axis + "' (" + joinNames(sweepAxisNames()) + ")");
 }
 
@@ -358,10 +386,9 @@ void applyAxisValue(CliRenderFlags& f, const std::string& axis, const std::strin
   else if (axis == "math") f.math = v;
   else if (axis == "spp") f.spp = parseIntValue(axis, v);
   else if (axis == "max_depth") f.maxDepth = parseIntValue(axis, v);
-  else if (axis == "tessellation") f.tessellation = parseIntValue(axis, v);
-  else if (axis == "sah_bins") f.sahBins = parseIntValue(axis, v);
   else if (axis == "tile") f.tile = parseIntValue(axis, v);
   else if (axis == "min_weight") f.minWeight = parseDoubleValue(axis, v);
+  else if (knobAxis(axis)) f.knobs[axis] = parseIntValue(axis, v);
   else throw InputError("--axis: unknown axis '" + axis + "' (" + joinNames(sweepAxisNames()) + ")");
 }
 
@@ -377,102 +404,121 @@ std::vector<bool> paretoFront(const std::vector<std::pair<double, double>>& te) 
   return front;
 }
 
-SweepResult runSweep(const SweepConfig& cfg) {
-  using Clock = std::chrono::steady_clock;
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// "tegel sweep: ..." on stderr unless --quiet.
+struct SweepLog {
+  bool quiet = false;
+  void operator()(const std::string& s) const {
+    if (!quiet) std::cerr << "tegel sweep: " << s << "\n";
+  }
+};
+
+void checkSweepConfig(const SweepConfig& cfg) {
   if (cfg.reps < 1 || cfg.reps > 1000) throw InputError("--reps: must be in 1..1000");
   if (cfg.truthSpp < 1 || cfg.truthSpp > 4096) throw InputError("--truth-spp: must be in 1..4096");
   if (cfg.truthDepth < 0 || cfg.truthDepth > 64) throw InputError("--truth-depth: must be in 0..64");
   if (!(cfg.ppd > 0 && cfg.ppd < 1e4)) throw InputError("--ppd: must be in (0, 10000)");
   if (cfg.grid && cfg.axes.empty()) throw InputError("--grid: name the axes to cross with --axis");
-  auto log = [&](const std::string& s) {
-    if (!cfg.quiet) std::cerr << "tegel sweep: " << s << "\n";
-  };
+}
 
-  const Scene scene = loadScene(cfg.scene);
-  const double loadStart = loadAverage();
-  for (const std::string& w : scene.warnings) log("warning: " + w);
-  SweepResult res;
-  res.scene = cfg.scene.string();
-  res.baseOptions = cfg.base.resolve(scene);
-  res.width = res.baseOptions.width;
-  res.height = res.baseOptions.height;
-
-  // ---- the points (all validated before anything is rendered) ----------------------
+// The axes given, or every axis with its default values; refuses more than kMaxSweepPoints
+// points, counted before the points are built: --grid over 4 axes of 100 values is 10^8
+// points (gigabytes of options, then 10^8 renders).
+std::vector<SweepAxis> sweepAxes(const SweepConfig& cfg) {
   std::vector<SweepAxis> axes = cfg.axes;
   if (axes.empty())
     for (const auto& n : sweepAxisNames()) axes.push_back({n, defaultAxisValues(n)});
-  {
-    // counted before the points are built: --grid over 4 axes of 100 values is 10^8 points
-    // (gigabytes of options, then 10^8 renders)
-    uint64_t count = cfg.grid ? 1 : 0;
-    for (const SweepAxis& a : axes)
-      count = cfg.grid ? std::min<uint64_t>(count * a.values.size(), kMaxSweepPoints + 1) : count + a.values.size();
-    if (count > kMaxSweepPoints)
-      throw InputError(std::string(cfg.grid ? "--grid" : "--axis") + ": more than " + std::to_string(kMaxSweepPoints) +
-                       " points to render");
-  }
-  auto resolvePoint = [&](SweepPoint& p, const CliRenderFlags& flags) {
-    try {
-      p.opt = flags.resolve(scene);
-    } catch (const InputError& e) {
-      std::string where;
-      for (const auto& [k, v] : p.settings) where += (where.empty() ? "" : " ") + k + "=" + v;
-      throw InputError("--axis " + where + ": " + e.what());
-    }
-  };
-  std::vector<SweepPoint> points;
-  {
-    SweepPoint base;
-    base.series = "base";
-    base.label = "base settings";
-    base.opt = res.baseOptions;
-    points.push_back(base);
-  }
-  if (!cfg.grid) {
-    for (const SweepAxis& a : axes) {
-      const auto acting = axisBackends(a.name);
-      for (const std::string& v : a.values) {
-        SweepPoint p;
-        p.series = a.name;
-        p.label = a.name + "=" + v;
-        p.settings = {{a.name, v}};
-        CliRenderFlags flags = cfg.base;
-        if (!acting.empty() && std::find(acting.begin(), acting.end(), res.baseOptions.backend) == acting.end()) {
-          flags.backend = toString(acting.front());
-          p.note = std::string("on ") + toString(acting.front());
-        }
-        applyAxisValue(flags, a.name, v);
-        resolvePoint(p, flags);
-        points.push_back(p);
-      }
-    }
-  } else {
-    std::vector<size_t> idx(axes.size(), 0);
-    while (true) {
-      SweepPoint p;
-      CliRenderFlags flags = cfg.base;
-      for (size_t k = 0; k < axes.size(); ++k) {
-        const std::string& v = axes[k].values[idx[k]];
-        p.settings.push_back({axes[k].name, v});
-        applyAxisValue(flags, axes[k].name, v);
-        const std::string kv = axes[k].name + "=" + v;
-        if (k + 1 < axes.size()) p.series += (p.series.empty() ? "" : " ") + kv;
-        else p.label = kv;
-      }
-      if (p.series.empty()) p.series = axes.back().name;
-      resolvePoint(p, flags);
-      points.push_back(p);
-      size_t k = axes.size();
-      while (k > 0 && ++idx[k - 1] == axes[k - 1].values.size()) idx[--k] = 0;
-      if (k == 0) break;
-    }
-  }
+  uint64_t count = cfg.grid ? 1 : 0;
+  for (const SweepAxis& a : axes)
+    count = cfg.grid ? std::min<uint64_t>(count * a.values.size(), kMaxSweepPoints + 1) : count + a.values.size();
+  if (count > kMaxSweepPoints)
+    throw InputError(std::string(cfg.grid ? "--grid" : "--axis") + ": more than " + std::to_string(kMaxSweepPoints) +
+                     " points to render");
+  return axes;
+}
 
+// The point's options from its flags; an InputError names the point's axis settings.
+void resolvePoint(SweepPoint& p, const CliRenderFlags& flags, const Scene& scene) {
+  try {
+    p.opt = flags.resolve(scene);
+  } catch (const InputError& e) {
+    std::string where;
+    for (const auto& [k, v] : p.settings) where += (where.empty() ? "" : " ") + k + "=" + v;
+    throw InputError("--axis " + where + ": " + e.what());
+  }
+}
+
+// One axis at a time around the base settings; an axis that does not act in the base
+// backend is swept on the first backend in which it does.
+void addOneAxisPoints(const SweepConfig& cfg, const Scene& scene, const RenderOptions& base,
+                      const std::vector<SweepAxis>& axes, std::vector<SweepPoint>& points) {
+  for (const SweepAxis& a : axes) {
+    const std::vector<std::string> acting = axisBackends(a.name);
+    for (const std::string& v : a.values) {
+      SweepPoint p;
+      p.series = a.name;
+      p.label = a.name + "=" + v;
+      p.settings = {{a.name, v}};
+      CliRenderFlags flags = cfg.base;
+      if (!acting.empty() && std::find(acting.begin(), acting.end(), base.backend) == acting.end()) {
+        flags.backend = acting.front();
+        p.note = "on " + acting.front();
+      }
+      applyAxisValue(flags, a.name, v);
+      resolvePoint(p, flags, scene);
+      points.push_back(p);
+    }
+  }
+}
+
+// The cross product of the axes: the last axis varies fastest and labels the point, the
+// others name its series.
+void addGridPoints(const SweepConfig& cfg, const Scene& scene, const std::vector<SweepAxis>& axes,
+                   std::vector<SweepPoint>& points) {
+  std::vector<size_t> idx(axes.size(), 0);
+  while (true) {
+    SweepPoint p;
+    CliRenderFlags flags = cfg.base;
+    for (size_t k = 0; k < axes.size(); ++k) {
+      const std::string& v = axes[k].values[idx[k]];
+      p.settings.push_back({axes[k].name, v});
+      applyAxisValue(flags, axes[k].name, v);
+      const std::string kv = axes[k].name + "=" + v;
+      if (k + 1 < axes.size()) p.series += (p.series.empty() ? "" : " ") + kv;
+      else p.label = kv;
+    }
+    if (p.series.empty()) p.series = axes.back().name;
+    resolvePoint(p, flags, scene);
+    points.push_back(p);
+    size_t k = axes.size();
+    while (k > 0 && ++idx[k - 1] == axes[k - 1].values.size()) idx[--k] = 0;
+    if (k == 0) break;
+  }
+}
+
+// Every point, all validated before anything renders: the base settings first.
+std::vector<SweepPoint> buildPoints(const SweepConfig& cfg, const Scene& scene, const RenderOptions& base) {
+  const std::vector<SweepAxis> axes = sweepAxes(cfg);
+  std::vector<SweepPoint> points;
+  SweepPoint b;
+  b.series = "base";
+  b.label = "base settings";
+  b.opt = base;
+  points.push_back(b);
+  if (cfg.grid) addGridPoints(cfg, scene, axes, points);
+  else addOneAxisPoints(cfg, scene, base, axes, points);
+  return points;
+}
+
+// Every output folder and file checked before the truth and the points render (a file
+// named maps, or a folder named results.csv, used to fail only at the end).
+void prepareOutputFolder(const SweepConfig& cfg) {
   std::error_code ec;
   fs::create_directories(cfg.out, ec);
   if (!fs::is_directory(cfg.out, ec)) throw InputError("--out " + cfg.out.string() + ": cannot create the folder");
-  // every output folder and file checked before the truth and the points render (a file
-  // named maps, or a folder named results.csv, used to fail only at the end)
   for (const auto& [wanted, sub] : {std::pair{cfg.maps, "maps"}, std::pair{cfg.saveImages, "images"}}) {
     if (!wanted) continue;
     fs::create_directories(cfg.out / sub, ec);
@@ -485,8 +531,13 @@ SweepResult runSweep(const SweepConfig& cfg) {
       throw InputError("--out " + cfg.out.string() + ": " + (cfg.out / f).string() + " is the input scene file " +
                        cfg.scene.string() + " (it would be overwritten)");
   }
+}
 
-  // ---- ground truth: reference backend, many samples, deep recursion, cached --------
+// The ground truth: the reference backend with many samples and deep recursion, cached in
+// the sweep folder under a name that holds its settings and the scene's content hash.
+// Fills res.truthFile, res.truthSettings and res.truthSeconds.
+Image groundTruth(const SweepConfig& cfg, const Scene& scene, RenderOptions& truthOpt, SweepResult& res,
+                  const SweepLog& log) {
   CliRenderFlags tf = cfg.base;
   tf.backend = "reference";
   tf.spp = cfg.truthSpp;
@@ -494,7 +545,7 @@ SweepResult runSweep(const SweepConfig& cfg) {
   tf.minWeight = 0.0;
   tf.shading = "phong";
   tf.math = "exact";
-  const RenderOptions truthOpt = tf.resolve(scene);
+  truthOpt = tf.resolve(scene);
   res.truthSettings = "reference backend (double precision), " + std::to_string(cfg.truthSpp) +
                       " spp, max_depth " + std::to_string(cfg.truthDepth) +
                       ", min_weight 0 (no ray-weight cutoff), Phong shading on every material, specular " +
@@ -505,6 +556,7 @@ SweepResult runSweep(const SweepConfig& cfg) {
                                 "_" + contentHash(cfg.scene) + ".exr";
   res.truthFile = truthName;
   Image truth;
+  std::error_code ec;
   if (fs::exists(cfg.out / truthName, ec)) {
     try {
       truth = readImage(cfg.out / truthName);
@@ -516,7 +568,7 @@ SweepResult runSweep(const SweepConfig& cfg) {
     log("rendering the ground truth: " + res.truthSettings);
     std::unique_ptr<Backend> ref;
     try {
-      ref = createBackend(BackendKind::Reference);
+      ref = createBackend(truthOpt);
     } catch (const InputError& e) {
       throw InputError(std::string("sweep: the ground truth needs the reference backend: ") + e.what());
     }
@@ -533,29 +585,46 @@ SweepResult runSweep(const SweepConfig& cfg) {
   }
   if (truth.width != truthOpt.width || truth.height != truthOpt.height)
     throw InputError((cfg.out / truthName).string() + ": cached ground truth has the wrong size");
+  return truth;
+}
 
-  // ---- measure every point (equal options are rendered once) ------------------------
-  // one untimed frame first, so that the first point does not pay for process-wide start-up
-  try {
-    (void)renderReps(scene, res.baseOptions, 1);
-  } catch (const InputError&) {  // base backend unavailable: its points are skipped below
+// A point being measured: its last prepared Renderer (round-robin timing only) and times.
+struct Live {
+  size_t point;
+  std::unique_ptr<Renderer> renderer;
+  Rendered r;
+  std::vector<double> prep, rend;
+};
+
+// Prepares the point `reps` times (median prepare time) and keeps the last Renderer after
+// one untimed warm-up frame, or (interleave false) times the point on its own.
+Live prepareLive(const Scene& scene, size_t i, const RenderOptions& opt, int reps, bool interleave) {
+  Live l;
+  l.point = i;
+  if (!interleave) {
+    l.r = renderReps(scene, opt, reps);
+    return l;
   }
-  // Pass 1: dedupe, skip unavailable backends, prepare each remaining point `reps` times
-  // (median prepare time) and keep its last Renderer with one untimed warm-up frame.
-  // Pass 2: the timed frames, round-robin over the points, so that a burst of load from
-  // other processes spreads over all points instead of hitting one point's every rep.
-  // Scenes too big to keep a prepared backend per point alive are timed point by point.
-  const bool interleave = scene.triangleCount() <= kInterleaveMaxTriangles;
-  struct Live {
-    size_t point;
-    std::unique_ptr<Renderer> renderer;
-    Rendered r;
-    std::vector<double> prep, rend;
-  };
+  for (int k = 0; k < reps; ++k) {
+    l.renderer = std::make_unique<Renderer>(scene, opt, createBackend(opt));
+    l.prep.push_back(l.renderer->baseStats().seconds.prepare);
+  }
+  for (const auto& d : l.renderer->baseStats().effects.dropped)
+    l.r.dropped.push_back(std::string(effectName(d.first)) + ": " + d.second);
+  RenderStats stats;
+  l.renderer->renderFrame(scene.camera, l.r.fb, stats);  // warm-up
+  l.r.threads = stats.threads;
+  return l;
+}
+
+// Pass 1: dedupe (dupOf: the index of the point with equal options), skip unavailable
+// backends and points a backend refuses, prepare the rest (prepareLive).
+std::vector<Live> preparePoints(const Scene& scene, std::vector<SweepPoint>& points, std::vector<size_t>& dupOf,
+                                int reps, bool interleave, const SweepLog& log) {
   std::vector<Live> live;
   std::map<std::string, size_t> measured;  // options key -> index of the measured point
-  std::vector<size_t> dupOf(points.size(), SIZE_MAX);
-  std::map<BackendKind, std::string> unavailable;
+  dupOf.assign(points.size(), SIZE_MAX);
+  std::map<std::string, std::string> unavailable;  // backend -> why
   for (size_t i = 0; i < points.size(); ++i) {
     SweepPoint& p = points[i];
     const std::string key = optionsKey(p.opt);
@@ -570,53 +639,45 @@ SweepResult runSweep(const SweepConfig& cfg) {
       continue;
     }
     try {
-      (void)createBackend(p.opt.backend);
+      (void)createBackend(p.opt);
     } catch (const InputError& e) {
       p.skipped = true;
       p.skipReason = e.what();
       unavailable[p.opt.backend] = e.what();
-      log(std::string("warning: skipping the ") + toString(p.opt.backend) + " points: " + e.what());
+      log("warning: skipping the " + p.opt.backend + " points: " + e.what());
       continue;
     }
-    Live l;
-    l.point = i;
     try {
-      if (interleave) {
-        for (int k = 0; k < cfg.reps; ++k) {
-          l.renderer = std::make_unique<Renderer>(scene, p.opt, createBackend(p.opt.backend));
-          l.prep.push_back(l.renderer->baseStats().seconds.prepare);
-        }
-        for (const auto& d : l.renderer->baseStats().effects.dropped)
-          l.r.dropped.push_back(std::string(effectName(d.first)) + ": " + d.second);
-        RenderStats stats;
-        l.renderer->renderFrame(scene.camera, l.r.fb, stats);  // warm-up
-        l.r.threads = stats.threads;
-      } else {
-        l.r = renderReps(scene, p.opt, cfg.reps);
-      }
+      live.push_back(prepareLive(scene, i, p.opt, reps, interleave));
     } catch (const InputError& e) {  // a backend refusing a setting: skip the point, keep sweeping
       p.skipped = true;
       p.skipReason = e.what();
       log("warning: skipping " + p.label + ": " + e.what());
-      continue;
     }
-    live.push_back(std::move(l));
   }
-  if (interleave) {
-    for (int k = 0; k < cfg.reps; ++k)
-      for (Live& l : live) {
-        RenderStats stats;
-        l.renderer->renderFrame(scene.camera, l.r.fb, stats);
-        l.rend.push_back(stats.seconds.render);
-      }
+  return live;
+}
+
+// Pass 2: the timed frames, round-robin over the points, so that a burst of load from other
+// processes spreads over all points instead of hitting one point's every rep.
+void timeRoundRobin(const Scene& scene, std::vector<Live>& live, int reps) {
+  for (int k = 0; k < reps; ++k)
     for (Live& l : live) {
-      l.r.prepare = median(l.prep);
-      l.r.render = median(l.rend);
-      l.r.renderMin = *std::min_element(l.rend.begin(), l.rend.end());
-      l.renderer.reset();
+      RenderStats stats;
+      l.renderer->renderFrame(scene.camera, l.r.fb, stats);
+      l.rend.push_back(stats.seconds.render);
     }
+  for (Live& l : live) {
+    l.r.prepare = median(l.prep);
+    l.r.render = median(l.rend);
+    l.r.renderMin = *std::min_element(l.rend.begin(), l.rend.end());
+    l.renderer.reset();
   }
-  // Pass 3: errors, maps, progress
+}
+
+// Pass 3: times, error against the truth, FLIP map and image of every measured point.
+void scorePoints(const SweepConfig& cfg, const Image& truth, std::vector<Live>& live, std::vector<SweepPoint>& points,
+                 SweepResult& res, const SweepLog& log) {
   for (Live& l : live) {
     SweepPoint& p = points[l.point];
     const Rendered& r = l.r;
@@ -642,6 +703,10 @@ SweepResult runSweep(const SweepConfig& cfg) {
         " ms, prepare " + fmt("%.2f", 1e3 * p.prepareSeconds) + " ms, FLIP " + fmt("%.4f", p.metrics.flipMean) +
         ", PSNR " + fmt("%.2f", p.metrics.simple.psnr) + " dB");
   }
+}
+
+// A point with the options of an earlier one takes its results.
+void copyDuplicates(std::vector<SweepPoint>& points, const std::vector<size_t>& dupOf) {
   for (size_t i = 0; i < points.size(); ++i) {
     if (dupOf[i] == SIZE_MAX) continue;
     const SweepPoint& src = points[dupOf[i]];
@@ -657,9 +722,27 @@ SweepResult runSweep(const SweepConfig& cfg) {
     p.mapFile = src.mapFile;
     p.dropped = src.dropped;
   }
-  if (res.threads == 0) res.threads = truthOpt.threads > 0 ? truthOpt.threads : hardwareThreads();
+}
 
-  // ---- Pareto front over the measured points ---------------------------------------
+// Measures every point (equal options render once) and scores it against the truth.
+// Scenes too big to keep a prepared backend per point alive are timed point by point.
+void measurePoints(const SweepConfig& cfg, const Scene& scene, const Image& truth, std::vector<SweepPoint>& points,
+                   SweepResult& res, const SweepLog& log) {
+  // one untimed frame first, so that the first point does not pay for process-wide start-up
+  try {
+    (void)renderReps(scene, res.baseOptions, 1);
+  } catch (const InputError&) {  // base backend unavailable: its points are skipped below
+  }
+  const bool interleave = scene.triangleCount() <= kInterleaveMaxTriangles;
+  std::vector<size_t> dupOf;
+  std::vector<Live> live = preparePoints(scene, points, dupOf, cfg.reps, interleave, log);
+  if (interleave) timeRoundRobin(scene, live, cfg.reps);
+  scorePoints(cfg, truth, live, points, res, log);
+  copyDuplicates(points, dupOf);
+}
+
+// Pareto front over the measured points (total time, mean FLIP).
+void markPareto(std::vector<SweepPoint>& points) {
   std::vector<std::pair<double, double>> te;
   std::vector<size_t> which;
   for (size_t i = 0; i < points.size(); ++i)
@@ -669,28 +752,54 @@ SweepResult runSweep(const SweepConfig& cfg) {
     }
   const std::vector<bool> front = paretoFront(te);
   for (size_t k = 0; k < which.size(); ++k) points[which[k]].pareto = front[k];
+}
+
+// plot.png through scripts/plot_sweep.py (a warning, not an error, when it cannot run).
+void plotResults(const SweepConfig& cfg, const SweepLog& log) {
+  const fs::path script = findPlotScript();
+  if (script.empty()) {
+    log("warning: scripts/plot_sweep.py not found (set TEGEL_PLOT_SCRIPT); no plot.png");
+    return;
+  }
+  std::error_code ec;
+  const std::string python = fs::exists("/usr/bin/python3", ec) ? "/usr/bin/python3" : "python3";
+  const std::string cmd = python + " " + shellQuote(script.string()) + " " +
+                          shellQuote((cfg.out / "results.json").string()) + " " +
+                          shellQuote((cfg.out / "plot.png").string());
+  if (std::system(cmd.c_str()) != 0)
+    log("warning: the plot failed (is python3-matplotlib installed? scripts/setup.sh installs it): " + cmd);
+  else
+    log("wrote " + (cfg.out / "plot.png").string());
+}
+
+}  // namespace
+
+SweepResult runSweep(const SweepConfig& cfg) {
+  checkSweepConfig(cfg);
+  const SweepLog log{cfg.quiet};
+  const Scene scene = loadScene(cfg.scene);
+  const double loadStart = loadAverage();
+  for (const std::string& w : scene.warnings) log("warning: " + w);
+  SweepResult res;
+  res.scene = cfg.scene.string();
+  res.baseOptions = cfg.base.resolve(scene);
+  res.width = res.baseOptions.width;
+  res.height = res.baseOptions.height;
+
+  std::vector<SweepPoint> points = buildPoints(cfg, scene, res.baseOptions);
+  prepareOutputFolder(cfg);
+  RenderOptions truthOpt;
+  const Image truth = groundTruth(cfg, scene, truthOpt, res, log);
+  measurePoints(cfg, scene, truth, points, res, log);
+  if (res.threads == 0) res.threads = truthOpt.threads > 0 ? truthOpt.threads : hardwareThreads();
+  markPareto(points);
   res.points = std::move(points);
   res.loadStart = loadStart;
   res.loadEnd = loadAverage();
 
   writeOutputs(cfg, res, cpuName(), cfg.reps);
   log("wrote " + (cfg.out / "results.csv").string() + ", results.json, results.md");
-
-  if (cfg.plot) {
-    const fs::path script = findPlotScript();
-    if (script.empty()) {
-      log("warning: scripts/plot_sweep.py not found (set TEGEL_PLOT_SCRIPT); no plot.png");
-    } else {
-      const std::string python = fs::exists("/usr/bin/python3", ec) ? "/usr/bin/python3" : "python3";
-      const std::string cmd = python + " " + shellQuote(script.string()) + " " +
-                              shellQuote((cfg.out / "results.json").string()) + " " +
-                              shellQuote((cfg.out / "plot.png").string());
-      if (std::system(cmd.c_str()) != 0)
-        log("warning: the plot failed (is python3-matplotlib installed? scripts/setup.sh installs it): " + cmd);
-      else
-        log("wrote " + (cfg.out / "plot.png").string());
-    }
-  }
+  if (cfg.plot) plotResults(cfg, log);
   return res;
 }
 

@@ -8,13 +8,15 @@
 // maps/<point>.png (FLIP maps) and plot.png (scripts/plot_sweep.py, matplotlib).
 //
 // Axes (render knobs; each value is the `tegel render` flag of the same name):
-//   backend (raster|ray|reference), shading (flat|gouraud|phong), specular (phong|blinn),
-//   spp, max_depth, min_weight, tessellation, math (exact|fast), sah_bins, tile.
+//   backend (every registered backend), shading (flat|gouraud|phong), specular (phong|blinn),
+//   spp, max_depth, min_weight, then every backend knob with axis values in the registry
+//   (cli/backends.h: tessellation for raster, sah_bins for ray), math (exact|fast), tile.
 // One axis at a time around the base settings (the scene's, with the sweep's own render
 // flags applied), or with grid = true the cross product of the given axes. In the
-// one-axis mode a knob that only acts in some backends (tessellation: raster; sah_bins:
-// ray; math: raster and ray; max_depth and min_weight: ray and reference) is swept on the
-// first such backend when the base backend ignores it; the point's settings say so.
+// one-axis mode an axis that only acts in some backends (a backend's knob; a core option
+// that some backends ignore, BackendEntry::ignores: math in the reference, max_depth and
+// min_weight in the rasterizer) is swept on the first such backend when the base backend
+// ignores it; the point's settings say so.
 #pragma once
 
 #include "options.h"

@@ -48,9 +48,11 @@ void registerSweepCommand(CLI::App& app, int& exitCode) {
   cmd->add_option("--out", args->out, "output folder (results.csv/json/md, plot.png, maps/, cached truth)")
       ->required()
       ->check(nonEmpty());
+  std::string axisNames;
+  for (const std::string& n : sweepAxisNames()) axisNames += (axisNames.empty() ? "" : ", ") + n;
   cmd->add_option("--axis", args->axes,
-                  "NAME=V1,V2,... (repeatable; NAME alone: default values). Axes: backend, shading, specular, "
-                  "spp, max_depth, min_weight, tessellation, math, sah_bins, tile. Default: all, one at a time")
+                  "NAME=V1,V2,... (repeatable; NAME alone: default values). Axes: " + axisNames +
+                      ". Default: all, one at a time")
       ->allow_extra_args(false);  // one NAME=VALUES per --axis: a scene file after it stays positional
   cmd->add_flag("--grid", args->grid, "cross product of the given axes instead of one axis at a time");
   cmd->add_option("--reps", args->reps, "renders per point; the median time is reported (default 3)");

@@ -12,14 +12,19 @@
 #include "scheduler.h"
 #include "stats.h"
 
+#include <map>
 #include <memory>
+#include <string>
 
 namespace tegel {
+
+// Knob name -> value (flags: 0 or 1), e.g. {"sah_bins", 32}, {"hiz", 0}.
+using BackendKnobs = std::map<std::string, int>;
 
 // Everything that steers a render: the scene's render/image blocks with command-line
 // overrides applied (resolveOptions), plus knobs that only exist on the command line.
 struct RenderOptions {
-  BackendKind backend = BackendKind::Ray;
+  std::string backend = "ray";  // a registered backend's name (cli/backends.h)
   ShadingModel shading = ShadingModel::Phong;
   bool shadingForced = false;  // --shading given: overrides per-material shading keys
   SpecularModel specular = SpecularModel::Blinn;
@@ -34,11 +39,10 @@ struct RenderOptions {
   bool effectsAll = false;     // --effects all: the general kernel
   MathMode math = MathMode::Exact;
   double minWeight = 1.0 / 256.0;  // rays whose weight falls below this are not traced
-  int sahBins = 16;            // BVH build quality (ray backend)
-  int tessellation = -1;       // sphere tessellation override for the rasterizer (-1: per object)
-  bool hiz = true;             // hierarchical-z culling (raster); off only for testing
-  bool coverageDebug = false;  // raster: count coverage per pixel into Framebuffer::cost
-  bool terminatorFix = true;   // ray: shadow-terminator offset (Hanika 2021)
+  // Backend-only settings (--sah-bins, --no-hiz, ...), by knob name: each backend defines its
+  // own knobs and config struct (cli/backends.h builds the config from these values); core
+  // carries them without reading them. Absent: the backend's default.
+  BackendKnobs knobs;
   // Debugging a bad pixel: render only the tiles that touch the crop rectangle (pixels
   // outside it keep the background), and/or check every buffer for NaN/Inf afterwards.
   int cropX = 0, cropY = 0, cropW = 0, cropH = 0;  // cropW == 0: whole frame

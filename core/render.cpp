@@ -27,7 +27,6 @@ void validateOptions(const RenderOptions& o, const std::string& where) {
   if (o.maxDepth < 0 || o.maxDepth > 64) bad("max_depth must be in 0..64, got " + std::to_string(o.maxDepth));
   if (o.tile <= 0 || o.tile > 4096) bad("tile must be in 1..4096, got " + std::to_string(o.tile));
   if (o.threads < 0 || o.threads > 1024) bad("threads must be in 0..1024, got " + std::to_string(o.threads));
-  if (o.sahBins < 2 || o.sahBins > 256) bad("sah bins must be in 2..256");
   if (!(o.minWeight >= 0 && o.minWeight < 1)) bad("min weight must be in [0, 1)");
   if (o.cropW != 0 || o.cropH != 0) {
     if (o.cropW <= 0 || o.cropH <= 0 || o.cropX < 0 || o.cropY < 0 || o.cropX + o.cropW > o.width ||

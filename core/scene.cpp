@@ -15,14 +15,6 @@ const char* toString(ShadingModel m) {
   return "?";
 }
 const char* toString(SpecularModel m) { return m == SpecularModel::Phong ? "phong" : "blinn"; }
-const char* toString(BackendKind b) {
-  switch (b) {
-    case BackendKind::Raster: return "raster";
-    case BackendKind::Ray: return "ray";
-    case BackendKind::Reference: return "reference";
-  }
-  return "?";
-}
 const char* toString(MathMode m) { return m == MathMode::Fast ? "fast" : "exact"; }
 const char* toString(CullMode m) { return m == CullMode::Auto ? "auto" : m == CullMode::On ? "true" : "false"; }
 
@@ -36,12 +28,6 @@ SpecularModel parseSpecular(const std::string& s, const std::string& where) {
   if (s == "phong") return SpecularModel::Phong;
   if (s == "blinn" || s == "blinn-phong") return SpecularModel::Blinn;
   throw InputError(where + ": unknown specular model '" + s + "' (phong, blinn)");
-}
-BackendKind parseBackend(const std::string& s, const std::string& where) {
-  if (s == "raster") return BackendKind::Raster;
-  if (s == "ray") return BackendKind::Ray;
-  if (s == "reference") return BackendKind::Reference;
-  throw InputError(where + ": unknown backend '" + s + "' (raster, ray, reference)");
 }
 MathMode parseMath(const std::string& s, const std::string& where) {
   if (s == "exact") return MathMode::Exact;

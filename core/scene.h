@@ -15,7 +15,6 @@ namespace tegel {
 
 enum class ShadingModel : uint8_t { Flat, Gouraud, Phong };
 enum class SpecularModel : uint8_t { Phong, Blinn };
-enum class BackendKind : uint8_t { Raster, Ray, Reference };
 enum class MathMode : uint8_t { Exact, Fast };
 enum class TileOrder : uint8_t { RowMajor, Morton };
 // render.cull_backfaces: Auto culls only what cannot be seen (closed, consistently and
@@ -25,13 +24,11 @@ enum class CullMode : uint8_t { Auto, On, Off };
 
 const char* toString(ShadingModel);
 const char* toString(SpecularModel);
-const char* toString(BackendKind);
 const char* toString(MathMode);
 const char* toString(CullMode);
 // Parse helpers: throw InputError naming `where` on unknown names.
 ShadingModel parseShading(const std::string& s, const std::string& where);
 SpecularModel parseSpecular(const std::string& s, const std::string& where);
-BackendKind parseBackend(const std::string& s, const std::string& where);
 MathMode parseMath(const std::string& s, const std::string& where);
 
 struct Camera {
@@ -92,7 +89,9 @@ struct Sphere {
 };
 
 struct RenderSettings {
-  BackendKind backend = BackendKind::Ray;
+  // render.backend: a backend's name. Core knows no backend: the command line checks the
+  // name against its registry (cli/backends.h) when it resolves the options.
+  std::string backend = "ray";
   ShadingModel shading = ShadingModel::Phong;
   SpecularModel specular = SpecularModel::Blinn;
   int maxDepth = 5;

@@ -284,7 +284,7 @@ void Loader::loadRender(const Json& j, const std::string& path) {
   checkKeys(j, path, {"backend", "shading", "specular", "max_depth", "spp", "cull_backfaces", "aa"});
   RenderSettings& r = scene_.render;
   const std::string where = file_.string() + ": ";
-  if (const Json* v = find(j, "backend")) r.backend = parseBackend(string(*v, key(path, "backend")), where + key(path, "backend"));
+  if (const Json* v = find(j, "backend")) r.backend = string(*v, key(path, "backend"));  // checked by the registry
   if (const Json* v = find(j, "shading")) r.shading = parseShading(string(*v, key(path, "shading")), where + key(path, "shading"));
   if (const Json* v = find(j, "specular")) r.specular = parseSpecular(string(*v, key(path, "specular")), where + key(path, "specular"));
   if (const Json* v = find(j, "max_depth")) r.maxDepth = int(integer(*v, key(path, "max_depth"), 0, kMaxDepthLimit));

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace tegel {
 
@@ -14,17 +15,32 @@ Counters& Counters::operator+=(const Counters& o) {
   triangleTests += o.triangleTests;
   sphereTests += o.sphereTests;
   samplesShaded += o.samplesShaded;
-  trianglesIn += o.trianglesIn;
-  trianglesCulledBackface += o.trianglesCulledBackface;
-  trianglesCulledFrustum += o.trianglesCulledFrustum;
-  trianglesClipped += o.trianglesClipped;
-  trianglesDegenerate += o.trianglesDegenerate;
-  trianglesHizRejected += o.trianglesHizRejected;
-  blocksHizRejected += o.blocksHizRejected;
-  blocksTested += o.blocksTested;
-  fragments += o.fragments;
-  pixelsShaded += o.pixelsShaded;
+  for (size_t i = 0; i < backend.size(); ++i) backend[i] += o.backend[i];
   return *this;
+}
+
+bool CounterGroup::has(const std::string& slot) const {
+  return std::find(slots.begin(), slots.end(), slot) != slots.end();
+}
+
+uint64_t CounterGroup::value(const Counters& c, const std::string& slot) const {
+  for (size_t i = 0; i < slots.size(); ++i)
+    if (slots[i] == slot) return c.backend.at(i);
+  throw std::out_of_range("counter group " + name + " has no counter " + slot);
+}
+
+nlohmann::json CounterGroup::toJson(const Counters& c, nlohmann::json& stats) const {
+  nlohmann::json g = nlohmann::json::object();
+  for (size_t i = 0; i < slots.size(); ++i) g[slots[i]] = c.backend.at(i);
+  if (derive) derive(c, g, stats);
+  return g;
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
 }
 
 static double percentile(std::vector<double> v, double p) {
@@ -69,22 +85,12 @@ nlohmann::json RenderStats::toJson() const {
   j["rays.shadow"] = c.raysShadow;
   j["rays.reflect"] = c.raysReflect;
   j["rays.refract"] = c.raysRefract;
-  j["raster.triangles_in"] = c.trianglesIn;
-  j["raster.triangles_culled"] = c.trianglesCulledBackface + c.trianglesCulledFrustum;
-  j["raster.blocks_hiz_rejected"] = c.blocksHizRejected;
   j["samples_shaded"] = c.samplesShaded;
-  j["raster"] = {{"triangles_in", c.trianglesIn},
-                 {"triangles_culled", c.trianglesCulledBackface + c.trianglesCulledFrustum},
-                 {"triangles_culled_backface", c.trianglesCulledBackface},
-                 {"triangles_culled_frustum", c.trianglesCulledFrustum},
-                 {"triangles_clipped", c.trianglesClipped},
-                 {"triangles_degenerate", c.trianglesDegenerate},
-                 {"triangles_hiz_rejected", c.trianglesHizRejected},
-                 {"blocks_hiz_rejected", c.blocksHizRejected},
-                 {"blocks_tested", c.blocksTested},
-                 {"fragments", c.fragments},
-                 {"pixels_shaded", c.pixelsShaded},
-                 {"overdraw", c.pixelsShaded ? double(c.fragments) / double(c.pixelsShaded) : 0.0}};
+  // the backend's own group ("raster": {...} and its dotted aliases), only where it counts one
+  if (counterGroup) {
+    nlohmann::json group = counterGroup->toJson(c, j);
+    j[counterGroup->name] = std::move(group);
+  }
   const double rays = double(c.rays());
   j["traversal"] = {{"nodes_visited", c.nodesVisited},
                     {"triangle_tests", c.triangleTests},

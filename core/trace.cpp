@@ -7,7 +7,7 @@ namespace tegel {
 
 using nlohmann::json;
 
-json countersToJson(const Counters& c) {
+json countersToJson(const Counters& c, const CounterGroup* group) {
   json j = json::object();
   auto put = [&](const char* k, uint64_t v) {
     if (v) j[k] = v;
@@ -20,16 +20,8 @@ json countersToJson(const Counters& c) {
   put("triangle_tests", c.triangleTests);
   put("sphere_tests", c.sphereTests);
   put("samples_shaded", c.samplesShaded);
-  put("triangles_in", c.trianglesIn);
-  put("triangles_culled_backface", c.trianglesCulledBackface);
-  put("triangles_culled_frustum", c.trianglesCulledFrustum);
-  put("triangles_clipped", c.trianglesClipped);
-  put("triangles_degenerate", c.trianglesDegenerate);
-  put("triangles_hiz_rejected", c.trianglesHizRejected);
-  put("blocks_hiz_rejected", c.blocksHizRejected);
-  put("blocks_tested", c.blocksTested);
-  put("fragments", c.fragments);
-  put("pixels_shaded", c.pixelsShaded);
+  if (group)
+    for (size_t i = 0; i < group->slots.size(); ++i) put(group->slots[i].c_str(), c.backend.at(i));
   return j;
 }
 
@@ -58,7 +50,8 @@ void TraceRecorder::counter(const std::string& name, double tsUs, json values) {
 }
 
 void TraceRecorder::tiles(const std::vector<TileRecord>& tiles, double schedulerStartUs, int frame,
-                          const std::vector<Counters>& tileCounters, const std::vector<double>& tileCpuSeconds) {
+                          const std::vector<Counters>& tileCounters, const std::vector<double>& tileCpuSeconds,
+                          const CounterGroup* group) {
   for (const TileRecord& r : tiles) {
     json args = {{"frame", frame},
                  {"tile", r.index},
@@ -69,7 +62,7 @@ void TraceRecorder::tiles(const std::vector<TileRecord>& tiles, double scheduler
                  {"worker", r.thread},
                  {"ms", r.seconds * 1e3}};
     if (size_t(r.index) < tileCpuSeconds.size()) args["cpu_ms"] = tileCpuSeconds[r.index] * 1e3;
-    if (size_t(r.index) < tileCounters.size()) args["counters"] = countersToJson(tileCounters[r.index]);
+    if (size_t(r.index) < tileCounters.size()) args["counters"] = countersToJson(tileCounters[r.index], group);
     complete("tile " + std::to_string(r.index), "tile", schedulerStartUs + r.start * 1e6, r.seconds * 1e6,
              std::move(args), 1 + r.thread);
   }

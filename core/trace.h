@@ -24,8 +24,9 @@
 
 namespace tegel {
 
-// Counters as a flat JSON object (only the non-zero ones, to keep traces small).
-nlohmann::json countersToJson(const Counters& c);
+// Counters as a flat JSON object (only the non-zero ones, to keep traces small); the
+// backend's own slots under the names its counter group gives them.
+nlohmann::json countersToJson(const Counters& c, const CounterGroup* group = nullptr);
 
 class TraceRecorder {
  public:
@@ -47,7 +48,8 @@ class TraceRecorder {
   // scheduler started the frame (TileRecord::start is relative to it); `tileCounters` and
   // `tileCpuSeconds` (grid index order, may be empty) become each tile's args.
   void tiles(const std::vector<TileRecord>& tiles, double schedulerStartUs, int frame,
-             const std::vector<Counters>& tileCounters, const std::vector<double>& tileCpuSeconds = {});
+             const std::vector<Counters>& tileCounters, const std::vector<double>& tileCpuSeconds = {},
+             const CounterGroup* group = nullptr);
   // Names the tracks (main + one per worker slot) and the process; call once before dump.
   void nameThreads(int workers, const std::string& process);
   void setMetadata(const std::string& key, nlohmann::json value) { other_[key] = std::move(value); }

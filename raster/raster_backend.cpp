@@ -2,7 +2,7 @@
 // raster_internal.h).
 //
 // prepare(): every mesh and every sphere (tessellated as an icosphere, level from
-//   options.tessellation or the sphere's `tessellation`) is gathered into flat arrays:
+//   RasterConfig::tessellation or the sphere's `tessellation`) is gathered into flat arrays:
 //   world positions (double), normals and face normals (float), indices, per-triangle
 //   material and shading model. Zero vertex normals fall back to a face normal (Phong:
 //   the triangle's own face normal; Gouraud: the face normal of the first triangle that
@@ -141,9 +141,9 @@ class RasterBackend final : public Backend {
   // spp 1 without the coverage debug: every pixel's colour and depth are written by
   // renderTile; depth-only keeps the colour (and cost) as they were, like a GL depth pass
   // with colour writes masked (bench/peers compares against exactly that).
-  bool writesCost() const override { return opt_.coverageDebug; }  // coverage counts
+  bool writesCost() const override { return cfg_.coverageDebug; }  // coverage counts
   uint32_t unclearedChannels() const override {
-    if (opt_.coverageDebug) return 0;
+    if (cfg_.coverageDebug) return 0;
     const bool single = pattern_.offsets.size() == 1;
     if (cfg_.depthOnly) return kChannelRgb | kChannelCost | (single ? kChannelDepth : 0);
     return single ? kChannelRgb | kChannelDepth : 0;
@@ -153,6 +153,7 @@ class RasterBackend final : public Backend {
                RenderStats& stats) override {
     scene_ = &scene;
     opt_ = opt;
+    stats.counterGroup = &rasterCounterGroup();
     background_ = Vec3f(scene.image.background);
     const char* why = "the z-buffer does local lighting only";
     for (Effect e : {kShadows, kReflection, kRefraction})
@@ -210,7 +211,7 @@ class RasterBackend final : public Backend {
     };
     std::vector<Mesh> spheres;
     for (const Sphere& s : scene.spheres) {
-      const int level = opt.tessellation >= 0 ? opt.tessellation : s.tessellation;
+      const int level = cfg_.tessellation >= 0 ? cfg_.tessellation : s.tessellation;
       spheres.push_back(tessellateSphere(s, std::max(0, std::min(level, 10))));
     }
     // every array at its final size up front: growing them by doubling touched (and had the
@@ -260,7 +261,7 @@ class RasterBackend final : public Backend {
     r["subpixel_bits"] = kSubBits;
     r["block"] = kBlock;
     r["depth_only"] = cfg_.depthOnly;
-    r["hiz"] = opt.hiz && !opt.coverageDebug;
+    r["hiz"] = cfg_.hiz && !cfg_.coverageDebug;
     r["simd_target"] = currentSimdTarget();
   }
 
@@ -334,7 +335,7 @@ class RasterBackend final : public Backend {
     }
     if (s.blockFar.size() < nb) s.blockFar.resize(nb);
     if (s.touched.size() < nb) s.touched.resize(nb);
-    const bool debug = opt_.coverageDebug;
+    const bool debug = cfg_.coverageDebug;
     const size_t nS = pattern_.offsets.size();
     const bool multi = nS > 1;
     if (multi) {
@@ -375,7 +376,7 @@ class RasterBackend final : public Backend {
       job.blocksY = byN;
       job.sampleX = ox;
       job.sampleY = oy;
-      job.hiz = opt_.hiz && !debug;
+      job.hiz = cfg_.hiz && !debug;
       job.depthOnly = cfg_.depthOnly;
       job.coverage = debug ? s.coverage.data() : nullptr;
       job.depth = s.depth.data();
@@ -383,10 +384,10 @@ class RasterBackend final : public Backend {
       job.blockFar = s.blockFar.data();
       job.touched = s.touched.data();
       rasterTile(job);
-      counters.trianglesHizRejected += job.trianglesHizRejected;
-      counters.blocksHizRejected += job.blocksHizRejected;
-      counters.blocksTested += job.blocksTested;
-      counters.fragments += job.fragments;
+      counters.backend[kTrianglesHizRejected] += job.trianglesHizRejected;
+      counters.backend[kBlocksHizRejected] += job.blocksHizRejected;
+      counters.backend[kBlocksTested] += job.blocksTested;
+      counters.backend[kFragments] += job.fragments;
       if (cfg_.depthOnly) {
         if (multi)
           for (size_t p = 0; p < np; ++p) s.nearest[p] = std::max(s.nearest[p], s.depth[p]);
@@ -446,7 +447,7 @@ class RasterBackend final : public Backend {
           rgb[3 * li + 1] = s.accG[at] * invS;
           rgb[3 * li + 2] = s.accB[at] * invS;
           dep[li] = s.viewDepth[at];
-          ++counters.pixelsShaded;
+          ++counters.backend[kPixelsShaded];
         }
         if (debug) fb.cost[size_t(y) * fb.width + tile.x0 + li] = s.coverage[at];
       }
@@ -543,7 +544,7 @@ class RasterBackend final : public Backend {
           const int32_t ymin = std::min({bt.y[0], bt.y[1], bt.y[2]}), ymax = std::max({bt.y[0], bt.y[1], bt.y[2]});
           // pixels whose sample positions may lie in the bounding box, clamped to the screen
           if (xmax < 0 || ymax < 0 || xmin > W * kSubPixel || ymin > H * kSubPixel) {
-            ++cbin.counters.trianglesCulledFrustum;
+            ++cbin.counters.backend[kTrianglesCulledFrustum];
             return;
           }
           int px0 = int(floorDiv(int64_t(xmin) - kHalfPixel - sMaxX + kSubPixel - 1, kSubPixel));
@@ -576,10 +577,10 @@ class RasterBackend final : public Backend {
         fj.tri = fs.tri.data(); fj.kind = fs.kind.data();
         fj.rectX = fs.rectX.data(); fj.rectY = fs.rectY.data();
         filterTriangles(fj);
-        cbin.counters.trianglesIn += t1 - t0;
-        cbin.counters.trianglesDegenerate += fj.degenerate;
-        cbin.counters.trianglesCulledBackface += fj.backface;
-        cbin.counters.trianglesCulledFrustum += fj.frustum;
+        cbin.counters.backend[kTrianglesIn] += t1 - t0;
+        cbin.counters.backend[kTrianglesDegenerate] += fj.degenerate;
+        cbin.counters.backend[kTrianglesCulledBackface] += fj.backface;
+        cbin.counters.backend[kTrianglesCulledFrustum] += fj.frustum;
         cbin.missed += fj.missed;
         for (size_t k = 0; k < fj.count; ++k) {
           const uint32_t t = fs.tri[k];
@@ -588,7 +589,7 @@ class RasterBackend final : public Backend {
           const VertexOut& b = verts_[idx[1]];
           const VertexOut& d = verts_[idx[2]];
           if (fs.kind[k] == kClip) {
-            if ((a.flags | b.flags | d.flags) & kInvalid) ++cbin.counters.trianglesDegenerate;
+            if ((a.flags | b.flags | d.flags) & kInvalid) ++cbin.counters.backend[kTrianglesDegenerate];
             else clipAndEmit(t, cbin, cull && cull[t], emit);
             continue;
           }
@@ -641,11 +642,11 @@ class RasterBackend final : public Backend {
         }
       }
     });
-    stats.counters.trianglesIn += fc.trianglesIn;
-    stats.counters.trianglesCulledBackface += fc.trianglesCulledBackface;
-    stats.counters.trianglesCulledFrustum += fc.trianglesCulledFrustum;
-    stats.counters.trianglesClipped += fc.trianglesClipped;
-    stats.counters.trianglesDegenerate += fc.trianglesDegenerate;
+    stats.counters.backend[kTrianglesIn] += fc.backend[kTrianglesIn];
+    stats.counters.backend[kTrianglesCulledBackface] += fc.backend[kTrianglesCulledBackface];
+    stats.counters.backend[kTrianglesCulledFrustum] += fc.backend[kTrianglesCulledFrustum];
+    stats.counters.backend[kTrianglesClipped] += fc.backend[kTrianglesClipped];
+    stats.counters.backend[kTrianglesDegenerate] += fc.backend[kTrianglesDegenerate];
     nlohmann::json& r = stats.extra["raster"];
     r["bin_entries"] = total;
     r["bin_chunks"] = nChunks;
@@ -704,16 +705,16 @@ class RasterBackend final : public Backend {
       flags[k] = verts_[i].flags;
     }
     if (flags[0] & flags[1] & flags[2] & kOutAny) {  // all outside one plane
-      ++cbin.counters.trianglesCulledFrustum;
+      ++cbin.counters.backend[kTrianglesCulledFrustum];
       return;
     }
     ClipVertex poly[9];
     const int n = clipTriangle(v, flags, nearW_, poly);
     if (n < 3) {
-      ++cbin.counters.trianglesCulledFrustum;
+      ++cbin.counters.backend[kTrianglesCulledFrustum];
       return;
     }
-    ++cbin.counters.trianglesClipped;
+    ++cbin.counters.backend[kTrianglesClipped];
     int32_t X[9], Y[9];
     float Q[9];
     for (int k = 0; k < n; ++k) {
@@ -788,7 +789,7 @@ class RasterBackend final : public Backend {
     rj.gatherAhead = (triInfo_.size() + attr_.size()) * 4 >= cfg_.gatherAheadBytes;
     resolveTile(rj);
     counters.samplesShaded += rj.visible;
-    if (!multi) counters.pixelsShaded += rj.visible;
+    if (!multi) counters.backend[kPixelsShaded] += rj.visible;
     if (multi) {
       const size_t np = size_t(bxN) * byN * kBlockPixels;
       for (size_t p = 0; p < np; ++p)
@@ -861,6 +862,25 @@ class RasterBackend final : public Backend {
 };
 
 }  // namespace
+
+const CounterGroup& rasterCounterGroup() {
+  static const CounterGroup group{
+      "raster",
+      {"triangles_in", "triangles_culled_backface", "triangles_culled_frustum", "triangles_clipped",
+       "triangles_degenerate", "triangles_hiz_rejected", "blocks_hiz_rejected", "blocks_tested", "fragments",
+       "pixels_shaded"},
+      [](const Counters& c, nlohmann::json& g, nlohmann::json& stats) {
+        const auto& b = c.backend;
+        const uint64_t culled = b[kTrianglesCulledBackface] + b[kTrianglesCulledFrustum];
+        g["triangles_culled"] = culled;
+        g["overdraw"] = b[kPixelsShaded] ? double(b[kFragments]) / double(b[kPixelsShaded]) : 0.0;
+        // flat dotted names, as the README lists them, for tools that read keys literally
+        stats["raster.triangles_in"] = b[kTrianglesIn];
+        stats["raster.triangles_culled"] = culled;
+        stats["raster.blocks_hiz_rejected"] = b[kBlocksHizRejected];
+      }};
+  return group;
+}
 
 std::unique_ptr<Backend> createRasterBackend() { return std::make_unique<RasterBackend>(RasterConfig{}); }
 std::unique_ptr<Backend> createRasterBackend(const RasterConfig& config) {

@@ -14,7 +14,20 @@
 
 namespace tegel {
 
+// The raster counters in Counters::backend (rasterCounterGroup names them in --stats).
+enum RasterCounter : size_t {
+  kTrianglesIn, kTrianglesCulledBackface, kTrianglesCulledFrustum, kTrianglesClipped, kTrianglesDegenerate,
+  kTrianglesHizRejected, kBlocksHizRejected, kBlocksTested, kFragments, kPixelsShaded, kRasterCounterCount
+};
+static_assert(kRasterCounterCount <= kBackendCounterSlots);
+const CounterGroup& rasterCounterGroup();
+
+// The rasterizer's own settings: the first three are command-line knobs (cli/backends.cpp),
+// the rest are set by tests and benchmarks.
 struct RasterConfig {
+  int tessellation = -1;       // --tessellation: sphere level for every sphere (-1: each sphere's own)
+  bool hiz = true;             // hierarchical-z culling (--no-hiz turns it off; for testing)
+  bool coverageDebug = false;  // --coverage-debug: count coverage per pixel into Framebuffer::cost
   bool depthOnly = false;  // visibility only: writes fb.depth (view depth), colour untouched
   // The resolve stage gathers a tile's triangle records ahead of shading and prefetches
   // their vertex records when the scene's records (16 B per triangle, 32 B per vertex) are

@@ -25,7 +25,7 @@
 //    they vanish), flat = lighting at the centroid with the face normal, Gouraud = lighting
 //    at the vertices interpolated, both unshadowed and with the ray origin as the eye;
 //    analytic spheres always exact-normal Phong; shadow rays from Hanika's shading position
-//    on Phong triangles (options.terminatorFix); Whitted weights kr + kt F and kt (1 - F)
+//    on Phong triangles (RayConfig::terminatorFix); Whitted weights kr + kt F and kt (1 - F)
 //    with the exact dielectric Fresnel (F = 1 under TIR), the geometric normal deciding
 //    entering/leaving, directions about the shading normal turned into the incident
 //    hemisphere; max_depth bounces; rays below options.minWeight are not traced; misses
@@ -110,6 +110,7 @@ struct Scratch {
 
 class RayBackend final : public Backend {
  public:
+  explicit RayBackend(const RayConfig& cfg) : cfg_(cfg) {}
   const char* name() const override { return "ray"; }
 
   void prepare(const Scene& scene, const RenderOptions& opt, EffectSet& effects,
@@ -147,6 +148,7 @@ class RayBackend final : public Backend {
   Kernel kernel_ = nullptr;
 
   const Scene* scene_ = nullptr;
+  RayConfig cfg_;
   RenderOptions opt_;
   EffectSet effects_;
   ShadingSetup setup_;
@@ -265,7 +267,7 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
     sphereMaterial_.push_back(matIndex(s.material));
     primScale_.push_back(std::max({std::fabs(cr[0]), std::fabs(cr[1]), std::fabs(cr[2])}) + cr[3]);
   }
-  bvh_.build(in, opt.sahBins, opt.threads);
+  bvh_.build(in, cfg_.sahBins, opt.threads);
 
   setup_ = ShadingSetup::make(scene, opt.specular, opt.math, centre_);
   const Vec3& bg = scene.image.background;
@@ -318,7 +320,7 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
       {"avg_leaf_size", bs.avgLeafSize},
       {"max_depth", bs.maxDepth},
       {"sah_cost", bs.sahCost},
-      {"sah_bins", opt.sahBins},
+      {"sah_bins", cfg_.sahBins},
   };
   stats.extra["ray"] = {
       {"kernel", std::string(effects.forcedAll ? "general (--effects all): " : "") + kernelName},
@@ -328,7 +330,7 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
       {"aa_pattern", opt.spp <= 1 ? "pixel centre"
                      : opt.aa == AaPattern::Fixed ? "fixed " + std::to_string(opt.spp) + "x, box filter"
                      : "stratified " + std::to_string(nx_) + "x" + std::to_string(ny_) + " jittered, box filter"},
-      {"terminator_fix", opt.terminatorFix},
+      {"terminator_fix", cfg_.terminatorFix},
       // triangles large against their distance from the BVH-space origin, refined before
       // the build so that ray offsets follow each hit's own float error (split_triangles.h)
       {"split_triangles", {{"originals", splitOriginals}, {"refined_into", splitTriangles}}},
@@ -438,7 +440,7 @@ void RayBackend::shadeWavefront(Scratch& sc, const std::vector<PathRay>& rays,
       for (size_t i = 0; i < n; ++i) {
         if (hits[i].prim == kNoHit || sc.surf[i].model != ShadingModel::Phong) continue;
         const Surface& s = sc.surf[i];
-        const float* f = s.triangle && opt_.terminatorFix ? s.shadowFrom : s.p;
+        const float* f = s.triangle && cfg_.terminatorFix ? s.shadowFrom : s.p;
         for (int a = 0; a < 3; ++a) {
           from[a][k] = f[a];
           ng[a][k] = s.ng[a];
@@ -696,6 +698,6 @@ void RayBackend::renderTileT(const Tile& tile, Framebuffer& fb, Counters& counte
 
 }  // namespace
 
-std::unique_ptr<Backend> createRayBackend() { return std::make_unique<RayBackend>(); }
+std::unique_ptr<Backend> createRayBackend(const RayConfig& config) { return std::make_unique<RayBackend>(config); }
 
 }  // namespace tegel

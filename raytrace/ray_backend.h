@@ -4,5 +4,12 @@
 #include "core/backend.h"
 
 namespace tegel {
-std::unique_ptr<Backend> createRayBackend();
+
+// The ray tracer's own settings (command-line knobs, cli/backends.cpp).
+struct RayConfig {
+  int sahBins = 16;           // --sah-bins: BVH build quality, 2..256
+  bool terminatorFix = true;  // shadow-terminator offset (Hanika 2021); --no-terminator-fix
+};
+
+std::unique_ptr<Backend> createRayBackend(const RayConfig& config = {});
 }  // namespace tegel

@@ -26,7 +26,7 @@
 //    max(|p|, size) bounds), and far below a pixel even beside a 1e7-unit floor (H18).
 //    Shadow rays of Phong-shaded triangles start from Hanika's shading position (the point
 //    lifted onto the surface the vertex normals imply), so coarse smooth meshes do not show
-//    a jagged shadow terminator; options.terminatorFix (--no-terminator-fix) turns it off.
+//    a jagged shadow terminator; ReferenceConfig::terminatorFix (--no-terminator-fix) turns it off.
 //  - Whitted: c = c_local + (kr + kt F) c_reflected + kt (1 - F) c_refracted, F the exact
 //    unpolarised dielectric Fresnel reflectance (F = 1 under total internal reflection; not
 //    used when kt = 0). The geometric normal decides entering (eta = 1/ior) or leaving
@@ -73,6 +73,7 @@ struct Surface {
 
 class ReferenceBackend final : public Backend {
  public:
+  explicit ReferenceBackend(const ReferenceConfig& cfg) : cfg_(cfg) {}
   const char* name() const override { return "reference"; }
 
   void prepare(const Scene& scene, const RenderOptions& opt, EffectSet& effects,
@@ -210,7 +211,7 @@ class ReferenceBackend final : public Backend {
   uint32_t lightMask(const Surface& s, const Vec3& rayDir, Counters& c, uint32_t& rays) const {
     uint32_t mask = ~0u;
     if (!effects_.has(kShadows)) return mask;
-    const bool lift = s.tri && opt_.terminatorFix;
+    const bool lift = s.tri && cfg_.terminatorFix;
     Surface from = s;
     if (lift) from.p = shadingPosition(s, rayDir);
     for (size_t l = 0; l < setup_.lights.size() && l < size_t(kMaxLights); ++l) {
@@ -295,6 +296,7 @@ class ReferenceBackend final : public Backend {
   }
 
   const Scene* scene_ = nullptr;
+  ReferenceConfig cfg_;
   RenderOptions opt_;
   EffectSet effects_;
   ShadingSetup setup_;
@@ -307,6 +309,8 @@ class ReferenceBackend final : public Backend {
 
 }  // namespace
 
-std::unique_ptr<Backend> createReferenceBackend() { return std::make_unique<ReferenceBackend>(); }
+std::unique_ptr<Backend> createReferenceBackend(const ReferenceConfig& config) {
+  return std::make_unique<ReferenceBackend>(config);
+}
 
 }  // namespace tegel

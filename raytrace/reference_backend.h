@@ -6,5 +6,11 @@
 #include "core/backend.h"
 
 namespace tegel {
-std::unique_ptr<Backend> createReferenceBackend();
+
+// The reference tracer's own settings (command-line knobs, cli/backends.cpp).
+struct ReferenceConfig {
+  bool terminatorFix = true;  // shadow-terminator offset (Hanika 2021); --no-terminator-fix
+};
+
+std::unique_ptr<Backend> createReferenceBackend(const ReferenceConfig& config = {});
 }  // namespace tegel

@@ -318,9 +318,9 @@ TEST(BadInput, RasterSphereTessellationAboveTheTriangleLimitIsAnError) {
   EXPECT_NE(msg.find("spheres.json: the raster backend would tessellate its 60 spheres to 78643200 triangles"),
             std::string::npos)
       << msg;
-  f.tessellation = 2;
+  f.knobs["tessellation"] = 2;
   EXPECT_NO_THROW((void)f.resolve(scene));
-  f.tessellation.reset();
+  f.knobs.erase("tessellation");
   f.backend = "ray";
   EXPECT_NO_THROW((void)f.resolve(scene));
 }

@@ -41,7 +41,7 @@ using testing::DifferentialOptions;
 const fs::path kSource = TEGEL_SOURCE_DIR;
 constexpr double kMaxOffFraction = 0.005;
 
-Image render(const Scene& scene, const RenderOptions& opt, BackendKind kind, RenderStats* statsOut = nullptr) {
+Image render(const Scene& scene, const RenderOptions& opt, const std::string& kind, RenderStats* statsOut = nullptr) {
   Renderer r(scene, opt, createBackend(kind));
   Framebuffer fb;
   RenderStats stats;
@@ -65,8 +65,8 @@ Outcome compareScene(const nlohmann::json& j, const fs::path& where) {
   const Scene scene = loadSceneFromString(j.dump(), where);
   RenderOptions o = optionsFromScene(scene);
   o.threads = 2;
-  const Image ref = render(scene, o, BackendKind::Reference);
-  const Image ray = render(scene, o, BackendKind::Ray);
+  const Image ref = render(scene, o, "reference");
+  const Image ray = render(scene, o, "ray");
   const size_t px = size_t(ref.width) * ref.height;
   out.rayOff = double(countOffPixels(ref, ray)) / double(px);
   nlohmann::json local = j;
@@ -87,8 +87,8 @@ Outcome compareScene(const nlohmann::json& j, const fs::path& where) {
     tess.meshes.push_back(std::move(mesh));
   }
   tess.spheres.clear();
-  const Image lref = render(tess, lo, BackendKind::Reference);
-  const Image ras = render(ls, lo, BackendKind::Raster);
+  const Image lref = render(tess, lo, "reference");
+  const Image ras = render(ls, lo, "raster");
   out.rasterOff = double(countOffPixels(lref, ras)) / double(px);
   std::ostringstream w;
   if (out.rayOff > kMaxOffFraction) w << "ray: " << 100 * out.rayOff << "% of pixels off; ";

@@ -95,7 +95,7 @@ TEST(RasterWatertight, CameraInsideIcosphereAndBox) {
         renderer.renderFrame(cam, fb, stats);
         EXPECT_EQ(countBackground(fb), 0u) << (box ? "box" : "icosphere") << " sub " << sub
                                            << " trial " << trial;
-        EXPECT_GT(stats.counters.trianglesClipped + stats.counters.trianglesCulledFrustum, 0u);
+        EXPECT_GT(stats.counters.backend[kTrianglesClipped] + stats.counters.backend[kTrianglesCulledFrustum], 0u);
       }
     }
   }
@@ -149,7 +149,7 @@ TEST(RasterFillRule, FanCountsEveryPixelOnce) {
     idx += buf;
   }
   const std::string json = head + pos + R"(], "indices": [)" + idx + "] } ] }";
-  const Rendered r = renderJson(json, [](RenderOptions& o) { o.coverageDebug = true; });
+  const Rendered r = renderJson(json, {}, createRasterBackend(RasterConfig{.coverageDebug = true}));
   // inside test against the outline (a star-shaped polygon around the centre)
   auto inside = [&](double x, double y, double margin) {
     for (int k = 0; k < nSeg; ++k) {
@@ -179,7 +179,7 @@ TEST(RasterFillRule, FanCountsEveryPixelOnce) {
       }
     }
   EXPECT_GT(covered, 400u);
-  EXPECT_EQ(r.stats.counters.fragments, covered);
+  EXPECT_EQ(r.stats.counters.backend[kFragments], covered);
 }
 
 // The SIMD block rasterizer against the one-pixel-at-a-time scalar reference, at every SIMD
@@ -350,7 +350,7 @@ TEST(RasterTargets, SameImageAtEverySimdTarget) {
       float worst = 0;
       for (size_t i = 0; i < r.fb.rgb.size(); ++i) worst = std::max(worst, std::abs(r.fb.rgb[i] - base.fb.rgb[i]));
       EXPECT_LT(worst, 1e-4f) << t << " spp " << spp;
-      EXPECT_EQ(r.stats.counters.pixelsShaded, base.stats.counters.pixelsShaded) << t;
+      EXPECT_EQ(r.stats.counters.backend[kPixelsShaded], base.stats.counters.backend[kPixelsShaded]) << t;
     }
   }
   forceSimdTarget("");
@@ -380,9 +380,7 @@ TEST(RasterCost, ChannelZeroAfterAnotherBackend) {
     EXPECT_EQ(nonZero(), 0u) << "frame " << frame;
     EXPECT_TRUE(fb.costZero);
   }
-  RenderOptions dbg = opt;
-  dbg.coverageDebug = true;
-  Renderer(*scene, dbg, createRasterBackend()).renderFrame(scene->camera, fb, stats);
+  Renderer(*scene, opt, createRasterBackend(RasterConfig{.coverageDebug = true})).renderFrame(scene->camera, fb, stats);
   EXPECT_GT(nonZero(), 0u);
   EXPECT_FALSE(fb.costZero);
   raster.renderFrame(scene->camera, fb, stats);
@@ -404,7 +402,7 @@ TEST(RasterClip, NearPlaneQuad) {
     ] })";
   for (const bool cull : {true, false}) {
     const Rendered r = renderJson(json, [&](RenderOptions& o) { o.cull = cull ? CullMode::On : CullMode::Off; });
-    EXPECT_GT(r.stats.counters.trianglesClipped, 0u);
+    EXPECT_GT(r.stats.counters.backend[kTrianglesClipped], 0u);
     for (int y = 0; y < 45; ++y)
       for (int x = 0; x < 80; ++x) {
         const float d = r.fb.depth[size_t(y) * 80 + x];
@@ -450,7 +448,7 @@ TEST(RasterClip, HugeGeometryKeepsNearCoverage) {
   for (const std::string* json : {&ground, &wzero}) {
     const Rendered ras = renderJson(*json);
     const Rendered ref = renderJson(*json, {}, createReferenceBackend());
-    EXPECT_GT(ras.stats.counters.trianglesClipped, 0u);
+    EXPECT_GT(ras.stats.counters.backend[kTrianglesClipped], 0u);
     size_t differ = 0, covered = 0;
     for (size_t i = 0; i < ras.fb.depth.size(); ++i) {
       ASSERT_FALSE(std::isnan(ras.fb.depth[i]));
@@ -535,7 +533,7 @@ TEST(RasterAgreement, DenseCrumpledMeshPerPixel) {
         for (int k = 0; k < 3; ++k) d = std::max(d, std::abs(ras.fb.rgb[3 * p + k] - ref.fb.rgb[3 * p + k]));
         wrong += d > 0.01f ? 1 : 0;
       }
-      EXPECT_EQ(ras.stats.counters.trianglesIn, 2u * (n - 1) * (n - 1));
+      EXPECT_EQ(ras.stats.counters.backend[kTrianglesIn], 2u * (n - 1) * (n - 1));
       EXPECT_GT(covered, ras.fb.depth.size() / 2);
       EXPECT_LE(wrong, covered / 50) << "grid " << n << ", model " << int(model) << ": " << wrong << " of " << covered
                                      << " pixels";
@@ -571,7 +569,7 @@ TEST(RasterDeterminism, ThreadsTilesHizBitIdentical) {
         EXPECT_TRUE(sameImage(a.fb, b.fb)) << "spp " << spp << " tile " << tile << " threads " << threads;
       }
     }
-    const Rendered c = renderScene(load(), [&](RenderOptions& o) { base(o); o.hiz = false; });
+    const Rendered c = renderScene(load(), [&](RenderOptions& o) { base(o); }, createRasterBackend(RasterConfig{.hiz = false}));
     EXPECT_TRUE(sameImage(a.fb, c.fb)) << "hiz off, spp " << spp;
     // the resolve stage's gather-ahead pass (used for meshes beyond the caches) forced on
     RasterConfig ahead;
@@ -603,20 +601,20 @@ TEST(RasterStats, Counters) {
     ] })";
   const Rendered r = renderJson(json, [](RenderOptions& o) { o.tile = 64; });
   const Counters& c = r.stats.counters;
-  EXPECT_EQ(c.trianglesIn, 2u * 1280u + 80u);
+  EXPECT_EQ(c.backend[kTrianglesIn], 2u * 1280u + 80u);
   // the far-right sphere is off screen: its front faces are frustum-culled, its back faces
   // are culled as back-facing first; about half of each visible sphere faces away
-  EXPECT_GE(c.trianglesCulledFrustum, 30u);
-  EXPECT_LE(c.trianglesCulledFrustum, 50u);
-  EXPECT_GT(c.trianglesCulledBackface, 1100u + 30u);
-  EXPECT_LT(c.trianglesCulledBackface, 1500u + 50u);
-  EXPECT_EQ(c.trianglesClipped, 0u);
-  EXPECT_GT(c.trianglesHizRejected + c.blocksHizRejected, 0u);  // the back sphere hides behind
+  EXPECT_GE(c.backend[kTrianglesCulledFrustum], 30u);
+  EXPECT_LE(c.backend[kTrianglesCulledFrustum], 50u);
+  EXPECT_GT(c.backend[kTrianglesCulledBackface], 1100u + 30u);
+  EXPECT_LT(c.backend[kTrianglesCulledBackface], 1500u + 50u);
+  EXPECT_EQ(c.backend[kTrianglesClipped], 0u);
+  EXPECT_GT(c.backend[kTrianglesHizRejected] + c.backend[kBlocksHizRejected], 0u);  // the back sphere hides behind
   size_t visible = 0;
   for (float d : r.fb.depth) visible += std::isfinite(d) ? 1 : 0;
-  EXPECT_EQ(c.pixelsShaded, visible);
+  EXPECT_EQ(c.backend[kPixelsShaded], visible);
   EXPECT_EQ(c.samplesShaded, visible);
-  EXPECT_GE(c.fragments, visible);
+  EXPECT_GE(c.backend[kFragments], visible);
   const auto j = r.stats.toJson();
   EXPECT_GE(j["raster"]["overdraw"].get<double>(), 1.0);
   // shadows and reflection are listed as not simulated, with the reason
@@ -627,7 +625,7 @@ TEST(RasterStats, Counters) {
   EXPECT_EQ(j["extra"]["raster"]["aa_pattern"], "1 sample at the pixel centre");
   // without back-face culling nothing is culled as back-facing, the image is the same
   const Rendered nc = renderJson(json, [](RenderOptions& o) { o.tile = 64; o.cull = CullMode::Off; });
-  EXPECT_EQ(nc.stats.counters.trianglesCulledBackface, 0u);
+  EXPECT_EQ(nc.stats.counters.backend[kTrianglesCulledBackface], 0u);
   EXPECT_EQ(countBackground(nc.fb), countBackground(r.fb));
 }
 
@@ -650,7 +648,7 @@ TEST(RasterAntiAlias, RotatedGridAndDepthOnly) {
       partial += (v > 0.02f && v < 0.5f) ? 1 : 0;  // edge pixels: between background and lit
     }
   EXPECT_GT(partial, 20u);
-  EXPECT_GT(r.stats.counters.samplesShaded, 3 * r.stats.counters.pixelsShaded);
+  EXPECT_GT(r.stats.counters.samplesShaded, 3 * r.stats.counters.backend[kPixelsShaded]);
   RasterConfig depthOnly;
   depthOnly.depthOnly = true;
   const Rendered d = renderJson(json, {}, createRasterBackend(depthOnly));

@@ -3,6 +3,7 @@
 // PSNR >= 40 dB against the reference on whitted.json and cornell.json at 640x360,
 // bit-identical images for any thread count and tile size, effect-specialised kernels and
 // counters.
+#include "cli/backends.h"
 #include "core/camera.h"
 #include "core/geometry.h"
 #include "core/image_io.h"
@@ -35,7 +36,7 @@ struct Rendered {
 };
 
 Rendered render(const Scene& scene, const RenderOptions& opt, bool reference = false) {
-  Renderer r(scene, opt, reference ? createReferenceBackend() : createRayBackend());
+  Renderer r(scene, opt, createBackend(reference ? "reference" : "ray", opt.knobs));
   Rendered out;
   r.renderFrame(scene.camera, out.fb, out.stats);
   return out;
@@ -241,7 +242,7 @@ TEST(RayAcne, SphereTerminatorWithoutSpeckles) {
     s.lights.push_back(L);
     s.ambient = 0.0;
     RenderOptions o = smallOptions(s);
-    o.terminatorFix = fix;
+    o.knobs["terminator_fix"] = fix;
     const Rendered lit = render(s, o);
     Scene noShadow = s;
     noShadow.lights[0].shadows = false;

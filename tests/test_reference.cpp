@@ -38,7 +38,7 @@ Rendered render(const std::string& json, const std::function<void(RenderOptions&
   Rendered r;
   r.scene = std::make_unique<Scene>(loadSceneFromString(json, "test.json"));
   r.opt = optionsFromScene(*r.scene);
-  r.opt.backend = BackendKind::Reference;
+  r.opt.backend = "reference";
   r.opt.threads = 2;
   if (tweak) tweak(r.opt);
   Renderer renderer(*r.scene, r.opt, createReferenceBackend());

@@ -2,6 +2,8 @@
 // and the JSON path (an unknown key too); warnings for dropped triangles; each object type, its
 // triangle count and transform; mesh files through assimp; the bundled scenes; and the
 // `tegel render` exit code 2 with no image written for bad scenes.
+#include "cli/backends.h"
+#include "cli/options.h"
 #include "core/geometry.h"
 #include "core/scene.h"
 
@@ -206,7 +208,15 @@ TEST(SceneLoaderErrors, Render) {
   }
   j = baseScene();
   j["render"]["backend"] = "gpu";
-  expectError(j, "render.backend", "unknown backend");
+  {  // core knows no backend: the name is checked against the registry when the options resolve
+    std::string msg = "(no error)";
+    try {
+      (void)CliRenderFlags{}.resolve(load(j, "bad.json"));
+    } catch (const InputError& e) {
+      msg = e.what();
+    }
+    EXPECT_EQ(msg, "bad.json: render.backend: unknown backend 'gpu' (" + backendNames() + ")");
+  }
   j = baseScene();
   j["render"]["shading"] = "toon";
   expectError(j, "render.shading");
@@ -410,7 +420,7 @@ TEST(SceneLoader, DefaultsAndSettings) {
   EXPECT_EQ(s.image.width, 64);
   EXPECT_EQ(s.image.height, 36);
   EXPECT_EQ(s.image.background, Vec3(0.1, 0.2, 0.3));
-  EXPECT_EQ(s.render.backend, BackendKind::Raster);
+  EXPECT_EQ(s.render.backend, "raster");
   EXPECT_EQ(s.render.shading, ShadingModel::Gouraud);
   EXPECT_EQ(s.render.specular, SpecularModel::Phong);
   EXPECT_EQ(s.render.maxDepth, 0);

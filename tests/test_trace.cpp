@@ -86,8 +86,9 @@ TEST(Trace, OneEventPerTileOnItsWorkersTrack) {
 TEST(Trace, CountersToJsonKeepsNonZeroOnly) {
   Counters c;
   c.raysShadow = 3;
-  c.fragments = 9;
-  const json j = countersToJson(c);
+  c.backend[1] = 9;  // a backend's own slot, named by its counter group
+  const CounterGroup group{"g", {"unused", "fragments"}, {}};
+  const json j = countersToJson(c, &group);
   EXPECT_EQ(j.size(), 2u);
   EXPECT_EQ(j["rays_shadow"], 3);
   EXPECT_EQ(j["fragments"], 9);

@@ -115,11 +115,6 @@ GLuint program(const char* fs) {
   return p;
 }
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-
 struct GlMesh {
   GLuint vbo = 0, ibo = 0;
   GLsizei count = 0;
@@ -210,7 +205,7 @@ Result compare(const Scene& scene, bool depthOnly, int frames, int threads = 2, 
   };
   // --- tegel ---
   RenderOptions opt = optionsFromScene(scene);
-  opt.backend = BackendKind::Raster;
+  opt.backend = "raster";
   opt.width = kW;
   opt.height = kH;
   opt.threads = threads;

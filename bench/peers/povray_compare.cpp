@@ -158,11 +158,6 @@ std::string writePov(const Scene& sc, const RenderOptions& opt) {
   return s.str();
 }
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-
 // The seconds in a POV-Ray statistics line such as "  Trace Time:  0 hours  0 minutes
 // 0 seconds (0.588 seconds)"; -1 when the line is missing.
 double povSeconds(const std::string& log, const std::string& label) {
@@ -253,7 +248,7 @@ int compareScenes(const std::vector<fs::path>& scenes, const fs::path& dir, int 
       return 2;  // bad input
     }
     RenderOptions opt = optionsFromScene(sc);
-    opt.backend = BackendKind::Ray;
+    opt.backend = "ray";
     opt.width = width;
     opt.height = height;
     opt.threads = threads;

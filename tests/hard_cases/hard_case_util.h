@@ -136,14 +136,14 @@ struct Rendered {
   RenderStats stats;
 };
 
-inline Rendered render(const Scene& scene, BackendKind kind, int threads,
+inline Rendered render(const Scene& scene, const std::string& kind, int threads,
                        const std::function<void(RenderOptions&)>& tweak = {},
                        const Camera* camera = nullptr) {
   RenderOptions opt = optionsFromScene(scene);
   opt.backend = kind;
   opt.threads = threads;
   if (tweak) tweak(opt);
-  Renderer r(scene, opt, createBackend(kind));
+  Renderer r(scene, opt, createBackend(opt));
   Rendered out;
   r.renderFrame(camera ? *camera : scene.camera, out.fb, out.stats);
   return out;

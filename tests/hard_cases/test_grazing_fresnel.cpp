@@ -105,12 +105,12 @@ TEST(H5Grazing, PlaneAtGrazingIncidenceRendersFinite) {
       "objects": [ { "type": "quad", "corners": [[-1e4, 0, -1e4], [1e4, 0, -1e4], [1e4, 0, 1e4], [-1e4, 0, 1e4]], "material": "m" } ] })";
     const Scene scene = hc::sceneFromJson(json);
     size_t negatives = 0;
-    for (BackendKind b : {BackendKind::Raster, BackendKind::Ray, BackendKind::Reference}) {
+    for (std::string b : {"raster", "ray", "reference"}) {
       hc::forEachConfig([&](const hc::Config& c) {
         const hc::Rendered r = hc::render(scene, b, c.threads);
         HC_EXPECT_FINITE(r.fb);
         for (float v : r.fb.rgb) negatives += v < 0 ? 1 : 0;
-      }, b != BackendKind::Reference);
+      }, b != "reference");
     }
     EXPECT_EQ(negatives, 0u) << inc;
     std::printf("[measured] H5 plane at %.2f deg incidence, 3 backends: 0 non-finite, %zu negative values\n", inc, negatives);
@@ -150,7 +150,7 @@ TEST(H6Fresnel, ReflectanceMatchesExactFresnelIncludingTIR) {
   const Setup setups[] = {{"outside R", 1, -1, 2, 1 / 1.5, false},
                           {"outside T", 1, -1, -2, 1 / 1.5, true},
                           {"inside R (TIR)", -1, 1, -2, 1.5, false}};
-  for (BackendKind b : {BackendKind::Ray, BackendKind::Reference}) {
+  for (std::string b : {"ray", "reference"}) {
     std::vector<Framebuffer> outsideRT;
     for (const Setup& s : setups) {
       const Scene scene = hc::sceneFromJson(glassScene(s.cz, s.dz, s.wallZ));
@@ -182,18 +182,18 @@ TEST(H6Fresnel, ReflectanceMatchesExactFresnelIncludingTIR) {
           EXPECT_GT(tirPixels, 100u);
           EXPECT_EQ(tirExact, tirPixels) << "R = 1 exactly beyond the critical angle";
         }
-        std::printf("[measured] H6 %s %s %s: max |pixel - exact Fresnel| %.2g, centre %.6f%s\n", toString(b), s.what,
+        std::printf("[measured] H6 %s %s %s: max |pixel - exact Fresnel| %.2g, centre %.6f%s\n", b.c_str(), s.what,
                     c.str().c_str(), maxErr, centre,
                     s.eta > 1 ? (", TIR pixels exactly 1: " + std::to_string(tirExact) + "/" + std::to_string(tirPixels)).c_str() : "");
         if (c.threads == 1 && c.simd == simdTargets()[0] && s.eta < 1) outsideRT.push_back(r.fb);
-      }, b == BackendKind::Ray);
+      }, b == "ray");
     }
     ASSERT_EQ(outsideRT.size(), 2u);
     double maxSum = 0;
     for (size_t i = 0; i < outsideRT[0].rgb.size(); ++i)
       maxSum = std::max(maxSum, std::fabs(double(outsideRT[0].rgb[i]) + outsideRT[1].rgb[i] - 1.0));
     EXPECT_LE(maxSum, 1e-6) << "R + T = 1";
-    std::printf("[measured] H6 %s: max |R + T - 1| = %.2g\n", toString(b), maxSum);
+    std::printf("[measured] H6 %s: max |R + T - 1| = %.2g\n", b.c_str(), maxSum);
   }
 }
 
@@ -208,7 +208,7 @@ TEST(H6Fresnel, HallOfMirrorsStopsAtMaxDepth) {
     "objects": [ { "type": "quad", "corners": [[-50, -50, -1], [50, -50, -1], [50, 50, -1], [-50, 50, -1]], "material": "mirror" },
                  { "type": "quad", "corners": [[-50, -50, 1], [-50, 50, 1], [50, 50, 1], [50, -50, 1]], "material": "mirror" } ] })";
   const Scene scene = hc::sceneFromJson(json);
-  for (BackendKind b : {BackendKind::Ray, BackendKind::Reference}) {
+  for (std::string b : {"ray", "reference"}) {
     PlaneVector<float> prev;
     for (const int depth : {1, 4, 8, 16, 64}) {
       const hc::Rendered r = hc::render(scene, b, 2, [&](RenderOptions& o) {
@@ -217,17 +217,17 @@ TEST(H6Fresnel, HallOfMirrorsStopsAtMaxDepth) {
       });
       HC_EXPECT_FINITE(r.fb);
       const uint64_t pixels = uint64_t(r.fb.width) * r.fb.height;
-      EXPECT_LE(r.stats.counters.raysReflect, pixels * uint64_t(depth)) << toString(b) << " depth " << depth;
+      EXPECT_LE(r.stats.counters.raysReflect, pixels * uint64_t(depth)) << b.c_str() << " depth " << depth;
       if (depth <= 8) {
         EXPECT_EQ(r.stats.counters.raysReflect, pixels * uint64_t(depth)) << "every ray bounces to the cap";
       }
       if (!prev.empty()) {
         size_t decreasing = 0;
         for (size_t i = 0; i < prev.size(); ++i) decreasing += r.fb.rgb[i] < prev[i] ? 1 : 0;
-        EXPECT_EQ(decreasing, 0u) << toString(b) << " depth " << depth;
+        EXPECT_EQ(decreasing, 0u) << b.c_str() << " depth " << depth;
       }
       prev = r.fb.rgb;
-      std::printf("[measured] H6 hall of mirrors %s max_depth %d: %llu reflection rays (cap %llu), %.3f s\n", toString(b),
+      std::printf("[measured] H6 hall of mirrors %s max_depth %d: %llu reflection rays (cap %llu), %.3f s\n", b.c_str(),
                   depth, (unsigned long long)r.stats.counters.raysReflect, (unsigned long long)(pixels * depth),
                   r.stats.seconds.render);
     }

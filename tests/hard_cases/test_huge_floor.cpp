@@ -59,9 +59,9 @@ TEST(H18HugeFloor, RayBackendAgreesWithTheReferenceForFloorsUpTo1e7) {
     for (double ratio = 1e1; ratio <= 1e7 * 1.01; ratio *= 10) {
       SCOPED_TRACE("floor " + num(ratio) + " x, scale " + num(pl.scale));
       const Scene s = sceneFromJson(floorScene(ratio, pl.scale, pl.origin, 4, true));
-      const Rendered ref = render(s, BackendKind::Reference, 2);
+      const Rendered ref = render(s, "reference", 2);
       forEachConfig([&](const Config& c) {
-        const Rendered ray = render(s, BackendKind::Ray, c.threads);
+        const Rendered ray = render(s, "ray", c.threads);
         HC_EXPECT_FINITE(ray.fb);
         const double off = offFraction(ref.fb, ray.fb);
         worst = std::max(worst, off);
@@ -81,9 +81,9 @@ TEST(H18HugeFloor, ShadowsOnlyAgreeAndTheFloorHasNoAcne) {
       SCOPED_TRACE("floor " + num(ratio) + " x, scale " + num(pl.scale));
       const Scene s = sceneFromJson(floorScene(ratio, pl.scale, pl.origin, 0, true));
       const Scene lit = sceneFromJson(floorScene(ratio, pl.scale, pl.origin, 0, false));
-      const Rendered ref = render(s, BackendKind::Reference, 2);
-      const Rendered ray = render(s, BackendKind::Ray, 2);
-      const Rendered ray0 = render(lit, BackendKind::Ray, 2);
+      const Rendered ref = render(s, "reference", 2);
+      const Rendered ray = render(s, "ray", 2);
+      const Rendered ray0 = render(lit, "ray", 2);
       EXPECT_LE(offFraction(ref.fb, ray.fb), 0.005);
       // acne: a floor pixel darker with shadows than without, where the reference is lit
       size_t acne = 0;
@@ -100,9 +100,9 @@ TEST(H18HugeFloor, RasterDrawsTheOpenFloorAndAgreesWithLocalLighting) {
     for (double ratio = 1e1; ratio <= 1e7 * 1.01; ratio *= 100) {
       SCOPED_TRACE("floor " + num(ratio) + " x, scale " + num(pl.scale));
       const Scene s = sceneFromJson(floorScene(ratio, pl.scale, pl.origin, 0, false));
-      const Rendered ref = render(s, BackendKind::Reference, 2);
+      const Rendered ref = render(s, "reference", 2);
       forEachConfig([&](const Config& c) {
-        const Rendered ras = render(s, BackendKind::Raster, c.threads);
+        const Rendered ras = render(s, "raster", c.threads);
         // the floor is open: drawn two-sided; the spheres are closed and seen from outside
         const auto& cull = ras.stats.extra["raster"]["cull"];
         EXPECT_EQ(cull["two_sided_open"], 1);

@@ -52,7 +52,7 @@ double fractionDiffering(const Framebuffer& a, const Framebuffer& b) {
 
 TEST(H7HugeCoordinates, TranslatedSceneLooksLikeTheOriginal) {
   const Scene base = hc::sceneFromJson(bunnyScene(Vec3(0), 1, true));
-  for (BackendKind b : {BackendKind::Raster, BackendKind::Ray}) {
+  for (std::string b : {"raster", "ray"}) {
     const hc::Rendered ref = hc::render(base, b, 2);
     for (const double t : {1e3, 1e5, 1e6}) {
       const Scene moved = hc::sceneFromJson(bunnyScene(Vec3(t, 0.37 * t, -0.81 * t), 1, true));
@@ -61,9 +61,9 @@ TEST(H7HugeCoordinates, TranslatedSceneLooksLikeTheOriginal) {
         HC_EXPECT_FINITE(r.fb);
         const double f = fractionDiffering(ref.fb, r.fb);
         if (t <= 1e5) {
-          EXPECT_LE(f, 0.005) << toString(b) << " T = " << t;
+          EXPECT_LE(f, 0.005) << b.c_str() << " T = " << t;
         }
-        std::printf("[measured] H7 %s T = %g %s: %.3f%% of pixels differ by > 1/255%s\n", toString(b), t, c.str().c_str(),
+        std::printf("[measured] H7 %s T = %g %s: %.3f%% of pixels differ by > 1/255%s\n", b.c_str(), t, c.str().c_str(),
                     100 * f, t > 1e5 ? " (documented limit, not asserted)" : "");
       }, t == 1e5);
     }
@@ -97,14 +97,14 @@ TEST(H8NanInf, BadVerticesDroppedCountedAndInvisible) {
   const Scene dirty = hc::sceneFromJson(objScene(writeObj("dirty.obj", good + bad + faces + badFaces)));
   EXPECT_EQ(dirty.invalidDropped, 4u);
   EXPECT_EQ(dirty.triangleCount(), clean.triangleCount());
-  for (BackendKind b : {BackendKind::Raster, BackendKind::Ray, BackendKind::Reference})
+  for (std::string b : {"raster", "ray", "reference"})
     hc::forEachConfig([&](const hc::Config& c) {
       const hc::Rendered a = hc::render(clean, b, c.threads), d = hc::render(dirty, b, c.threads);
       HC_EXPECT_FINITE(d.fb);
-      EXPECT_TRUE(hc::sameImage(a.fb, d.fb)) << toString(b);
+      EXPECT_TRUE(hc::sameImage(a.fb, d.fb)) << b.c_str();
       const std::string warnings = d.stats.toJson()["warnings"].dump();
       EXPECT_NE(warnings.find("4 invalid"), std::string::npos) << warnings;
-    }, b != BackendKind::Reference);
+    }, b != "reference");
   std::printf("[measured] H8 4 NaN/Inf triangles: dropped and counted (stats warnings), images bit-identical to the "
               "clean scene in 3 backends\n");
 }
@@ -177,7 +177,7 @@ TEST(H14Degenerate, DegenerateAndNeedleTrianglesAndBadNormals) {
         "normals": [[0, 0, 1], [0, 0, -1], [0, 0, 1], [0, 0, -1]], "indices": [[0, 1, 2], [0, 2, 3]] } ] })";
   const Scene s = hc::sceneFromJson(json);
   EXPECT_EQ(s.degenerateDropped, 3u);
-  for (BackendKind b : {BackendKind::Raster, BackendKind::Ray, BackendKind::Reference})
+  for (std::string b : {"raster", "ray", "reference"})
     hc::forEachConfig([&](const hc::Config& c) {
       const hc::Rendered r = hc::render(s, b, c.threads);
       HC_EXPECT_FINITE(r.fb);
@@ -191,10 +191,10 @@ TEST(H14Degenerate, DegenerateAndNeedleTrianglesAndBadNormals) {
       ASSERT_TRUE(cam.project(Vec3(0.75, 0.55, 0), x, y, depth));
       const float* p = r.fb.pixel(int(x), int(y));
       const float* q = flat.fb.pixel(int(x), int(y));
-      EXPECT_NEAR(p[0], q[0], 1.0f / 255) << toString(b) << " zero vertex normals";
-    }, b != BackendKind::Reference);
+      EXPECT_NEAR(p[0], q[0], 1.0f / 255) << b.c_str() << " zero vertex normals";
+    }, b != "reference");
   // needles: raster coverage equals the ray tracer's primary visibility
-  const hc::Rendered ras = hc::render(s, BackendKind::Raster, 2), ray = hc::render(s, BackendKind::Ray, 2);
+  const hc::Rendered ras = hc::render(s, "raster", 2), ray = hc::render(s, "ray", 2);
   size_t differ = 0;
   for (size_t i = 0; i < ras.fb.depth.size(); ++i) differ += std::isfinite(ras.fb.depth[i]) != std::isfinite(ray.fb.depth[i]);
   EXPECT_EQ(differ, 0u);
@@ -227,15 +227,15 @@ TEST(H16Denormals, TinySceneRendersLikeUnitSceneOrIsRefused) {
     SUCCEED();
     return;
   }
-  for (BackendKind b : {BackendKind::Raster, BackendKind::Ray}) {
+  for (std::string b : {"raster", "ray"}) {
     const hc::Rendered u1 = hc::render(unit, b, 2);
     const hc::Rendered t1 = hc::render(tiny, b, 1), t2 = hc::render(tiny, b, 2);
     HC_EXPECT_FINITE(t1.fb);
-    EXPECT_TRUE(hc::sameImage(t1.fb, t2.fb)) << toString(b) << ": 1 vs 2 threads";
+    EXPECT_TRUE(hc::sameImage(t1.fb, t2.fb)) << b.c_str() << ": 1 vs 2 threads";
     const double f = fractionDiffering(u1.fb, t2.fb);
-    EXPECT_LE(f, 0.005) << toString(b);
+    EXPECT_LE(f, 0.005) << b.c_str();
     std::printf("[measured] H16 %s scene x 1e-30: %.3f%% pixels differ from unit scale; render time %.4f s vs %.4f s "
-                "(ratio %.2f)\n", toString(b), 100 * f, t2.stats.seconds.render, u1.stats.seconds.render,
+                "(ratio %.2f)\n", b.c_str(), 100 * f, t2.stats.seconds.render, u1.stats.seconds.render,
                 t2.stats.seconds.render / u1.stats.seconds.render);
   }
 }

@@ -1,6 +1,6 @@
 // H9-H13 (docs/hard-cases.md): rasterizer hard cases, through the
-// public Renderer with options.coverageDebug (per-pixel fragment counts in
-// Framebuffer::cost), options.hiz, and the ray backend as the exact reference.
+// public Renderer with the coverage_debug knob (per-pixel fragment counts in
+// Framebuffer::cost), the hiz knob, and the ray backend as the exact reference.
 //  - H9 fill rule: the Direct3D example covers 15 and 10 pixels; seeded random
 //    triangulations of the screen (vertices at random, on pixel centres and on pixel edges)
 //    cover every pixel exactly once.
@@ -19,6 +19,7 @@
 //    field (carried as Gouraud vertex colours, the scene format has no UVs) equals the exact
 //    UV of the pixel ray's plane hit to 1e-4 in raster and ray.
 #include "hard_case_util.h"
+#include "raster/raster_backend.h"
 
 namespace tegel {
 namespace {
@@ -68,7 +69,7 @@ TEST(H9FillRule, Direct3DExampleCovers15And10) {
   hc::forEachConfig([&](const hc::Config& c) {
     auto count = [&](const std::vector<std::array<uint32_t, 3>>& tris) {
       const Scene s = hc::sceneFromJson(sp.scene(pts, tris, 16, 16));
-      const hc::Rendered r = hc::render(s, BackendKind::Raster, c.threads, [](RenderOptions& o) { o.coverageDebug = true; });
+      const hc::Rendered r = hc::render(s, "raster", c.threads, [](RenderOptions& o) { o.knobs["coverage_debug"] = 1; });
       HC_EXPECT_FINITE(r.fb);
       for (uint32_t v : r.fb.cost) EXPECT_LE(v, 1u);
       return covered(r.fb);
@@ -120,8 +121,8 @@ TEST(H9FillRule, RandomTriangulationsCoverEveryPixelOnce) {
     std::vector<std::array<uint32_t, 3>> tris;
     triangulation(seed, pts, tris);
     const Scene s = hc::sceneFromJson(sp.scene(pts, tris, kW, kH));
-    const hc::Rendered r = hc::render(s, BackendKind::Raster, threads, [](RenderOptions& o) {
-      o.coverageDebug = true;
+    const hc::Rendered r = hc::render(s, "raster", threads, [](RenderOptions& o) {
+      o.knobs["coverage_debug"] = 1;
       o.tile = 16;
     });
     size_t bad = 0;
@@ -145,8 +146,8 @@ struct CoverageDiff {
   size_t differ = 0, total = 0, rasterAboveHorizon = 0;
 };
 CoverageDiff coverageVsRay(const Scene& s, int threads) {
-  const hc::Rendered ras = hc::render(s, BackendKind::Raster, threads);
-  const hc::Rendered ray = hc::render(s, BackendKind::Ray, threads);
+  const hc::Rendered ras = hc::render(s, "raster", threads);
+  const hc::Rendered ray = hc::render(s, "ray", threads);
   HC_EXPECT_FINITE(ras.fb);
   HC_EXPECT_FINITE(ray.fb);
   CoverageDiff d;
@@ -167,7 +168,7 @@ TEST(H10NearPlane, HugeGroundPlaneNothingAboveHorizon) {
                    "positions": [[-1e6, 0, -1e6], [1e6, 0, -1e6], [1e6, 0, 1e6], [-1e6, 0, 1e6]],
                    "indices": [[0, 2, 1], [0, 3, 2]] } ] })");
   hc::forEachConfig([&](const hc::Config& c) {
-    const hc::Rendered r = hc::render(s, BackendKind::Raster, c.threads);
+    const hc::Rendered r = hc::render(s, "raster", c.threads);
     HC_EXPECT_FINITE(r.fb);
     const int W = r.fb.width, H = r.fb.height;
     size_t above = 0, belowMissing = 0;
@@ -212,8 +213,8 @@ TEST(H10NearPlane, TrianglesThroughWZeroBehindAndFarOffScreen) {
 TEST(H10NearPlane, BunnySceneDepthMatchesRay) {
   Scene s = loadScene(std::string(TEGEL_SOURCE_DIR) + "/scenes/bunny.json");
   auto opt = [](RenderOptions& o) { o.width = 160; o.height = 90; };
-  const hc::Rendered ras = hc::render(s, BackendKind::Raster, 2, opt);
-  const hc::Rendered ray = hc::render(s, BackendKind::Ray, 2, opt);
+  const hc::Rendered ras = hc::render(s, "raster", 2, opt);
+  const hc::Rendered ray = hc::render(s, "ray", 2, opt);
   HC_EXPECT_FINITE(ras.fb);
   size_t both = 0, differ = 0;
   for (size_t i = 0; i < ras.fb.depth.size(); ++i) {
@@ -252,13 +253,13 @@ TEST(H11DepthPrecision, FrontPlaneWinsAtEveryDistanceAndGap) {
     for (const double rel : {1e-3, 1e-4, 1e-5})
       for (const bool backFirst : {true, false}) {
         const Scene s = hc::sceneFromJson(planePairs(z, rel * z, backFirst));
-        for (BackendKind b : {BackendKind::Raster, BackendKind::Ray}) {
+        for (std::string b : {"raster", "ray"}) {
           hc::forEachConfig([&](const hc::Config& c) {
             const hc::Rendered r = hc::render(s, b, c.threads);
             HC_EXPECT_FINITE(r.fb);
             size_t wrong = 0;
             for (size_t i = 0; i < r.fb.depth.size(); ++i) wrong += r.fb.rgb[3 * i] < 0.5f ? 1 : 0;
-            EXPECT_EQ(wrong, 0u) << toString(b) << " z " << z << " gap " << rel;
+            EXPECT_EQ(wrong, 0u) << b.c_str() << " z " << z << " gap " << rel;
             worst = std::max(worst, wrong);
           }, z == 10000.0 && rel == 1e-5);
         }
@@ -270,7 +271,7 @@ TEST(H11DepthPrecision, FrontPlaneWinsAtEveryDistanceAndGap) {
 TEST(H11DepthPrecision, CoplanarDuplicatesResolveIdentically) {
   // the same plane twice (red drawn first): first-drawn wins everywhere, bit-identically
   const Scene s = hc::sceneFromJson(planePairs(37.0, 0.0, false));
-  const hc::Rendered ref = hc::render(s, BackendKind::Raster, 1, [](RenderOptions& o) { o.tile = 32; });
+  const hc::Rendered ref = hc::render(s, "raster", 1, [](RenderOptions& o) { o.tile = 32; });
   size_t red = 0;
   for (size_t i = 0; i < ref.fb.depth.size(); ++i) red += ref.fb.rgb[3 * i] > 0.5f ? 1 : 0;
   EXPECT_EQ(red, ref.fb.depth.size()) << "first-drawn must win coplanar ties";
@@ -278,7 +279,7 @@ TEST(H11DepthPrecision, CoplanarDuplicatesResolveIdentically) {
   hc::forEachConfig([&](const hc::Config& c) {
     for (const int tile : {8, 16, 32, 64})
       for (int rep = 0; rep < (tile == 16 ? 10 : 1); ++rep) {
-        const hc::Rendered r = hc::render(s, BackendKind::Raster, c.threads, [&](RenderOptions& o) { o.tile = tile; });
+        const hc::Rendered r = hc::render(s, "raster", c.threads, [&](RenderOptions& o) { o.tile = tile; });
         EXPECT_TRUE(hc::sameImage(r.fb, ref.fb)) << "tile " << tile;
         ++runs;
       }
@@ -304,12 +305,12 @@ TEST(H12HierarchicalZ, SponzaBitIdenticalWithAndWithoutHiz) {
     cam.eye = Vec3(ux(rng), uy(rng), uz(rng));
     cam.target = Vec3(ux(rng), uy(rng), uz(rng));
     hc::forEachConfig([&](const hc::Config& c) {
-      const hc::Rendered on = hc::render(s, BackendKind::Raster, c.threads, [](RenderOptions& o) { o.hiz = true; }, &cam);
-      const hc::Rendered off = hc::render(s, BackendKind::Raster, c.threads, [](RenderOptions& o) { o.hiz = false; }, &cam);
+      const hc::Rendered on = hc::render(s, "raster", c.threads, [](RenderOptions& o) { o.knobs["hiz"] = 1; }, &cam);
+      const hc::Rendered off = hc::render(s, "raster", c.threads, [](RenderOptions& o) { o.knobs["hiz"] = 0; }, &cam);
       HC_EXPECT_FINITE(on.fb);
       EXPECT_TRUE(hc::sameImage(on.fb, off.fb)) << "view " << v;
-      rejected += on.stats.counters.blocksHizRejected + on.stats.counters.trianglesHizRejected;
-      tested += on.stats.counters.blocksTested;
+      rejected += on.stats.counters.backend[kBlocksHizRejected] + on.stats.counters.backend[kTrianglesHizRejected];
+      tested += on.stats.counters.backend[kBlocksTested];
     }, v == 0);
   }
   EXPECT_GT(rejected, 0u) << "hierarchical z never rejected anything: the test is vacuous";
@@ -345,9 +346,9 @@ TEST(H13PerspectiveCorrect, PhongQuadAt80DegreesMatchesRayTracer) {
       "normals": [[0.8, 0.6, 0], [0, 0.6, -0.8], [-0.6, 0.8, 0], [0.2, 0.9, 0.4]],
       "indices": [[0, 2, 1], [0, 3, 2]] } ] })";
   const Scene s = hc::sceneFromJson(json);
-  const hc::Rendered ray = hc::render(s, BackendKind::Ray, 2);
+  const hc::Rendered ray = hc::render(s, "ray", 2);
   hc::forEachConfig([&](const hc::Config& c) {
-    const hc::Rendered ras = hc::render(s, BackendKind::Raster, c.threads);
+    const hc::Rendered ras = hc::render(s, "raster", c.threads);
     HC_EXPECT_FINITE(ras.fb);
     const int W = ras.fb.width, H = ras.fb.height;
     double maxColour = 0, maxDepth = 0;
@@ -445,11 +446,11 @@ TEST(H13PerspectiveCorrect, UvAsGouraudColoursAt80DegreesMatchExactValues) {
       }
     }
   EXPECT_GT(affineErr, 0.05) << "affine interpolation would pass too: the scene does not test perspective correction";
-  const hc::Rendered ray = hc::render(s, BackendKind::Ray, 2);
+  const hc::Rendered ray = hc::render(s, "ray", 2);
   double worstRas = 0, worstRay = 0;
   size_t judgedMin = SIZE_MAX;
   hc::forEachConfig([&](const hc::Config& c) {
-    const hc::Rendered ras = hc::render(s, BackendKind::Raster, c.threads);
+    const hc::Rendered ras = hc::render(s, "raster", c.threads);
     HC_EXPECT_FINITE(ras.fb);
     double maxRas = 0, maxRay = 0;
     size_t judged = 0;

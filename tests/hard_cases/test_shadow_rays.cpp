@@ -6,7 +6,7 @@
 //    no lit gap under its edge (<= 1 px).
 //  - H4 shadow terminator: coarse smooth-shaded icospheres (subdivision 1 and 2), light at 60
 //    degrees from the view axis: no self-shadowed pixel where the shading normal gives
-//    n.l > 0.2 (Hanika 2021, options.terminatorFix; the count without the fix is printed as
+//    n.l > 0.2 (Hanika 2021, RayConfig::terminatorFix; the count without the fix is printed as
 //    the "before"); an occluder between light and sphere still casts its full shadow. The
 //    icospheres are convex, and no pixel centre falls in their artifact band (n_s.l > 0 >
 //    n_g.l), so the before/after is shown on a coarse non-convex torus (144 triangles, light
@@ -68,9 +68,9 @@ TEST(H3SelfIntersection, LitPlaneHasNoAcneAtAnyScaleTranslationOrElevation) {
           worstRel = std::max(worstRel, maxRel);
         };
         hc::forEachConfig([&](const hc::Config& c) {
-          checkImage(hc::render(scene, BackendKind::Ray, c.threads));
+          checkImage(hc::render(scene, "ray", c.threads));
         }, /*simd=*/elev == 1.0);
-        checkImage(hc::render(scene, BackendKind::Reference, 2));
+        checkImage(hc::render(scene, "reference", 2));
       }
   std::printf("[measured] H3 lit plane (40 scenes, ray + reference): max shadowed pixels %zu, max rel error %.3g\n",
               worstShadowed, worstRel);
@@ -124,9 +124,9 @@ TEST(H3SelfIntersection, CubeContactShadowHasNoGap) {
       return gaps;
     };
     size_t gaps = 0;
-    hc::forEachConfig([&](const hc::Config& c) { gaps += check(hc::render(scene, BackendKind::Ray, c.threads)); },
+    hc::forEachConfig([&](const hc::Config& c) { gaps += check(hc::render(scene, "ray", c.threads)); },
                       translate == 0);
-    gaps += check(hc::render(scene, BackendKind::Reference, 2));
+    gaps += check(hc::render(scene, "reference", 2));
     std::printf("[measured] H3 contact shadow, translate %g: %zu columns with a lit gap (> 1 px)\n", translate, gaps);
   }
 }
@@ -192,13 +192,13 @@ TEST(H4ShadowTerminator, NoSelfShadowWhereShadingNormalFacesLight) {
     Scene scene = hc::sceneFromJson(terminatorScene(sub, false));
     Scene noShadow = scene;
     noShadow.lights[0].shadows = false;
-    const hc::Rendered lit = hc::render(noShadow, BackendKind::Reference, 2);
+    const hc::Rendered lit = hc::render(noShadow, "reference", 2);
     const std::vector<double> ndotl = shadingNdotL(scene);
     size_t before = 0, after = 0, before02 = 0, after02 = 0;
     hc::forEachConfig([&](const hc::Config& c) {
-      const hc::Rendered on = hc::render(scene, BackendKind::Ray, c.threads);
-      const hc::Rendered off = hc::render(scene, BackendKind::Ray, c.threads, [](RenderOptions& o) { o.terminatorFix = false; });
-      const hc::Rendered litRay = hc::render(noShadow, BackendKind::Ray, c.threads);
+      const hc::Rendered on = hc::render(scene, "ray", c.threads);
+      const hc::Rendered off = hc::render(scene, "ray", c.threads, [](RenderOptions& o) { o.knobs["terminator_fix"] = 0; });
+      const hc::Rendered litRay = hc::render(noShadow, "ray", c.threads);
       HC_EXPECT_FINITE(on.fb);
       HC_EXPECT_FINITE(off.fb);
       after = selfShadowed(ndotl, litRay.fb, on.fb);
@@ -208,7 +208,7 @@ TEST(H4ShadowTerminator, NoSelfShadowWhereShadingNormalFacesLight) {
       before02 = selfShadowed(ndotl, litRay.fb, off.fb, 0.02);
       after02 = selfShadowed(ndotl, litRay.fb, on.fb, 0.02);
     });
-    const hc::Rendered ref = hc::render(scene, BackendKind::Reference, 2);
+    const hc::Rendered ref = hc::render(scene, "reference", 2);
     const size_t refCount = selfShadowed(ndotl, lit.fb, ref.fb);
     EXPECT_EQ(refCount, 0u) << "reference";
     size_t eligible = 0;
@@ -228,13 +228,13 @@ TEST(H4ShadowTerminator, OccluderStillCastsItsShadow) {
     for (size_t i = 0; i < lit.depth.size(); ++i) n += sh.rgb[3 * i] < 0.5f * lit.rgb[3 * i] ? 1 : 0;
     return n;
   };
-  const hc::Rendered refLit = hc::render(noShadow, BackendKind::Reference, 2);
-  const size_t refCount = shadowedCount(refLit.fb, hc::render(scene, BackendKind::Reference, 2).fb);
+  const hc::Rendered refLit = hc::render(noShadow, "reference", 2);
+  const size_t refCount = shadowedCount(refLit.fb, hc::render(scene, "reference", 2).fb);
   hc::forEachConfig([&](const hc::Config& c) {
-    const hc::Rendered lit = hc::render(noShadow, BackendKind::Ray, c.threads);
-    const size_t on = shadowedCount(lit.fb, hc::render(scene, BackendKind::Ray, c.threads).fb);
-    const size_t off = shadowedCount(lit.fb, hc::render(scene, BackendKind::Ray, c.threads, [](RenderOptions& o) {
-                                       o.terminatorFix = false;
+    const hc::Rendered lit = hc::render(noShadow, "ray", c.threads);
+    const size_t on = shadowedCount(lit.fb, hc::render(scene, "ray", c.threads).fb);
+    const size_t off = shadowedCount(lit.fb, hc::render(scene, "ray", c.threads, [](RenderOptions& o) {
+                                       o.knobs["terminator_fix"] = 0;
                                      }).fb);
     EXPECT_GT(refCount, 30u);
     EXPECT_LE(std::fabs(double(on) - double(refCount)), 0.01 * refCount + 1) << on << " vs reference " << refCount;
@@ -361,12 +361,12 @@ struct TorusCounts {
 };
 
 // Self-shadowed eligible pixels of `kind` without and with the fix (one configuration).
-TorusCounts torusCounts(const Scene& scene, const TorusPixels& tp, BackendKind kind, int threads,
+TorusCounts torusCounts(const Scene& scene, const TorusPixels& tp, const std::string& kind, int threads,
                         const char* debugName = nullptr) {
   Scene noShadow = scene;
   noShadow.lights[0].shadows = false;
   const hc::Rendered lit = hc::render(noShadow, kind, threads);
-  const hc::Rendered off = hc::render(scene, kind, threads, [](RenderOptions& o) { o.terminatorFix = false; });
+  const hc::Rendered off = hc::render(scene, kind, threads, [](RenderOptions& o) { o.knobs["terminator_fix"] = 0; });
   const hc::Rendered on = hc::render(scene, kind, threads);
   HC_EXPECT_FINITE(off.fb);
   HC_EXPECT_FINITE(on.fb);
@@ -416,7 +416,7 @@ TEST(H4ShadowTerminator, CoarseTorusBeforeAndAfterTheFix) {
   const TorusPixels tp = torusPixels(scene, 0.06);
   bool first = true;
   hc::forEachConfig([&](const hc::Config& cfg) {
-    const TorusCounts c = torusCounts(scene, tp, BackendKind::Ray, cfg.threads, first ? "main" : nullptr);
+    const TorusCounts c = torusCounts(scene, tp, "ray", cfg.threads, first ? "main" : nullptr);
     first = false;
     EXPECT_GT(c.eligible, 2000u);
     EXPECT_GE(c.off, 20u) << "the artifact must be visible without the fix, or this scene shows nothing";
@@ -425,7 +425,7 @@ TEST(H4ShadowTerminator, CoarseTorusBeforeAndAfterTheFix) {
                 "n_s.l > 0.2 and the analytic torus unshadowed (%zu really shadowed, excluded): %zu without the fix, "
                 "%zu with it\n", cfg.str().c_str(), c.eligible, c.realShadow, c.off, c.on);
   });
-  const TorusCounts r = torusCounts(scene, tp, BackendKind::Reference, 2);
+  const TorusCounts r = torusCounts(scene, tp, "reference", 2);
   EXPECT_GE(r.off, 20u) << "reference";
   EXPECT_EQ(r.on, 0u) << "reference";
   std::printf("[measured] H4 coarse torus 12x6 reference: %zu without the fix, %zu with it\n", r.off, r.on);
@@ -442,7 +442,7 @@ TEST(H4ShadowTerminator, CoarseTorusLightSweep) {
       const Scene scene = hc::sceneFromJson(torusScene(12, 6, lightFrom(elev, az)));
       const TorusPixels tp = torusPixels(scene, 0.06);
       std::printf("[measured] H4 coarse torus 12x6, light elevation %g azimuth %g:\n", elev, az);
-      const TorusCounts c = torusCounts(scene, tp, BackendKind::Ray, 2, "sweep");
+      const TorusCounts c = torusCounts(scene, tp, "ray", 2, "sweep");
       std::printf("[measured]   %zu eligible (%zu really shadowed): %zu without the fix, %zu with it\n", c.eligible,
                   c.realShadow, c.off, c.on);
       EXPECT_LE(c.on, c.off) << "elevation " << elev << " azimuth " << az;

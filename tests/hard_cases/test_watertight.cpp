@@ -388,9 +388,9 @@ TEST(H1Watertight, DragonImagesHaveNoPinholes) {
     cam.target = Vec3(0, 5, 0) + Vec3(u(rng), u(rng), u(rng));
     cam.eye = cam.target + (14 + 4 * u(rng)) * Vec3(d[0], d[1], d[2]);
     if (std::fabs(d[1]) > 0.95) cam.up = Vec3(1, 0, 0);
-    const hc::Rendered ras = hc::render(scene, BackendKind::Raster, 2, {}, &cam);
+    const hc::Rendered ras = hc::render(scene, "raster", 2, {}, &cam);
     hc::forEachConfig([&](const hc::Config& c) {
-      const hc::Rendered ray = hc::render(scene, BackendKind::Ray, c.threads, {}, &cam);
+      const hc::Rendered ray = hc::render(scene, "ray", c.threads, {}, &cam);
       HC_EXPECT_FINITE(ray.fb);
       const int W = ray.fb.width, H = ray.fb.height;
       size_t holes = 0, inside = 0;
