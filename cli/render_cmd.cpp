@@ -205,12 +205,12 @@ std::string resumeConfig(const RenderArgs& a, const Job& j) {
   for (const SceneInput& in : j.scene.inputs) add(readTextFile(in.path));
   const RenderOptions& o = j.opt;
   char buf[512];
-  std::snprintf(buf, sizeof buf, "%d %d %d %d %d %d %d %d %d %d %d %d %a %d %d %d %d %d %d %d %d %d",
-                int(o.backend), int(o.shading), int(o.shadingForced), int(o.specular), o.maxDepth, o.spp,
-                int(o.cull), int(o.aa), o.width, o.height, int(o.effectsAll), int(o.math), o.minWeight, o.sahBins,
-                o.tessellation, int(o.hiz), int(o.coverageDebug), int(o.terminatorFix), o.cropX, o.cropY, o.cropW,
-                o.cropH);
+  std::snprintf(buf, sizeof buf, "%s %d %d %d %d %d %d %d %d %d %d %d %a %d %d %d %d",
+                o.backend.c_str(), int(o.shading), int(o.shadingForced), int(o.specular), o.maxDepth, o.spp,
+                int(o.cull), int(o.aa), o.width, o.height, int(o.effectsAll), int(o.math), o.minWeight,
+                o.cropX, o.cropY, o.cropW, o.cropH);
   add(buf);
+  for (const auto& [name, value] : o.knobs) add(name + "=" + std::to_string(value));  // backend knobs
   add(j.heatmapPattern.empty() ? std::string("-") : a.heatmapMode + " " + a.heatmapScale);
   return hex64(h);
 }
@@ -242,7 +242,7 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
     std::cerr << "tegel render: --resume: " << (j.lastFrame - j.firstFrame + 1 - frames) << " of "
               << (j.lastFrame - j.firstFrame + 1) << " frames of " << j.file << " already done ("
               << manifest->path().string() << ")\n";
-  auto profiled = std::make_unique<ProfilingBackend>(createBackend(opt.backend));
+  auto profiled = std::make_unique<ProfilingBackend>(createBackend(opt));
   ProfilingBackend* prof = profiled.get();
   Renderer renderer(j.scene, opt, std::move(profiled));
   for (const auto& d : renderer.baseStats().effects.dropped)
@@ -250,7 +250,7 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
   trace.complete("prepare", "phase", trace.micros(prof->prepareStart()),
                  secondsBetween(prof->prepareStart(), prof->prepareEnd()) * 1e6,
                  {{"backend", renderer.baseStats().backend},
-                  {"what", opt.backend == BackendKind::Raster ? "static geometry" : "BVH build"},
+                  {"what", findBackend(opt.backend)->prepareWhat},
                   {"extra", renderer.baseStats().extra}});
 
   const TileGrid grid = TileGrid::make(opt.width, opt.height, opt.tile, opt.tileOrder);
@@ -305,14 +305,14 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
     // (RSS 141 MB at frame 100, 242 MB at frame 10,000, scripts/long_run.py)
     ++framesRendered;
     if (tracing) {
-      const nlohmann::json counters = countersToJson(stats.counters);
+      const nlohmann::json counters = countersToJson(stats.counters, stats.counterGroup);
       trace.complete("render", "phase", trace.micros(fs), secondsBetween(fs, fe) * 1e6,
                      {{"frame", f}, {"tiles", stats.tiles.size()}, {"counters", counters}});
       trace.complete("setup", "phase", trace.micros(prof->setupStart()),
                      secondsBetween(prof->setupStart(), prof->setupEnd()) * 1e6,
                      {{"frame", f}, {"what", "beginFrame: vertex stage, binning (camera-dependent work)"}});
       trace.tiles(stats.tiles, trace.micros(prof->schedulerStart(stats.tiles)), f, prof->tileCounters(),
-                  prof->tileCpuSeconds());
+                  prof->tileCpuSeconds(), stats.counterGroup);
       trace.complete("write", "phase", trace.micros(ws), secondsBetween(ws, we) * 1e6,
                      {{"frame", f}, {"file", img}});
       trace.counter("rays", trace.micros(fe), {{"rays", stats.counters.rays()}});

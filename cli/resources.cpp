@@ -1,5 +1,7 @@
 #include "resources.h"
 
+#include "backends.h"
+
 #include "core/types.h"
 
 #include <sys/resource.h>
@@ -23,13 +25,10 @@ namespace {
 //    reference 580 MB, ray 670 MB, i.e. about 230, 275 and 320 B a triangle (the loader's
 //    mesh with its normals plus the backend's copy: vertex stage or BVH).
 constexpr uint64_t kBytesPerPixel = 64;
-uint64_t bytesPerTriangle(BackendKind k) {
-  switch (k) {
-    case BackendKind::Raster: return 240;
-    case BackendKind::Reference: return 280;
-    case BackendKind::Ray: return 330;
-  }
-  return 330;
+uint64_t bytesPerTriangle(const std::string& backend) {
+  if (backend == "raster") return 240;
+  if (backend == "reference") return 280;
+  return 330;  // ray, and the most of the three for any other backend
 }
 constexpr uint64_t kBase = uint64_t(64) << 20;  // program, TBB, OpenImageIO, assimp
 
@@ -63,9 +62,11 @@ MemoryEstimate estimateRenderMemory(const Scene& scene, const RenderOptions& opt
   MemoryEstimate e;
   e.pixels = uint64_t(opt.width) * uint64_t(opt.height) * kBytesPerPixel;
   uint64_t triangles = scene.triangleCount();
-  if (opt.backend == BackendKind::Raster) {  // spheres are tessellated: 20 * 4^level triangles
+  if (opt.backend == "raster") {  // spheres are tessellated: 20 * 4^level triangles
+    const BackendEntry* raster = findBackend("raster");
+    const int tess = raster ? raster->knobValue(opt.knobs, "tessellation") : -1;
     for (const Sphere& s : scene.spheres) {
-      const int level = opt.tessellation >= 0 ? opt.tessellation : s.tessellation;
+      const int level = tess >= 0 ? tess : s.tessellation;
       triangles += uint64_t(20) << (2 * std::clamp(level, 0, 12));
     }
   }

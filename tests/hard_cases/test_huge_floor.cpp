@@ -53,9 +53,9 @@ TEST(H18HugeFloor, RayBackendAgreesWithTheReferenceForFloorsUpTo1e7) {
   double worst = 0;
   forEachFloor(10, [&](const Place& pl, double ratio) {
       const Scene s = sceneFromJson(floorScene(ratio, pl.scale, pl.origin, 4, true));
-      const Rendered ref = render(s, BackendKind::Reference, 2);
+      const Rendered ref = render(s, "reference", 2);
       forEachConfig([&](const Config& c) {
-        const Rendered ray = render(s, BackendKind::Ray, c.threads);
+        const Rendered ray = render(s, "ray", c.threads);
         HC_EXPECT_FINITE(ray.fb);
         const double off = fractionOff(ref.fb, ray.fb);
         worst = std::max(worst, off);
@@ -73,9 +73,9 @@ TEST(H18HugeFloor, ShadowsOnlyAgreeAndTheFloorHasNoAcne) {
   forEachFloor(10, [&](const Place& pl, double ratio) {
       const Scene s = sceneFromJson(floorScene(ratio, pl.scale, pl.origin, 0, true));
       const Scene lit = sceneFromJson(floorScene(ratio, pl.scale, pl.origin, 0, false));
-      const Rendered ref = render(s, BackendKind::Reference, 2);
-      const Rendered ray = render(s, BackendKind::Ray, 2);
-      const Rendered ray0 = render(lit, BackendKind::Ray, 2);
+      const Rendered ref = render(s, "reference", 2);
+      const Rendered ray = render(s, "ray", 2);
+      const Rendered ray0 = render(lit, "ray", 2);
       EXPECT_LE(fractionOff(ref.fb, ray.fb), 0.005);
       // acne: a floor pixel darker with shadows than without, where the reference is lit
       size_t acne = 0;
@@ -90,9 +90,9 @@ TEST(H18HugeFloor, ShadowsOnlyAgreeAndTheFloorHasNoAcne) {
 TEST(H18HugeFloor, RasterDrawsTheOpenFloorAndAgreesWithLocalLighting) {
   forEachFloor(100, [&](const Place& pl, double ratio) {
       const Scene s = sceneFromJson(floorScene(ratio, pl.scale, pl.origin, 0, false));
-      const Rendered ref = render(s, BackendKind::Reference, 2);
+      const Rendered ref = render(s, "reference", 2);
       forEachConfig([&](const Config& c) {
-        const Rendered ras = render(s, BackendKind::Raster, c.threads);
+        const Rendered ras = render(s, "raster", c.threads);
         // the floor is open: drawn two-sided; the spheres are closed and seen from outside
         const auto& cull = ras.stats.extra["raster"]["cull"];
         EXPECT_EQ(cull["two_sided_open"], 1);
