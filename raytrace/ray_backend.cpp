@@ -297,7 +297,7 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
       primScale_.push_back(mag);
       triMaterial_.push_back(mat);
       flatMat_.push_back(chk ? origFlat[refined ? sr.parent[ti] : ti] : mat);
-      if (refined && sr.splitOriginals > 0 &&
+      if (refined &&
           !(sr.cornerBary[ti][0] == Vec3(1, 0, 0) && sr.cornerBary[ti][1] == Vec3(0, 1, 0) &&
             sr.cornerBary[ti][2] == Vec3(0, 0, 1))) {
         SplitInfo si;

@@ -41,17 +41,12 @@ using testing::DifferentialOptions;
 const fs::path kSource = TEGEL_SOURCE_DIR;
 constexpr double kMaxOffFraction = 0.005;
 
-Image render(const Scene& scene, const RenderOptions& opt, const std::string& kind, RenderStats* statsOut = nullptr) {
+Image render(const Scene& scene, const RenderOptions& opt, const std::string& kind) {
   Renderer r(scene, opt, createBackend(kind));
   Framebuffer fb;
   RenderStats stats;
   r.renderFrame(scene.camera, fb, stats);
-  if (statsOut) *statsOut = stats;
-  Image img;
-  img.width = fb.width;
-  img.height = fb.height;
-  img.rgb.assign(fb.rgb.begin(), fb.rgb.end());
-  return img;
+  return toImage(fb);
 }
 
 struct Outcome {
