@@ -118,6 +118,12 @@ int runCompare(const CompareArgs& a) {
 
 }  // namespace
 
+// Shown under `tegel compare --help` (docs/accuracy.md says the same).
+const char* const kCompareFormatsNote =
+    "Compare EXR with EXR: an 8-bit PNG or JPEG holds its sRGB rounding, so the same render "
+    "saved as .exr and as .png compares at a mean FLIP of about 0.008 from the 8-bit rounding "
+    "alone. Write both images as .exr (linear float) to see the renderers' difference only.";
+
 void registerCompareCommand(CLI::App& app, int& exitCode) {
   auto args = std::make_shared<CompareArgs>();
   auto* cmd = app.add_subcommand("compare", "error metrics of a test image against a reference (FLIP, PSNR, ...)");
@@ -126,6 +132,7 @@ void registerCompareCommand(CLI::App& app, int& exitCode) {
   cmd->add_option("--map", args->mapPath, "write the FLIP error map as a magma-coloured PNG")->check(nonEmpty());
   cmd->add_option("--ppd", args->ppd, "FLIP pixels per degree (default 67.0206: 0.7 m from a 0.7 m wide 4K screen)");
   cmd->add_flag("--json", args->json, "print the metrics as one JSON object");
+  cmd->footer(kCompareFormatsNote);
   cmd->callback([args, &exitCode] { exitCode = runGuarded("compare", [&] { return runCompare(*args); }); });
 }
 

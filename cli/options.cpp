@@ -22,7 +22,7 @@ void CliRenderFlags::add(CLI::App& cmd) {
   cmd.add_option("--backend", backend, names + " (default: the scene's)");
   cmd.add_option("--shading", shading, "flat | gouraud | phong (overrides scene and materials)");
   cmd.add_option("--specular", specular, "phong (reflection vector) | blinn (halfway vector)");
-  cmd.add_option("--threads", threads, "worker threads (default: all cores)");
+  cmd.add_option("--threads", threads, "worker threads; 0 = one per hardware thread (all cores, the default)");
   cmd.add_option("--tile", tile, "tile size in pixels (default 32)");
   cmd.add_option("--tile-order", tileOrder, "row | morton (default row)");
   cmd.add_option("--spp", spp, "samples per pixel");

@@ -11,6 +11,7 @@
 #include "options.h"
 #include "resources.h"
 
+#include "core/aov.h"
 #include "core/files.h"
 #include "core/heatmap.h"
 #include "core/image_io.h"
@@ -21,6 +22,7 @@
 #include <cstdio>
 #include <iostream>
 #include <map>
+#include <set>
 #include <unistd.h>
 
 namespace tegel {
@@ -39,6 +41,7 @@ struct RenderArgs {
   std::string frames;
   bool quiet = false;
   std::string resume;  // "" (all or nothing), "on" (--resume), "force" (--resume=force)
+  std::string aov;     // --aov depth,normal,... (core/aov.h)
   CliRenderFlags flags;
 };
 
@@ -131,6 +134,7 @@ Plan planJobs(const RenderArgs& a, HeatmapMode& heatmapMode, HeatmapOptions& hea
     j.loadStart = Clock::now();
     j.scene = loadScene(file);
     j.opt = a.flags.resolve(j.scene);
+    if (!a.aov.empty()) j.opt.aovs = parseAovList(a.aov, "--aov");
     checkRenderMemory(j.scene, j.opt, file);  // refused up front, not OOM-killed half way
     j.loadEnd = Clock::now();
     j.animated = j.scene.animation.frames > 0;
@@ -156,6 +160,10 @@ Plan planJobs(const RenderArgs& a, HeatmapMode& heatmapMode, HeatmapOptions& hea
       const std::string img = substituteFrame(j.imagePattern, f);
       if (f == j.firstFrame) checkOutputPath(img);
       claim(img, "-o", who);
+      for (const std::filesystem::path& side : aovSidecars(img, j.opt.aovs)) {
+        if (f == j.firstFrame) checkOutputPath(side);
+        claim(side.string(), "--aov", who);
+      }
       if (!j.heatmapPattern.empty()) {
         const std::string heat = substituteFrame(j.heatmapPattern, f);
         if (f == j.firstFrame) checkOutputPath(heat);
@@ -210,6 +218,7 @@ std::string resumeConfig(const RenderArgs& a, const Job& j) {
                 int(o.cull), int(o.aa), o.width, o.height, int(o.effectsAll), int(o.math), o.minWeight,
                 o.cropX, o.cropY, o.cropW, o.cropH);
   add(buf);
+  if (o.aovs) add("aov " + aovListString(o.aovs));
   for (const auto& [name, value] : o.knobs) add(name + "=" + std::to_string(value));  // backend knobs
   add(j.heatmapPattern.empty() ? std::string("-") : a.heatmapMode + " " + a.heatmapScale);
   return hex64(h);
@@ -225,6 +234,7 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
   // --resume: the frames whose files match the manifest are done
   auto frameFiles = [&j](int f) {
     std::vector<std::string> files{substituteFrame(j.imagePattern, f)};
+    for (const std::filesystem::path& side : aovSidecars(files[0], j.opt.aovs)) files.push_back(side.string());
     if (!j.heatmapPattern.empty()) files.push_back(substituteFrame(j.heatmapPattern, f));
     return files;
   };
@@ -245,8 +255,14 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
   auto profiled = std::make_unique<ProfilingBackend>(createBackend(opt));
   ProfilingBackend* prof = profiled.get();
   Renderer renderer(j.scene, opt, std::move(profiled));
-  for (const auto& d : renderer.baseStats().effects.dropped)
-    std::cerr << "tegel render: warning: " << effectName(d.first) << " not simulated: " << d.second << "\n";
+  // warnings past the scene's (printed when it was loaded): dropped effects, and those the
+  // frames add (the rasterizer's culled objects); each once
+  std::set<std::string> warned(j.scene.warnings.begin(), j.scene.warnings.end());
+  auto printWarnings = [&warned](const std::vector<std::string>& ws) {
+    for (const std::string& w : ws)
+      if (warned.insert(w).second) std::cerr << "tegel render: warning: " << w << "\n";
+  };
+  printWarnings(renderer.baseStats().warnings);
   trace.complete("prepare", "phase", trace.micros(prof->prepareStart()),
                  secondsBetween(prof->prepareStart(), prof->prepareEnd()) * 1e6,
                  {{"backend", renderer.baseStats().backend},
@@ -268,6 +284,7 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
     const auto fs = Clock::now();
     renderer.renderFrame(cam, fb, stats, [&progress] { progress.tileDone(); });
     const auto fe = Clock::now();
+    printWarnings(stats.warnings);
 
     // heatmap first: a cost map the backend cannot give is an input error, before writing
     std::optional<HeatmapImage> heat;
@@ -407,7 +424,7 @@ void registerRenderCommand(CLI::App& app, int& exitCode) {
   auto* cmd = app.add_subcommand("render", "render one or more scenes (stills or animations) to images");
   cmd->add_option("scene", args->scenes, "scene file(s) (JSON, docs/scene-format.md)")->required()->check(nonEmpty());
   cmd->add_option("-o,--output", args->output,
-                  "output image (.png .jpg .ppm sRGB 8-bit; .exr .tif linear). Patterns: {scene} = the "
+                  "output image (" + imageFormatList() + "). Patterns: {scene} = the "
                   "scene file's stem, %04d (or %d) = the frame number. Several scenes without {scene}: "
                   "_<stem> is inserted before the extension; an animated scene without %d: _%04d is "
                   "inserted. Outputs that would collide are an error (exit 2)")
@@ -435,6 +452,12 @@ void registerRenderCommand(CLI::App& app, int& exitCode) {
   cmd->add_option("--frames", args->frames, "render only frames A-B (inclusive, 0-based; or one frame A) of each animated scene; "
                   "a still scene or a range outside the animation is an error (exit 2). Splits a "
                   "sequence across jobs, e.g. a Slurm array")
+      ->check(nonEmpty());
+  cmd->add_option("--aov", args->aov,
+                  "AOV layers, comma-separated: depth,normal,albedo,cost,object_id,triangle_id (at the "
+                  "pixel centres; docs/aov.md). An .exr output holds them as channels Z, N.X N.Y N.Z, "
+                  "albedo.R/G/B, cost, object_id, triangle_id; any other format gets one file per "
+                  "layer beside it (out.png -> out.depth.png, ...)")
       ->check(nonEmpty());
   cmd->add_flag("-q,--quiet", args->quiet, "no progress or summary on stderr");
   cmd->add_flag("--resume{on}", args->resume,

@@ -359,7 +359,10 @@ void addGridPoints(const SweepConfig& cfg, const Scene& scene, const std::vector
   }
 }
 
-// Every point, all validated before anything renders: the base settings first.
+// Every point, all validated before anything renders: the base settings first, as a row
+// of their own only where no axis point has their options (an axis value equal to the
+// base's, such as spp=1, is marked `base` instead: the same render listed twice was two
+// identical rows).
 std::vector<SweepPoint> buildPoints(const SweepConfig& cfg, const Scene& scene, const RenderOptions& base) {
   const std::vector<SweepAxis> axes = sweepAxes(cfg);
   std::vector<SweepPoint> points;
@@ -367,9 +370,18 @@ std::vector<SweepPoint> buildPoints(const SweepConfig& cfg, const Scene& scene, 
   b.series = "base";
   b.label = "base settings";
   b.opt = base;
+  b.base = true;
   points.push_back(b);
   if (cfg.grid) addGridPoints(cfg, scene, axes, points);
   else addOneAxisPoints(cfg, scene, base, axes, points);
+  const std::string key = optionsKey(base);
+  bool covered = false;
+  for (size_t i = 1; i < points.size(); ++i)
+    if (optionsKey(points[i].opt) == key) {
+      points[i].base = true;
+      covered = true;
+    }
+  if (covered) points.erase(points.begin());
   return points;
 }
 
@@ -601,13 +613,14 @@ void measurePoints(const SweepConfig& cfg, const Scene& scene, const Image& trut
   copyDuplicates(points, dupOf);
 }
 
-// Pareto front over the measured points (total time, mean FLIP).
+// Pareto front over the measured points (render time, the table's and the plot's time, and
+// mean FLIP).
 void markPareto(std::vector<SweepPoint>& points) {
   std::vector<std::pair<double, double>> te;
   std::vector<size_t> which;
   for (size_t i = 0; i < points.size(); ++i)
     if (!points[i].skipped) {
-      te.push_back({points[i].totalSeconds, points[i].metrics.flipMean});
+      te.push_back({points[i].renderSeconds, points[i].metrics.flipMean});
       which.push_back(i);
     }
   const std::vector<bool> front = paretoFront(te);

@@ -63,6 +63,7 @@ struct SweepPoint {
   std::string label;   // the varied value, e.g. "spp=4"
   std::vector<std::pair<std::string, std::string>> settings;  // axis=value pairs applied
   std::string note;    // e.g. "on raster (tessellation has no effect in ray)"
+  bool base = false;   // the base settings (the "base" row, or an axis point with their options)
   RenderOptions opt;
   bool skipped = false;
   std::string skipReason;

@@ -98,6 +98,7 @@ void writeOutputs(const SweepConfig& cfg, const SweepResult& res, const std::str
     for (const auto& [k, v] : p.settings) q["settings"][k] = v;
     q["options"] = describeOptions(p.opt);
     if (!p.note.empty()) q["note"] = p.note;
+    q["base"] = p.base;
     if (p.skipped) {
       q["skipped"] = p.skipReason;
     } else {
@@ -129,7 +130,8 @@ void writeOutputs(const SweepConfig& cfg, const SweepResult& res, const std::str
   md << "- Times: median of " << reps << " runs, " << res.threads << " threads on " << cpu << " ("
      << hardwareThreads() << " hardware threads; 1-minute load average " << fmt("%.1f", res.loadStart) << " at the start, "
      << fmt("%.1f", res.loadEnd) << " at the end); render = one frame after a warm-up frame (min = fastest run), "
-        "prepare = backend set-up (BVH build etc.), timed separately.\n";
+        "the time of plot.png and of the Pareto front; prepare = backend set-up (BVH build etc.), timed "
+        "separately.\n";
   md << "- Error against the ground truth: mean LDR-FLIP at " << fmt("%.4f", cfg.ppd)
      << " ppd, PSNR on sRGB 8-bit values, MRE = mean |t-r|/(r+0.01), max = largest channel "
         "difference (linear, clamped), diff>2 = pixels with an 8-bit channel off by more than 2.\n";
@@ -139,6 +141,7 @@ void writeOutputs(const SweepConfig& cfg, const SweepResult& res, const std::str
   for (const SweepPoint& p : res.points) {
     std::string setting = p.label;
     if (!p.note.empty()) setting += " (" + p.note + ")";
+    if (p.base && p.series != "base") setting += " (= base settings)";
     if (p.skipped) {
       md << "| " << p.series << " | " << setting << " | skipped: " << p.skipReason << " | | | | | | | | |\n";
       continue;

@@ -47,6 +47,9 @@ struct RenderOptions {
   // outside it keep the background), and/or check every buffer for NaN/Inf afterwards.
   int cropX = 0, cropY = 0, cropW = 0, cropH = 0;  // cropW == 0: whole frame
   bool validate = false;
+  // AOV layers to produce (core/aov.h AovLayer bits; --aov): 0 = none, and then nothing of
+  // them is allocated or computed.
+  uint32_t aovs = 0;
 };
 
 class Backend {
@@ -72,6 +75,16 @@ class Backend {
   // framebuffer does not already know it is all zero (Framebuffer::costZero), which saves a
   // full-frame 4-byte-per-pixel stream per frame (the raster backend's Phong frames).
   virtual bool writesCost() const { return true; }
+  // The AOV pass (core/aov.h), called by the Renderer only when options.aovs is non-zero,
+  // right after renderTile for the same tile on the same worker: writes the AOV planes the
+  // framebuffer has (Framebuffer::aovs) at every pixel of the tile, for the surface seen
+  // through the pixel centre (storeAov), and with kAovCost, fb.cost if renderTile did not.
+  // Its rays and fragments are not counted in `counters`' colour work. A backend without an
+  // AOV pass leaves the planes at "nothing seen" (supportsAov false: the CLI refuses --aov).
+  virtual bool supportsAov() const { return false; }
+  virtual void renderAov(const Tile& tile, Framebuffer& fb, Counters& counters) {
+    (void)tile; (void)fb; (void)counters;
+  }
 };
 
 }  // namespace tegel

@@ -1,8 +1,11 @@
 #include "framebuffer.h"
 
+#include "aov.h"
+
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <type_traits>
 #if defined(__SSE2__)
 #include <immintrin.h>
 #endif
@@ -35,18 +38,41 @@ uint32_t floatBits(float f) {
 }  // namespace
 
 void Framebuffer::resize(int w, int h) {
-  if (w == width && h == height && rgb.size() == size_t(3) * w * h) return;  // clear() resets
+  if (w == width && h == height && rgb.size() == size_t(3) * w * h && aovs == allocatedAovs_)
+    return;  // clear() resets
   width = w;
   height = h;
-  rgb.assign(size_t(3) * w * h, 0.f);
-  depth.assign(size_t(w) * h, std::numeric_limits<float>::infinity());
-  cost.assign(size_t(w) * h, 0u);
+  const size_t n = size_t(w) * h;
+  rgb.assign(3 * n, 0.f);
+  depth.assign(n, std::numeric_limits<float>::infinity());
+  cost.assign(n, 0u);
   costZero = true;
+  // only the layers asked for (a plane not asked for is freed, not kept)
+  auto plane = [&](auto& v, uint32_t bit, size_t per, auto value) {
+    if (aovs & bit) v.assign(per * n, value);
+    else v = std::remove_reference_t<decltype(v)>();
+  };
+  plane(aovDepth, kAovDepth, 1, std::numeric_limits<float>::infinity());
+  plane(aovNormal, kAovNormal, 3, 0.f);
+  plane(aovAlbedo, kAovAlbedo, 3, 0.f);
+  plane(objectId, kAovObjectId, 1, 0u);
+  plane(triangleId, kAovTriangleId, 1, 0u);
+  allocatedAovs_ = aovs;
+}
+
+void Framebuffer::clearAov(size_t i) {
+  if (!aovDepth.empty()) aovDepth[i] = std::numeric_limits<float>::infinity();
+  if (!aovNormal.empty()) aovNormal[3 * i] = aovNormal[3 * i + 1] = aovNormal[3 * i + 2] = 0.f;
+  if (!aovAlbedo.empty()) aovAlbedo[3 * i] = aovAlbedo[3 * i + 1] = aovAlbedo[3 * i + 2] = 0.f;
+  if (!objectId.empty()) objectId[i] = 0;
+  if (!triangleId.empty()) triangleId[i] = 0;
 }
 
 void Framebuffer::clear(const Vec3& bg) {
   clearRect(bg, 0, 0, width, height);
   costZero = true;
+  if (aovs)
+    for (size_t i = 0; i < size_t(width) * height; ++i) clearAov(i);
 }
 
 void Framebuffer::clearRect(const Vec3& bg, int x0, int y0, int x1, int y1, uint32_t keep) {

@@ -1,5 +1,6 @@
 // Framebuffer: linear RGB float colour plus view depth, and an optional per-pixel cost
-// channel (rays traced or traversal steps) for heatmaps. Row 0 is the top of the image.
+// channel (rays traced or traversal steps) for heatmaps, and the AOV planes asked for
+// (core/aov.h; none by default). Row 0 is the top of the image.
 #pragma once
 
 #include "memory.h"
@@ -24,10 +25,18 @@ struct Framebuffer {
   // clear(); the Renderer keeps it (Backend::writesCost). Code that writes `cost` outside
   // a backend's renderTile must set it to false.
   bool costZero = true;
+  // AOV planes (core/aov.h AovLayer bits): set `aovs` before resize(); only the planes of
+  // the layers in it are allocated (the others stay empty). Written by Backend::renderAov.
+  uint32_t aovs = 0;
+  PlaneVector<float> aovDepth;     // width * height, view-axis depth at the pixel centre
+  PlaneVector<float> aovNormal;    // 3 * width * height
+  PlaneVector<float> aovAlbedo;    // 3 * width * height
+  PlaneVector<uint32_t> objectId;  // width * height
+  PlaneVector<uint32_t> triangleId;
 
   Framebuffer() = default;
   Framebuffer(int w, int h) { resize(w, h); }
-  void resize(int w, int h);  // keeps the contents when the size is unchanged (call clear)
+  void resize(int w, int h);  // keeps the contents when the size and aovs are unchanged (call clear)
   void clear(const Vec3& background);
   // clear() restricted to the rectangle [x0, x1) x [y0, y1) (one tile: the renderer clears
   // each tile on its worker right before the backend writes it, in parallel and cache-hot)
@@ -39,8 +48,13 @@ struct Framebuffer {
     float* p = pixel(x, y);
     p[0] = c.x; p[1] = c.y; p[2] = c.z;
   }
+  // The AOV planes' "nothing seen" values at pixel i (+inf depth, zero elsewhere).
+  void clearAov(size_t i);
   // First pixel whose colour or depth is NaN/Inf-colour (depth may be +inf): {-1,-1} if none.
   std::pair<int, int> firstInvalidPixel() const;
+
+ private:
+  uint32_t allocatedAovs_ = 0;
 };
 
 }  // namespace tegel

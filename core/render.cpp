@@ -1,5 +1,7 @@
 #include "render.h"
 
+#include "aov.h"
+
 #include <chrono>
 #include <cmath>
 
@@ -55,9 +57,15 @@ Renderer::Renderer(const Scene& scene, const RenderOptions& opt, std::unique_ptr
   base_.spheres = scene.spheres.size();
   base_.warnings = scene.warnings;
   base_.effects = analyzeEffects(scene, opt.maxDepth, opt.spp, opt.effectsAll);
+  if (opt.aovs && !backend_->supportsAov())
+    throw InputError(std::string("--aov: the ") + backend_->name() + " backend has no AOV pass");
   const auto t0 = Clock::now();
   backend_->prepare(scene, opt_, base_.effects, base_);
   base_.seconds.prepare = std::chrono::duration<double>(Clock::now() - t0).count();
+  // every warning in the stats' `warnings` (the scene's, then the effects the backend
+  // dropped), not only on the terminal
+  for (const auto& [effect, why] : base_.effects.dropped)
+    base_.warnings.push_back(std::string(effectName(effect)) + " not simulated: " + why);
 }
 
 void Renderer::renderFrame(const Camera& camera, Framebuffer& fb, RenderStats& stats,
@@ -65,6 +73,7 @@ void Renderer::renderFrame(const Camera& camera, Framebuffer& fb, RenderStats& s
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
   stats = base_;
+  fb.aovs = opt_.aovs;  // the AOV planes asked for, and only those, allocated
   fb.resize(opt_.width, opt_.height);  // cleared tile by tile below (the tiles cover the image)
   const CameraFrame cam = CameraFrame::make(camera, opt_.width, opt_.height);
   backend_->beginFrame(cam, sched_, stats);
@@ -83,12 +92,14 @@ void Renderer::renderFrame(const Camera& camera, Framebuffer& fb, RenderStats& s
   const bool writesCost = backend_->writesCost();
   const bool costKept = keep & Backend::kChannelCost;  // by the backend's contract
   const bool costZeroBefore = fb.costZero;
+  const uint32_t aovs = opt_.aovs;
   if (!writesCost && fb.costZero) keep |= Backend::kChannelCost;
   stats.tiles = sched_.run(
       grid,
       [&](const Tile& t, int) {
         if (keep != 7) fb.clearRect(bg, t.x0, t.y0, t.x1, t.y1, keep);
         backend_->renderTile(t, fb, perTile_[t.index]);
+        if (aovs) backend_->renderAov(t, fb, perTile_[t.index]);
       },
       onTileDone);
   if (crop) {
@@ -100,9 +111,18 @@ void Renderer::renderFrame(const Camera& camera, Framebuffer& fb, RenderStats& s
         std::copy_n(&full.rgb[3 * i], 3, &fb.rgb[3 * i]);
         fb.depth[i] = full.depth[i];
         fb.cost[i] = full.cost[i];
+        if (aovs) {
+          if (!fb.aovDepth.empty()) fb.aovDepth[i] = full.aovDepth[i];
+          if (!fb.objectId.empty()) fb.objectId[i] = full.objectId[i];
+          if (!fb.triangleId.empty()) fb.triangleId[i] = full.triangleId[i];
+          for (int k = 0; k < 3; ++k) {
+            if (!fb.aovNormal.empty()) fb.aovNormal[3 * i + k] = full.aovNormal[3 * i + k];
+            if (!fb.aovAlbedo.empty()) fb.aovAlbedo[3 * i + k] = full.aovAlbedo[3 * i + k];
+          }
+        }
       }
   }
-  if (writesCost) fb.costZero = false;
+  if (writesCost || (aovs & kAovCost)) fb.costZero = false;
   else fb.costZero = costKept ? costZeroBefore : true;  // kept as it was / zero in every tile
   backend_->endFrame(stats);
   for (const Counters& c : perTile_) stats.counters += c;  // merged in tile order

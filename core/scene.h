@@ -74,6 +74,7 @@ struct Mesh {
   std::vector<Vec3> normals;
   std::vector<std::array<uint32_t, 3>> indices;
   uint32_t material = 0;
+  uint32_t object = 0;  // index in the scene file's "objects" array (AOV object_id - 1)
   bool convex = false;  // generated convex solids (box, icosphere, quad): cannot shadow themselves
   // closed (every edge, between welded positions, used once in each direction) and wound
   // outward (positive signed volume): back faces cannot be seen from outside it
@@ -85,6 +86,7 @@ struct Sphere {
   Vec3 center{0, 0, 0};
   double radius = 1.0;
   uint32_t material = 0;
+  uint32_t object = 0;  // index in the scene file's "objects" array (AOV object_id - 1)
   int tessellation = 4;  // icosphere subdivision level used by the rasterizer
 };
 

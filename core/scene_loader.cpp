@@ -204,7 +204,12 @@ void Loader::load(const Json& root) {
   if (triangles_ > kMaxSceneTriangles)
     fail("objects", "the scene would have " + std::to_string(triangles_) + " triangles, more than " +
                         std::to_string(kMaxSceneTriangles));
-  for (size_t i = 0; i < objects.size(); ++i) loadObject(objects[i], idx("objects", i));
+  for (size_t i = 0; i < objects.size(); ++i) {
+    const size_t meshes = scene_.meshes.size(), spheres = scene_.spheres.size();
+    loadObject(objects[i], idx("objects", i));
+    for (size_t k = meshes; k < scene_.meshes.size(); ++k) scene_.meshes[k].object = uint32_t(i);
+    for (size_t k = spheres; k < scene_.spheres.size(); ++k) scene_.spheres[k].object = uint32_t(i);
+  }
   if (const Json* j = find(root, "animation")) loadAnimation(*j, "animation");
 }
 
@@ -555,6 +560,14 @@ void Loader::loadObject(const Json& o, const std::string& path) {
     std::array<Vec3, 4> corners;
     for (size_t i = 0; i < 4; ++i) corners[i] = vec3(c[i], idx(cp, i));
     m = makeQuad(corners);
+    if (!m.convex) {  // makeQuad's planarity test (relative 1e-9)
+      const Vec3 n = glm::normalize(glm::cross(corners[1] - corners[0], corners[2] - corners[0]));
+      char off[64];
+      std::snprintf(off, sizeof off, "%.6g", std::abs(glm::dot(n, corners[3] - corners[0])));
+      warn(cp, std::string("the 4 corners are not in one plane (corner 3 is ") + off +
+                   " units off the plane of corners 0, 1, 2): it renders as two triangles folded "
+                   "along the diagonal from corner 0 to corner 2");
+    }
   } else if (type == "triangles") {
     checkKeys(o, path, {"type", "positions", "indices", "normals", "material", "transform"});
     m = loadTriangles(o, path);

@@ -80,6 +80,10 @@ class ProfilingBackend : public Backend {
   void renderTile(const Tile& tile, Framebuffer& fb, Counters& counters) override;
   void endFrame(RenderStats& stats) override;
   uint32_t unclearedChannels() const override { return inner_->unclearedChannels(); }
+  bool supportsAov() const override { return inner_->supportsAov(); }
+  void renderAov(const Tile& tile, Framebuffer& fb, Counters& counters) override {
+    inner_->renderAov(tile, fb, counters);
+  }
 
   Backend& inner() { return *inner_; }
   // Last prepare() and last frame.

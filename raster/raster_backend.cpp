@@ -22,6 +22,7 @@
 //   a box filter; fb.depth is the view depth of the nearest sample.
 #include "raster/raster_backend.h"
 
+#include "core/aov.h"
 #include "core/sampling.h"
 
 #include "core/geometry.h"
@@ -166,15 +167,20 @@ class RasterBackend final : public Backend {
       return scene.materials[material].shading.value_or(opt.shading);
     };
     cullObjects_.clear();
+    cullWarnings_.clear();
     // flat centroids and Gouraud vertices take their checker cell from double world
     // positions (ShadingSetup::solidVariant; the variants' indices do not depend on the
     // per-frame origin)
     const ShadingSetup cells = ShadingSetup::make(scene, opt.specular, opt.math, Vec3(0.0));
-    auto addMesh = [&](const Mesh& m, ShadingModel model) {
+    triObject_.clear(); triFace_.clear(); triAovMaterial_.clear();
+    const bool aovIds = opt.aovs != 0;
+    // sphere: its triangles are the tessellation's, not the scene's (triangle_id 0)
+    auto addMesh = [&](const Mesh& m, ShadingModel model, bool sphere) {
       const uint32_t base = uint32_t(wx_.size());
       {  // for render.cull_backfaces "auto" (cullFlags)
         CullObject co{indices_.size(), indices_.size() + m.indices.size(), m.closed,
-                      Vec3(std::numeric_limits<double>::max()), Vec3(-std::numeric_limits<double>::max())};
+                      Vec3(std::numeric_limits<double>::max()), Vec3(-std::numeric_limits<double>::max()),
+                      m.name, false};
         for (const Vec3& p : m.positions) co.lo = glm::min(co.lo, p), co.hi = glm::max(co.hi, p);
         cullObjects_.push_back(co);
       }
@@ -206,6 +212,11 @@ class RasterBackend final : public Backend {
             }
           }
         }
+        if (aovIds) {
+          triObject_.push_back(m.object);
+          triFace_.push_back(sphere ? UINT32_MAX : uint32_t(&t - m.indices.data()));
+          triAovMaterial_.push_back(m.material);
+        }
         indices_.push_back(g);
         triMaterial_.push_back(model == ShadingModel::Flat ? cells.solidVariant(m.material, (a + b + c) / 3.0)
                                                            : m.material);
@@ -219,6 +230,7 @@ class RasterBackend final : public Backend {
     for (const Sphere& s : scene.spheres) {
       const int level = cfg_.tessellation >= 0 ? cfg_.tessellation : s.tessellation;
       spheres.push_back(tessellateSphere(s, std::max(0, std::min(level, 10))));
+      spheres.back().object = s.object;
     }
     // every array at its final size up front: growing them by doubling touched (and had the
     // kernel zero) about twice the memory, a third of prepare for the 1M-triangle terrain
@@ -232,10 +244,10 @@ class RasterBackend final : public Backend {
     triMaterial_.reserve(nt);
     triModel_.reserve(nt);
     for (auto* v : {&fnx_, &fny_, &fnz_}) v->reserve(nt);
-    for (const Mesh& m : scene.meshes) addMesh(m, modelOf(m.material));
+    for (const Mesh& m : scene.meshes) addMesh(m, modelOf(m.material), false);
     // analytic spheres shade with their (exact at the vertices) normals, as the ray tracers
     // shade the analytic surface, whatever the shading model
-    for (const Mesh& m : spheres) addMesh(m, ShadingModel::Phong);
+    for (const Mesh& m : spheres) addMesh(m, ShadingModel::Phong, true);
     // pad per-vertex arrays so shadeBatch may read whole SIMD groups past any range
     nVerts_ = wx_.size();
     for (auto* v : {&nx_, &ny_, &nz_}) v->resize(nVerts_ + kMaxLanes, 0.f);
@@ -463,6 +475,97 @@ class RasterBackend final : public Backend {
 #endif
   }
 
+  // AOVs (core/aov.h): the tile rasterized once more at the pixel centres (sample offset 0,
+  // with triangle ids, and with the coverage count for kAovCost, which needs the
+  // hierarchical z off), then each pixel's ray intersected with its visible triangle in
+  // double, as the ray tracers find the point.
+  bool supportsAov() const override { return true; }
+  void renderAov(const Tile& tile, Framebuffer& fb, Counters&) override {
+    struct AovScratch {
+      std::vector<float> depth, blockFar;
+      std::vector<uint8_t> touched;
+      std::vector<uint32_t> id, coverage;
+    };
+    static thread_local AovScratch s;
+    const int tw = tile.x1 - tile.x0, th = tile.y1 - tile.y0;
+    const int bxN = (tw + kBlock - 1) / kBlock, byN = (th + kBlock - 1) / kBlock;
+    const size_t nb = size_t(bxN) * byN, np = nb * kBlockPixels;
+    const bool cost = fb.aovs & kAovCost;
+    s.depth.assign(np, 0.f);
+    s.blockFar.assign(nb, 0.f);
+    s.touched.assign(nb, 0);
+    s.id.assign(np, kNoTriangle);
+    if (cost) s.coverage.assign(np, 0u);
+    const float inf = std::numeric_limits<float>::infinity();
+    for (int by = 0; by < byN; ++by)  // outside the tile: never written (as renderTile)
+      for (int bx = 0; bx < bxN; ++bx) {
+        const int lx = tw - bx * kBlock, ly = th - by * kBlock;
+        if (lx >= kBlock && ly >= kBlock) continue;
+        float* d = s.depth.data() + size_t(by * bxN + bx) * kBlockPixels;
+        for (int j = 0; j < kBlock; ++j)
+          for (int i = 0; i < kBlock; ++i)
+            if (i >= lx || j >= ly) d[j * kBlock + i] = inf;
+      }
+    TileRasterJob job;
+    job.tris = bins_.data() + binStart_[tile.index];
+    job.count = binStart_[tile.index + 1] - binStart_[tile.index];
+    job.x0 = tile.x0; job.y0 = tile.y0; job.x1 = tile.x1; job.y1 = tile.y1;
+    job.blocksX = bxN;
+    job.blocksY = byN;
+    job.sampleX = 0;
+    job.sampleY = 0;
+    job.hiz = cfg_.hiz && !cost;
+    job.coverage = cost ? s.coverage.data() : nullptr;
+    job.depth = s.depth.data();
+    job.id = s.id.data();
+    job.blockFar = s.blockFar.data();
+    job.touched = s.touched.data();
+    rasterTile(job);
+    const Vec3 eye = cam_.eye;
+    for (int y = tile.y0; y < tile.y1; ++y)
+      for (int x = tile.x0; x < tile.x1; ++x) {
+        const int li = x - tile.x0, lj = y - tile.y0;
+        const size_t at = (size_t(lj / kBlock) * bxN + li / kBlock) * kBlockPixels + (lj % kBlock) * kBlock + li % kBlock;
+        if (cost) fb.cost[size_t(y) * fb.width + x] = s.coverage[at];
+        AovSample a;
+        const uint32_t t = s.id[at];
+        if (t != kNoTriangle) {
+          const auto& ix = indices_[t];
+          const Vec3 v0(wx_[ix[0]], wy_[ix[0]], wz_[ix[0]]), v1(wx_[ix[1]], wy_[ix[1]], wz_[ix[1]]),
+              v2(wx_[ix[2]], wy_[ix[2]], wz_[ix[2]]);
+          const Vec3 d = cam_.rayDirection(x + 0.5, y + 0.5);  // dot(d, forward) = 1
+          // Moeller-Trumbore on the triangle's plane (the rasterizer decided coverage)
+          const Vec3 e1 = v1 - v0, e2 = v2 - v0, pv = glm::cross(d, e2);
+          const double det = glm::dot(e1, pv);
+          double b1 = 1.0 / 3, b2 = 1.0 / 3, depth = 1.0 / double(s.depth[at]);  // edge-on: the z-buffer's
+          if (std::abs(det) > 1e-300) {
+            const Vec3 tv = eye - v0, qv = glm::cross(tv, e1);
+            b1 = glm::dot(tv, pv) / det;
+            b2 = glm::dot(d, qv) / det;
+            const double tt = glm::dot(e2, qv) / det;
+            if (std::isfinite(tt) && tt > 0) depth = tt;
+          }
+          // a sample on an edge may fall a rounding step outside: clamp onto the triangle
+          b1 = std::clamp(b1, 0.0, 1.0);
+          b2 = std::clamp(b2, 0.0, 1.0 - b1);
+          const double b0 = 1.0 - b1 - b2;
+          a.hit = true;
+          a.position = eye + depth * d;
+          const uint32_t model = triModel_[t];
+          Vec3 n(fnx_[t], fny_[t], fnz_[t]);
+          if (model != uint32_t(ShadingModel::Flat) && model != kModelPhongFace)
+            n = b0 * Vec3(nx_[ix[0]], ny_[ix[0]], nz_[ix[0]]) + b1 * Vec3(nx_[ix[1]], ny_[ix[1]], nz_[ix[1]]) +
+                b2 * Vec3(nx_[ix[2]], ny_[ix[2]], nz_[ix[2]]);
+          if (!(glm::dot(n, n) > 1e-20)) n = Vec3(fnx_[t], fny_[t], fnz_[t]);
+          a.normal = n;
+          a.material = triAovMaterial_[t];
+          a.object = triObject_[t];
+          a.triangle = triFace_[t];
+        }
+        storeAov(fb, x, y, a, *scene_, eye, cam_.forward);
+      }
+  }
+
  private:
   static constexpr uint32_t kModelPhongFace = 3;  // Phong on a triangle with a zero vertex normal
 
@@ -671,7 +774,7 @@ class RasterBackend final : public Backend {
     size_t culled = 0, open = 0, inside = 0;
     // farthest point of the near-plane rectangle from the eye, and a margin for rounding
     const double reach = nearW_ * std::sqrt(1.0 + cam_.tanHalfY * cam_.tanHalfY * (1.0 + cam_.aspect * cam_.aspect)) * 2.0;
-    for (const CullObject& co : cullObjects_) {
+    for (CullObject& co : cullObjects_) {
       bool on = opt_.cull == CullMode::On;
       if (opt_.cull == CullMode::Auto) {
         const Vec3 q = glm::clamp(cam_.eye, co.lo - reach, co.hi + reach);
@@ -682,7 +785,15 @@ class RasterBackend final : public Backend {
       }
       culled += on ? 1 : 0;
       if (on) std::fill(triCull_.begin() + co.begin, triCull_.begin() + co.end, uint8_t(1));
+      if (on && !co.warned && allBackFacing(co.begin, co.end)) {  // the object vanishes: say so, once
+        co.warned = true;
+        cullWarnings_.push_back(
+            co.name + ": every triangle faces away from the camera, so back-face culling (render.cull_backfaces " +
+            toString(opt_.cull) + ") removes the whole object from the raster image, while the ray tracers "
+            "show both sides; wind it counter-clockwise seen from the side it faces, or use cull_backfaces \"auto\"");
+      }
     }
+    for (const std::string& w : cullWarnings_) stats.warnings.push_back(w);
     stats.extra["raster"]["cull"] = {
         {"mode", toString(opt_.cull)},
         {"objects", cullObjects_.size()},
@@ -690,6 +801,19 @@ class RasterBackend final : public Backend {
         {"two_sided_open", open},             // auto: not closed, or not wound consistently outward
         {"two_sided_eye_inside", inside},     // auto: the eye within the object's bounds
     };
+  }
+
+  // Whether every triangle of the object turns its back (clockwise side) to the eye, in
+  // double; stops at the first that does not (a visible object shows one at once).
+  bool allBackFacing(size_t begin, size_t end) const {
+    const Vec3 eye = cam_.eye;
+    for (size_t t = begin; t < end; ++t) {
+      const auto& ix = indices_[t];
+      const Vec3 a(wx_[ix[0]], wy_[ix[0]], wz_[ix[0]]), b(wx_[ix[1]], wy_[ix[1]], wz_[ix[1]]),
+          c(wx_[ix[2]], wy_[ix[2]], wz_[ix[2]]);
+      if (glm::dot(glm::cross(b - a, c - a), eye - a) >= 0) return false;
+    }
+    return end > begin;
   }
 
   // A triangle with a vertex behind the near plane or outside the guard band: clip in
@@ -834,9 +958,12 @@ class RasterBackend final : public Backend {
     size_t begin, end;  // its triangles
     bool closed;
     Vec3 lo, hi;        // its bounds
+    std::string name;   // Mesh::name, for the warning
+    bool warned;        // all of it culled once: warned (cullWarnings_)
   };
   std::vector<CullObject> cullObjects_;
   std::vector<uint8_t> triCull_;  // per triangle this frame: 1 = cull its back face
+  std::vector<std::string> cullWarnings_;  // objects culled whole, so far (every frame's stats list them)
   Vec3 boxLo_{0.0}, boxHi_{0.0};  // scene bounds (prepare)
   // scene geometry (prepare)
   size_t nVerts_ = 0;
@@ -846,6 +973,10 @@ class RasterBackend final : public Backend {
   std::vector<std::array<uint32_t, 3>> indices_;
   std::vector<uint32_t> triMaterial_;
   std::vector<uint32_t> triModel_;
+  // AOVs only (options.aovs, else empty), per triangle: object, triangle in its scene mesh
+  // (UINT32_MAX for a tessellated sphere's), and the scene material (triMaterial_ holds
+  // the flat meshes' checker-cell variants)
+  std::vector<uint32_t> triObject_, triFace_, triAovMaterial_;
   std::vector<uint32_t> triInfo_;  // resolve records (raster_internal.h ResolveJob)
   std::vector<float> attr_;        // resolve vertex records, kAttrStride floats each
   std::vector<float> fnx_, fny_, fnz_;

@@ -39,6 +39,7 @@
 #include "raytrace/ray_backend.h"
 #include "raytrace/ray_surface.h"
 
+#include "core/aov.h"
 #include "core/sampling.h"
 #include "core/shading.h"
 #include "raytrace/bvh.h"
@@ -127,6 +128,8 @@ class RayBackend final : public Backend {
   void renderTile(const Tile& tile, Framebuffer& fb, Counters& counters) override {
     (this->*kernel_)(tile, fb, counters);
   }
+  bool supportsAov() const override { return true; }
+  void renderAov(const Tile& tile, Framebuffer& fb, Counters& counters) override;
 
  private:
   template <bool kShadows, bool kReflect, bool kRefract>
@@ -198,6 +201,9 @@ class RayBackend final : public Backend {
   std::vector<uint32_t> triMaterial_;  // per triangle
   std::vector<float> sphere_;          // cx, cy, cz, r per sphere
   std::vector<uint32_t> sphereMaterial_;
+  // AOVs only (options.aovs, else empty): per BVH triangle its object and its triangle in
+  // the scene mesh (the original of a split triangle), per sphere its object
+  std::vector<uint32_t> triObject_, triFace_, sphereObject_;
   std::vector<float> primScale_;  // per primitive (triangles, then spheres): its magnitude, for ray offsets
   // triangles that splitLargeTriangles() made: the original triangle's vertices and the
   // original barycentrics of the corners (flat and Gouraud shading are defined on it)
@@ -257,6 +263,8 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
   in.triVerts.reserve(9 * scene.triangleCount());
   size_t splitOriginals = 0, splitTriangles = 0;
   std::vector<Vec3> P, N;
+  triObject_.clear(); triFace_.clear(); sphereObject_.clear();
+  const bool aovIds = opt.aovs != 0;
   for (const Mesh& m : scene.meshes) {
     const uint32_t base = uint32_t(pos_.size() / 3);
     const bool hasN = m.normals.size() == m.positions.size();
@@ -296,6 +304,10 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
       }
       primScale_.push_back(mag);
       triMaterial_.push_back(mat);
+      if (aovIds) {
+        triObject_.push_back(m.object);
+        triFace_.push_back(uint32_t(refined ? sr.parent[ti] : ti));
+      }
       flatMat_.push_back(chk ? origFlat[refined ? sr.parent[ti] : ti] : mat);
       if (refined &&
           !(sr.cornerBary[ti][0] == Vec3(1, 0, 0) && sr.cornerBary[ti][1] == Vec3(0, 1, 0) &&
@@ -325,6 +337,7 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
     sphere_.insert(sphere_.end(), cr, cr + 4);
     in.sphereCR.insert(in.sphereCR.end(), cr, cr + 4);
     sphereMaterial_.push_back(matIndex(s.material));
+    if (aovIds) sphereObject_.push_back(s.object);
     primScale_.push_back(std::max({std::fabs(cr[0]), std::fabs(cr[1]), std::fabs(cr[2])}) + cr[3]);
   }
   bvh_.build(in, cfg_.sahBins, opt.threads);
@@ -415,6 +428,54 @@ void RayBackend::surfaceAt(const Ray1& r, const Hit1& h, Surface& s) const {
     s.material = sphereMaterial_[si];
     s.model = ShadingModel::Phong;
     s.triangle = false;
+  }
+}
+
+// AOVs (core/aov.h): one ray through each pixel centre of the tile, traced as single rays
+// (intersectRays) and resolved with the colour's own surface code.
+void RayBackend::renderAov(const Tile& tile, Framebuffer& fb, Counters&) {
+  static thread_local std::vector<Ray1> rays;
+  static thread_local std::vector<Hit1> hits;
+  static thread_local std::vector<double> rx, ry;
+  static thread_local std::vector<float> dx, dy, dz;
+  const int tw = tile.x1 - tile.x0;
+  const size_t n = size_t(tw) * (tile.y1 - tile.y0);
+  for (auto* v : {&rx, &ry}) v->resize(n);
+  for (auto* v : {&dx, &dy, &dz}) v->resize(n);
+  rays.resize(n);
+  hits.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    rx[i] = tile.x0 + int(i % tw) + 0.5;
+    ry[i] = tile.y0 + int(i / tw) + 0.5;
+  }
+  primaryDirections(cam_, rx.data(), ry.data(), n, dx.data(), dy.data(), dz.data());
+  for (size_t i = 0; i < n; ++i) {
+    Ray1& r = rays[i];
+    for (int a = 0; a < 3; ++a) r.o[a] = eye_[a];
+    r.d[0] = dx[i]; r.d[1] = dy[i]; r.d[2] = dz[i];
+    r.tmax = kRayInf;
+  }
+  TraversalCounters tc;  // the AOV rays are not the colour's work
+  intersectRays(bvh_, rays.data(), hits.data(), n, tc);
+  for (size_t i = 0; i < n; ++i) {
+    AovSample a;
+    if (hits[i].prim != kNoHit) {
+      Surface s;
+      surfaceAt(rays[i], hits[i], s);
+      a.hit = true;
+      a.position = Vec3(s.p[0], s.p[1], s.p[2]) + centre_;
+      a.material = s.material;
+      if (s.triangle) {
+        a.normal = s.model == ShadingModel::Flat ? Vec3(s.ng[0], s.ng[1], s.ng[2]) : Vec3(s.ns[0], s.ns[1], s.ns[2]);
+        a.object = triObject_[s.prim];
+        a.triangle = triFace_[s.prim];
+      } else {
+        a.normal = Vec3(s.ns[0], s.ns[1], s.ns[2]);
+        a.object = sphereObject_[s.prim - nTri_];
+        a.triangle = UINT32_MAX;
+      }
+    }
+    storeAov(fb, tile.x0 + int(i % tw), tile.y0 + int(i / tw), a, *scene_, cam_.eye, cam_.forward);
   }
 }
 

@@ -40,6 +40,7 @@
 //    among the pixel's samples (+inf if all miss), fb.cost the rays traced for the pixel.
 #include "raytrace/reference_backend.h"
 
+#include "core/aov.h"
 #include "core/sampling.h"
 #include "core/shading.h"
 #include "raytrace/reference_bvh.h"
@@ -127,6 +128,34 @@ class ReferenceBackend final : public Backend {
         fb.set(x, y, Vec3f(sum / double(spp)));
         fb.depth[size_t(y) * fb.width + x] = float(depth);
         fb.cost[size_t(y) * fb.width + x] = rays;
+      }
+  }
+
+  // AOVs (core/aov.h): the primary ray through the pixel centre, in double like the colour.
+  bool supportsAov() const override { return true; }
+  void renderAov(const Tile& tile, Framebuffer& fb, Counters&) override {
+    Counters scratch;  // the AOV rays are not the colour's work
+    for (int y = tile.y0; y < tile.y1; ++y)
+      for (int x = tile.x0; x < tile.x1; ++x) {
+        const RefRay r = RefRay::make(cam_.eye, glm::normalize(cam_.rayDirection(x + 0.5, y + 0.5)));
+        AovSample a;
+        ref::BvhHit h;
+        if (bvh_.intersect(r, kInf, h, scratch)) {
+          const Surface s = surfaceAt(r, h);
+          a.hit = true;
+          a.position = s.p;
+          a.material = s.material;
+          if (s.tri) {
+            a.normal = modelFor(s.material) == ShadingModel::Flat ? s.ng : s.ns;
+            a.object = scene_->meshes[s.tri->mesh].object;
+            a.triangle = s.tri->face;
+          } else {
+            a.normal = s.ns;
+            a.object = bvh_.sphere(uint32_t(h.prim - bvh_.triangleCount())).object;
+            a.triangle = UINT32_MAX;
+          }
+        }
+        storeAov(fb, x, y, a, *scene_, cam_.eye, cam_.forward);
       }
   }
 

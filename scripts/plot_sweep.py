@@ -81,7 +81,7 @@ def main(argv):
     labels = []  # (x, y, text, colour), placed after the axes limits are known
     for i, s in enumerate(series):
         sp = [p for p in pts if p["series"] == s]
-        xs = [1e3 * p["total_s"] for p in sp]
+        xs = [1e3 * p["render_s"] for p in sp]
         ys = [y_of(p) for p in sp]
         style = dict(color=cmap(i % 10), marker=markers[i % len(markers)])
         if s == "base":
@@ -89,7 +89,7 @@ def main(argv):
         else:
             ax.plot(xs, ys, linewidth=1.2, markersize=6, label=s, alpha=0.9, zorder=3, **style)
         # thin bar from the fastest run to the median: how much the machine's load moved it
-        lo = [1e3 * (p["prepare_s"] + p.get("render_min_s", p["render_s"])) for p in sp]
+        lo = [1e3 * p.get("render_min_s", p["render_s"]) for p in sp]
         ax.hlines(ys, lo, xs, colors=[cmap(i % 10)], linewidth=0.8, alpha=0.5, zorder=2)
         for p, x, y in zip(sp, xs, ys):
             text = p["label"].split("=", 1)[-1] if s != "base" else "base"
@@ -97,8 +97,15 @@ def main(argv):
                 text += " (= truth)"
             labels.append((x, y, text, cmap(i % 10)))
 
+    # the base settings where an axis point has them (no "base" series of its own)
+    based = [p for p in pts if p.get("base") and p["series"] != "base"]
+    if based and "base" not in series:
+        ax.scatter([1e3 * p["render_s"] for p in based], [y_of(p) for p in based], s=150, marker="s",
+                   facecolors="none", edgecolors="0.3", linewidths=1.2, zorder=4,
+                   label="base settings (scene + sweep flags)")
+
     # Pareto front: a staircase through the non-dominated points, sorted by time
-    front = sorted((1e3 * p["total_s"], y_of(p)) for p in pts if p.get("pareto"))
+    front = sorted((1e3 * p["render_s"], y_of(p)) for p in pts if p.get("pareto"))
     if front:
         fx, fy = [front[0][0]], [front[0][1]]
         for x, y in front[1:]:
@@ -116,7 +123,8 @@ def main(argv):
         axis.set_major_formatter(ticker.FuncFormatter(lambda v, _: "%g" % v))
         axis.set_minor_formatter(ticker.NullFormatter())
     place_labels(fig, ax, labels)
-    ax.set_xlabel("time per frame, prepare + render (ms, median of %d; thin bars reach to the fastest run)" % res.get("reps", 1))
+    ax.set_xlabel("render time per frame (ms, median of %d, as the table's render column; thin bars reach to "
+                  "the fastest run)" % res.get("reps", 1))
     ax.set_ylabel("mean LDR-FLIP against the ground truth (lower is better)")
     scene = res["scene"].split("/")[-1]
     ax.set_title("%s, %dx%d, %d threads: what accuracy costs in time" %
@@ -130,8 +138,8 @@ def main(argv):
             for p in pts:
                 if p["series"] == s:
                     names.append(p["label"])
-                    times.append(1e3 * p["total_s"])
-                    fastest.append(1e3 * (p["prepare_s"] + p.get("render_min_s", p["render_s"])))
+                    times.append(1e3 * p["render_s"])
+                    fastest.append(1e3 * p.get("render_min_s", p["render_s"]))
                     colours.append(cmap(i % 10))
         ypos = list(range(len(names)))[::-1]
         bx.barh(ypos, times, color=colours, alpha=0.85, label="median")
@@ -139,7 +147,7 @@ def main(argv):
         bx.legend(fontsize=7, loc="lower right")
         bx.set_yticks(ypos)
         bx.set_yticklabels(names, fontsize=7)
-        bx.set_xlabel("time per frame (ms)")
+        bx.set_xlabel("render time per frame (ms)")
         bx.set_title("knobs that change only the time", fontsize=9)
         bx.grid(True, axis="x", alpha=0.3)
     fig.text(0.01, 0.005, "truth: " + res["truth"]["settings"], fontsize=6, color="0.4")
