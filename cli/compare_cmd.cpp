@@ -121,8 +121,9 @@ int runCompare(const CompareArgs& a) {
 // Shown under `tegel compare --help` (docs/accuracy.md says the same).
 const char* const kCompareFormatsNote =
     "Compare EXR with EXR: an 8-bit PNG or JPEG holds its sRGB rounding, so the same render "
-    "saved as .exr and as .png compares at a mean FLIP of about 0.008 from the 8-bit rounding "
-    "alone. Write both images as .exr (linear float) to see the renderers' difference only.";
+    "saved as .exr and as .png compares at a mean FLIP of about 0.01 (0.009 to 0.011 on the "
+    "bundled scenes) from the 8-bit rounding alone. Write both images as .exr (linear float) to "
+    "see the renderers' difference only.";
 
 void registerCompareCommand(CLI::App& app, int& exitCode) {
   auto args = std::make_shared<CompareArgs>();

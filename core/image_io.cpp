@@ -39,7 +39,8 @@ static std::string lowerExt(const fs::path& p) {
 const std::vector<ImageFormat>& imageFormats() {
   static const std::vector<ImageFormat> formats = {
       {".png", false}, {".jpg", false}, {".jpeg", false}, {".ppm", false}, {".bmp", false},
-      {".exr", true},  {".tif", true},  {".tiff", true},  {".pfm", true},  {".hdr", true},
+      {".exr", true},  {".tif", true},  {".tiff", true},  {".hdr", true},
+      // not .pfm: OpenImageIO 2.4 reads PFM but has no writer for it
   };
   return formats;
 }

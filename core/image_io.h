@@ -1,6 +1,6 @@
 // Image files through OpenImageIO (the only file that includes it).
 // The formats (imageFormats(): the one list --help, the error message and the README give):
-// PNG/JPEG/PPM/BMP sRGB-encoded 8-bit; EXR/TIFF/PFM/HDR linear float. The format follows the
+// PNG/JPEG/PPM/BMP sRGB-encoded 8-bit; EXR/TIFF/HDR linear float. The format follows the
 // extension. Writes go to a temporary file in the same folder that is then renamed, so a
 // failure never leaves a partial image behind.
 #pragma once
@@ -30,10 +30,10 @@ struct ImageFormat {
 };
 // Every output format, in the order messages list them.
 const std::vector<ImageFormat>& imageFormats();
-// "8-bit sRGB: .png .jpg .jpeg .ppm .bmp; linear float: .exr .tif .tiff .pfm .hdr"
+// "8-bit sRGB: .png .jpg .jpeg .ppm .bmp; linear float: .exr .tif .tiff .hdr"
 std::string imageFormatList();
 
-bool isLinearFormat(const std::filesystem::path& p);  // exr, tif, tiff, pfm, hdr
+bool isLinearFormat(const std::filesystem::path& p);  // exr, tif, tiff, hdr
 // Throws InputError on unknown extension or unwritable path (nothing is left behind).
 // With `staged`, the image stays in its temporary until staged->commit() (files.h).
 void writeImage(const std::filesystem::path& p, const Image& img, StagedOutputs* staged = nullptr);

@@ -18,6 +18,7 @@
 #include <fstream>
 #include <iterator>
 #include <map>
+#include <set>
 #include <sstream>
 
 namespace tegel {
@@ -158,7 +159,7 @@ TEST_F(MirrorSweep, GridIsTheCrossProduct) {
                                *dir_);
   ASSERT_EQ(r.exitCode, 0) << r.err;
   const auto rows = readCsv(*dir_ / "grid/results.csv");
-  ASSERT_EQ(rows.size(), 7u);  // base + 2 x 3
+  ASSERT_EQ(rows.size(), 7u);  // base (max_depth 3 is not in the grid: a row of its own) + 2 x 3
   std::map<std::string, int> perSeries;
   for (const auto& row : rows) perSeries[row.at("series")]++;
   EXPECT_EQ(perSeries["spp=1"], 3);
@@ -214,7 +215,7 @@ TEST_F(MirrorSweep, TileSizeIsAPureTimeAxis) {
 }
 
 TEST_F(MirrorSweep, EveryRowHasATimeAndEveryMetric) {
-  ASSERT_EQ(rows_->size(), 7u);  // base settings + 2 + 2 + 2
+  ASSERT_EQ(rows_->size(), 6u);  // 2 + 2 + 2 (the base settings are spp=1 and tile=32)
   for (const auto& r : *rows_) {
     for (const char* k : {"prepare_s", "render_s", "total_s", "flip_mean", "psnr_db", "mre", "max_error", "diff2"}) {
       ASSERT_TRUE(r.count(k)) << k;
@@ -235,13 +236,30 @@ TEST_F(MirrorSweep, EveryRowHasATimeAndEveryMetric) {
 TEST_F(MirrorSweep, JsonAndMarkdownListThePoints) {
   std::ifstream f(*dir_ / "out/results.json");
   const nlohmann::json j = nlohmann::json::parse(f);
-  EXPECT_EQ(j["points"].size(), 7u);
+  EXPECT_EQ(j["points"].size(), 6u);
   EXPECT_EQ(j["width"], 64);
   EXPECT_NE(j["truth"]["settings"].get<std::string>().find("256 spp"), std::string::npos);
   std::ifstream m(*dir_ / "out/results.md");
   std::stringstream ss;
   ss << m.rdbuf();
   EXPECT_NE(ss.str().find("| spp | spp=64 |"), std::string::npos);
+}
+
+// The base settings (spp 1, max_depth 3, tile 32) are those of the spp=1 and tile=32 points:
+// no separate "base" row repeats their render, the points are marked instead.
+TEST_F(MirrorSweep, BaseSettingsAreNotARowOfTheirOwnWhenAPointHasThem) {
+  for (const auto& r : *rows_) EXPECT_NE(r.at("series"), "base");
+  std::ifstream f(*dir_ / "out/results.json");
+  const nlohmann::json j = nlohmann::json::parse(f);
+  std::set<std::string> based;
+  for (const auto& p : j["points"])
+    if (p["base"].get<bool>()) based.insert(p["label"].get<std::string>());
+  EXPECT_EQ(based, (std::set<std::string>{"spp=1", "tile=32"}));
+  std::ifstream m(*dir_ / "out/results.md");
+  std::stringstream ss;
+  ss << m.rdbuf();
+  EXPECT_NE(ss.str().find("| spp | spp=1 (= base settings) |"), std::string::npos) << ss.str();
+  EXPECT_EQ(ss.str().find("| base | base settings |"), std::string::npos) << ss.str();
 }
 
 // (no fixture: nothing is rendered, so it does not need the shared sweep)
