@@ -440,15 +440,17 @@ void RayBackend::renderAov(const Tile& tile, Framebuffer& fb, Counters&) {
   static thread_local std::vector<float> dx, dy, dz;
   const int tw = tile.x1 - tile.x0;
   const size_t n = size_t(tw) * (tile.y1 - tile.y0);
-  for (auto* v : {&rx, &ry}) v->resize(n);
-  for (auto* v : {&dx, &dy, &dz}) v->resize(n);
+  const size_t n16 = (n + 15) & ~size_t(15);  // primaryDirections takes multiples of 16
+  for (auto* v : {&rx, &ry}) v->resize(n16);
+  for (auto* v : {&dx, &dy, &dz}) v->resize(n16);
   rays.resize(n);
   hits.resize(n);
-  for (size_t i = 0; i < n; ++i) {
-    rx[i] = tile.x0 + int(i % tw) + 0.5;
-    ry[i] = tile.y0 + int(i / tw) + 0.5;
+  for (size_t i = 0; i < n16; ++i) {  // the padding repeats the last pixel
+    const size_t k = std::min(i, n - 1);
+    rx[i] = tile.x0 + int(k % tw) + 0.5;
+    ry[i] = tile.y0 + int(k / tw) + 0.5;
   }
-  primaryDirections(cam_, rx.data(), ry.data(), n, dx.data(), dy.data(), dz.data());
+  primaryDirections(cam_, rx.data(), ry.data(), n16, dx.data(), dy.data(), dz.data());
   for (size_t i = 0; i < n; ++i) {
     Ray1& r = rays[i];
     for (int a = 0; a < 3; ++a) r.o[a] = eye_[a];
