@@ -21,9 +21,10 @@
 //  - Shadows: for light l only when kShadows is on and effects.lightShadows[l]; a segment
 //    to a point light, a ray towards a directional light; every object occludes (also
 //    transparent ones). Secondary rays start at the hit point moved along the geometric
-//    normal to the side the new ray leaves by, by 1e-12 * max(|p|, primitive size): far above
-//    the error of the double hit point (a few 1e-16 of its vertices' magnitude, which
-//    max(|p|, size) bounds), and far below a pixel even beside a 1e7-unit floor (H18).
+//    normal to the side the new ray leaves by, by 1e-14 * max(|p|, primitive size): about
+//    90 ulps, far above the error of the double hit point (a few 1e-16 of its vertices'
+//    magnitude, which max(|p|, size) bounds), and far below the size of an object of 1e-4
+//    units at 3e6 from the origin (H18).
 //    Shadow rays of Phong-shaded triangles start from Hanika's shading position (the point
 //    lifted onto the surface the vertex normals imply), so coarse smooth meshes do not show
 //    a jagged shadow terminator; ReferenceConfig::terminatorFix (--no-terminator-fix) turns it off.
@@ -56,10 +57,11 @@ using ref::RefRay;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 // Secondary-ray offset relative to the hit point's magnitude and its primitive's size (see
-// the file comment): double hit points carry ~1e-16 relative error, so 1e-12 clears
-// self-hits by three orders of magnitude, and a floor of 1e7 units moves the rays leaving
-// it by 1e-5 (at 1e-9 it moved them by 0.01, a visible shift of contact shadows).
-constexpr double kOffsetScale = 1e-12;
+// the file comment): double hit points carry ~1e-16 relative error, so 1e-14 clears
+// self-hits by two orders of magnitude. The offset must also stay far below the smallest
+// object: at 1e-12, a 1e-4-unit box 3e6 from the origin had its shadow rays start 3% of
+// its size off the surface, missing contact shadows the ray backend drew.
+constexpr double kOffsetScale = 1e-14;
 
 struct Surface {
   Vec3 p;          // hit point (from barycentrics of the world vertices for triangles)
