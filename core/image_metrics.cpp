@@ -393,16 +393,21 @@ void writeFlipMap(const std::filesystem::path& p, const FlipResult& flip) {
   writeImage8(p, flip.width, flip.height, flipMagma(flip));
 }
 
-size_t countOffPixels(const Image& reference, const Image& test, double threshold) {
-  checkSameSize(reference, test, "countOffPixels");
+std::vector<uint8_t> offPixelMask(const Image& reference, const Image& test, double threshold) {
+  checkSameSize(reference, test, "offPixelMask");
   const auto clamp01 = [](float v) { return std::isnan(v) ? 0.0 : std::clamp(double(v), 0.0, 1.0); };
-  size_t n = 0;
+  std::vector<uint8_t> mask(reference.rgb.size() / 3, 0);
   for (size_t i = 0; i + 2 < reference.rgb.size(); i += 3) {
     bool off = false;
     for (int c = 0; c < 3; ++c) off |= std::abs(clamp01(test.rgb[i + c]) - clamp01(reference.rgb[i + c])) > threshold;
-    n += off ? 1 : 0;
+    mask[i / 3] = off ? 1 : 0;
   }
-  return n;
+  return mask;
+}
+
+size_t countOffPixels(const Image& reference, const Image& test, double threshold) {
+  const std::vector<uint8_t> mask = offPixelMask(reference, test, threshold);
+  return size_t(std::count(mask.begin(), mask.end(), uint8_t(1)));
 }
 
 SimpleMetrics computeSimpleMetrics(const Image& reference, const Image& test, const std::string& where) {

@@ -25,6 +25,7 @@
 #include "image_io.h"
 
 #include <array>
+#include <cstdint>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -70,6 +71,8 @@ struct SimpleMetrics {
 constexpr double kOffThreshold = 0.05;
 // Pixels of `test` with some clamped linear channel more than `threshold` from `reference`.
 size_t countOffPixels(const Image& reference, const Image& test, double threshold = kOffThreshold);
+// Per pixel (row-major), 1 where countOffPixels counts it.
+std::vector<uint8_t> offPixelMask(const Image& reference, const Image& test, double threshold = kOffThreshold);
 SimpleMetrics computeSimpleMetrics(const Image& reference, const Image& test,
                                    const std::string& where = "compare");
 
