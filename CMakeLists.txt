@@ -55,6 +55,14 @@ if(TEGEL_TSAN)
   target_compile_options(tegel_flags INTERFACE -fsanitize=thread -fno-omit-frame-pointer)
   target_link_options(tegel_flags INTERFACE -fsanitize=thread)
 endif()
+if(TEGEL_SANITIZE OR TEGEL_TSAN)
+  # Sanitizer builds (scripts/ci_sanitizers.sh, part of .ci/run) test the logic of the code
+  # this machine runs: -O1 and Highway's static target only (-march=native: AVX3 here), which
+  # cut the compile time of a SIMD file under ASan+UBSan about fourfold
+  # (ray_surface_simd.cpp: 24.7 s CPU at -O3 with every dispatched target, 4.0 s).
+  target_compile_options(tegel_flags INTERFACE -O1 -march=native)
+  target_compile_definitions(tegel_flags INTERFACE HWY_COMPILE_ONLY_STATIC=1)
+endif()
 if(TEGEL_FUZZ)
   # a UBSan report ends the input (libFuzzer then saves it as a crash)
   target_compile_options(tegel_flags INTERFACE -fsanitize=fuzzer-no-link -fno-sanitize-recover=all)

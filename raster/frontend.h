@@ -39,8 +39,8 @@ struct VertexJob {
 void vertexStageWorld(const VertexJob& job);
 
 // Camera-relative float position of one vertex, exactly as the vertex stage forms it
-// (double subtraction, then rounding to float): the clipper and the Gouraud vertex shading
-// use it, so they see the same position as the projection.
+// (double subtraction, then rounding to float): the Gouraud vertex shading uses it, so it
+// sees the same position as the projection. (The clipper cuts edges in double: clipAndEmit.)
 inline float cameraRelative(double p, double eye) { return float(p - eye); }
 
 // The SIMD triangle filter of the binning stage. For scene triangles [begin, end) it decides

@@ -701,9 +701,12 @@ class RasterBackend final : public Backend {
     uint32_t flags[3];
     for (int k = 0; k < 3; ++k) {
       const uint32_t i = idx[k];
-      // the vertex stage's camera-relative float position
-      const double px = cameraRelative(wx_[i], cam_.eye.x), py = cameraRelative(wy_[i], cam_.eye.y),
-                   pz = cameraRelative(wz_[i], cam_.eye.z);
+      // The camera-relative position in double, not the vertex stage's float rounding of
+      // it: a point the near plane cuts from an edge between two far vertices (one in front,
+      // one behind) inherits their absolute error, which at 5e8 units (a float ulp of 32)
+      // turned the clipped edge of a huge floor by a pixel. Both triangles of a shared edge
+      // still cut it from the same inputs, so the cut stays watertight.
+      const double px = wx_[i] - cam_.eye.x, py = wy_[i] - cam_.eye.y, pz = wz_[i] - cam_.eye.z;
       const double vx = px * cam_.right.x + py * cam_.right.y + pz * cam_.right.z;
       const double vy = px * cam_.up.x + py * cam_.up.y + pz * cam_.up.z;
       const double w = px * cam_.forward.x + py * cam_.forward.y + pz * cam_.forward.z;
