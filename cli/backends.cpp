@@ -73,6 +73,7 @@ BackendEntry rayEntry() {
   e.knobs = {intKnob("sah_bins", "--sah-bins", "BVH build quality: SAH bins (default 16)", 2, 256, 16, "16",
                      {"2", "4", "8", "16", "32"}),
              terminatorFixKnob()};
+  e.counters = &rayCounterGroup();
   e.create = [](const BackendKnobs& k) {
     const BackendEntry& self = *findBackend("ray");
     RayConfig c;

@@ -95,6 +95,17 @@ double fresnelDielectric(double cosI, double eta, double& cosT) {
   return 0.5 * (rs * rs + rp * rp);
 }
 
+// The rays a traversal call added to tc's packet and single counts, into the backend slots
+// of one ray kind (RayCounter: packet slot, then single slot).
+struct PathTally {
+  uint64_t packet, single;
+  explicit PathTally(const TraversalCounters& tc) : packet(tc.packetRays), single(tc.singleRays) {}
+  void add(const TraversalCounters& tc, Counters& c, size_t packetSlot) const {
+    c.backend[packetSlot] += tc.packetRays - packet;
+    c.backend[packetSlot + 1] += tc.singleRays - single;
+  }
+};
+
 // Per-thread scratch, reused for every block (no allocation per pixel or ray).
 struct Scratch {
   std::vector<PathRay> rays, next;
@@ -381,6 +392,7 @@ void RayBackend::prepare(const Scene& scene, const RenderOptions& opt, EffectSet
       {"sah_cost", bs.sahCost},
       {"sah_bins", cfg_.sahBins},
   };
+  stats.counterGroup = &rayCounterGroup();
   stats.extra["ray"] = {
       {"kernel", std::string(effects.forcedAll ? "general (--effects all): " : "") + kernelName},
       {"packet_size", kPacketSize},
@@ -505,7 +517,9 @@ void RayBackend::traceShadowRays(Scratch& sc, const std::vector<PathRay>& rays, 
       }
       shadowRays(L.light, scale, from, ng, pk.o, pk.d, pk.tmax, active);
       c.raysShadow += std::popcount(active);
+      const PathTally tally(tc);
       const uint32_t occ = occludedPacket(bvh_, pk, active, tc);
+      tally.add(tc, c, kShadowPacket);
       for (int j = 0; j < k; ++j) {
         if ((active >> j) & 1) rayCount[rays[idx[j]].lane]++;
         if ((occ >> j) & 1) sc.lightMask[idx[j]] &= ~(1u << l);
@@ -726,7 +740,9 @@ void RayBackend::renderTileT(const Tile& tile, Framebuffer& fb, Counters& counte
           }
           primaryDirections(cam_, rx, ry, kPacketSize, pk.d[0], pk.d[1], pk.d[2]);
           HitPacket hp;
+          const PathTally tally(tc);
           intersectPacket(bvh_, pk, active, hp, tc);
+          tally.add(tc, c, kPrimaryPacket);
           c.raysPrimary += std::popcount(active);
           for (int i = 0; i < kPacketSize; ++i) {
             if (!((active >> i) & 1)) continue;
@@ -763,7 +779,9 @@ void RayBackend::renderTileT(const Tile& tile, Framebuffer& fb, Counters& counte
             sc.batch[i] = sc.rays[i].ray;
             rayCount[sc.rays[i].lane]++;
           }
+          const PathTally tally(tc);
           intersectRaysCoherent(bvh_, sc.batch.data(), sc.hits.data(), sc.batch.size(), tc);
+          tally.add(tc, c, kSecondaryPacket);
         }
       }
       for (int b = 0; b < nb; ++b) {
@@ -784,6 +802,24 @@ void RayBackend::renderTileT(const Tile& tile, Framebuffer& fb, Counters& counte
 }
 
 }  // namespace
+
+const CounterGroup& rayCounterGroup() {
+  static const CounterGroup group{
+      "ray",
+      {"primary_packet", "primary_single", "shadow_packet", "shadow_single", "secondary_packet", "secondary_single"},
+      [](const Counters& c, nlohmann::json& g, nlohmann::json&) {
+        // the share of each ray kind traced by each path
+        nlohmann::json share = nlohmann::json::object();
+        for (const auto& [kind, slot] : {std::pair{"primary", kPrimaryPacket}, {"shadow", kShadowPacket},
+                                         {"secondary", kSecondaryPacket}}) {
+          const uint64_t p = c.backend[slot], s = c.backend[slot + 1];
+          const double n = double(p + s);
+          share[kind] = {{"packet", n > 0 ? double(p) / n : 0.0}, {"single", n > 0 ? double(s) / n : 0.0}};
+        }
+        g["path_share"] = std::move(share);
+      }};
+  return group;
+}
 
 std::unique_ptr<Backend> createRayBackend(const RayConfig& config) { return std::make_unique<RayBackend>(config); }
 

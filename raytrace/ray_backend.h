@@ -11,5 +11,14 @@ struct RayConfig {
   bool terminatorFix = true;  // shadow-terminator offset (Hanika 2021); --no-terminator-fix
 };
 
+// The ray tracer's counters in Counters::backend (rayCounterGroup names them in --stats):
+// per ray kind, the rays traced as packets and as single rays (traverse.h).
+enum RayCounter : size_t {
+  kPrimaryPacket, kPrimarySingle, kShadowPacket, kShadowSingle, kSecondaryPacket, kSecondarySingle,
+  kRayCounterCount
+};
+static_assert(kRayCounterCount <= kBackendCounterSlots);
+const CounterGroup& rayCounterGroup();
+
 std::unique_ptr<Backend> createRayBackend(const RayConfig& config = {});
 }  // namespace tegel

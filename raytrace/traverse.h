@@ -45,8 +45,12 @@ constexpr int kPacketSize = 16;  // K: rays per packet (4x4 pixels)
 
 // Work counters per ray: a packet's node visit counts once for every live ray in it, as do
 // its triangle and sphere tests, so the figures compare with single-ray traversal.
+// packetRays / singleRays: the rays each call traced as packets (the frustum or per-lane
+// packet walk) and as single rays (incoherent, or the fallback of a packet whose rays
+// disagree on the shear axis, have a zero direction component, or are too few).
 struct TraversalCounters {
   uint64_t nodes = 0, triangles = 0, spheres = 0;
+  uint64_t packetRays = 0, singleRays = 0;
 };
 
 // SoA packet in BVH space; o[axis][lane], d[axis][lane]. Only lanes set in the active mask
@@ -77,6 +81,10 @@ void intersectRays(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n, Trav
 // work counters depend only on the batch.
 constexpr int kMinCoherentRays = 8;
 void intersectRaysCoherent(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n, TraversalCounters& tc);
+// Any hit of n rays of unknown coherence, bucketed as intersectRaysCoherent() does (a batch of
+// shadow rays: coherent buckets as packets, the rest as single rays through occludedRays()):
+// the answers are occludedRays()'s; the work counters depend only on the batch.
+void occludedRaysCoherent(const Bvh8& bvh, const Ray1* rays, uint8_t* occluded, size_t n, TraversalCounters& tc);
 // Any hit in (0, tmax) of n single rays: occluded[i] = 1 or 0. Each ray first tests the
 // leaf that occluded the previous ray of the batch (coherent shadow rays of neighbouring
 // pixels often end in the same leaf), then, on a miss, traverses from the root; the work

@@ -99,6 +99,7 @@ Ray1 laneRay(const RayPacket& rp, int i) {
 }  // namespace
 
 void intersectRays(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n, TraversalCounters& tc) {
+  tc.singleRays += n;
   if (bvh.empty()) {
     for (size_t i = 0; i < n; ++i) hits[i] = Hit1();
     return;
@@ -116,6 +117,7 @@ void intersectRays(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n, Trav
 
 void occludedRays(const Bvh8& bvh, const Ray1* rays, uint8_t* occluded, size_t n,
                   TraversalCounters& tc) {
+  tc.singleRays += n;
   if (bvh.empty()) {
     for (size_t i = 0; i < n; ++i) occluded[i] = 0;
     return;
@@ -142,6 +144,7 @@ void intersectPacket(const Bvh8& bvh, const RayPacket& rp, uint32_t active, HitP
   const int kz = HWY_DYNAMIC_DISPATCH(PacketLanesImpl)(rp, active, kMinPacketRays);
   if (active == 0) return;
   if (kz < 0) {
+    tc.singleRays += uint64_t(std::popcount(active));
     for (uint32_t m = active; m; m &= m - 1) {
       const int i = std::countr_zero(m);
       const Ray1 r = laneRay(rp, i);
@@ -152,6 +155,7 @@ void intersectPacket(const Bvh8& bvh, const RayPacket& rp, uint32_t active, HitP
     }
     return;
   }
+  tc.packetRays += uint64_t(std::popcount(active));
   HWY_DYNAMIC_DISPATCH(IntersectPacketImpl)(bvh, rp, active, kz, hp, tc);
 }
 
@@ -164,6 +168,7 @@ uint32_t occludedPacket(const Bvh8& bvh, const RayPacket& rp, uint32_t active,
   if (kz < 0) {
     // the lanes as one batch of single rays (which tests each ray first against the leaf
     // that occluded the previous one)
+    tc.singleRays += uint64_t(std::popcount(active));
     Ray1 r[kPacketSize];
     uint8_t occ[kPacketSize];
     int n = 0;
@@ -175,19 +180,19 @@ uint32_t occludedPacket(const Bvh8& bvh, const RayPacket& rp, uint32_t active,
       if (occ[n++]) out |= 1u << std::countr_zero(m);
     return out;
   }
+  tc.packetRays += uint64_t(std::popcount(active));
   return HWY_DYNAMIC_DISPATCH(OccludedPacketImpl)(bvh, rp, active, kz, tc);
 }
 
-void intersectRaysCoherent(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n, TraversalCounters& tc) {
-  if (n < size_t(kMinCoherentRays) || bvh.empty()) {
-    intersectRays(bvh, rays, hits, n, tc);
-    return;
-  }
-  // buckets by direction octant and dominant axis, rays in batch order within each
+namespace {
+// A batch's rays in buckets of one dominant axis and direction octant (24 buckets; rays in
+// batch order within each): buckets of at least kMinCoherentRays become packets of up to
+// kPacketSize (`packet` is called with the packet's batch indices), the rest one batch of
+// single rays (`single` with their indices).
+template <class Packet, class Single>
+void bucketCoherent(const Ray1* rays, size_t n, const Packet& packet, const Single& single) {
   thread_local std::vector<uint32_t> order, rest;
   thread_local std::vector<uint8_t> keys;
-  thread_local std::vector<Ray1> restRays;
-  thread_local std::vector<Hit1> restHits;
   uint32_t count[24] = {}, start[25];
   order.resize(n);
   keys.resize(n);
@@ -202,33 +207,77 @@ void intersectRaysCoherent(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t
   std::copy(start, start + 24, fill);
   for (size_t i = 0; i < n; ++i) order[fill[keys[i]]++] = uint32_t(i);
   rest.clear();
-  RayPacket rp;
-  HitPacket hp;
   for (int b = 0; b < 24; ++b) {
     if (count[b] < uint32_t(kMinCoherentRays)) {
       rest.insert(rest.end(), order.begin() + start[b], order.begin() + start[b + 1]);
       continue;
     }
-    for (uint32_t c = start[b]; c < start[b + 1]; c += kPacketSize) {
-      const uint32_t m = std::min<uint32_t>(kPacketSize, start[b + 1] - c);
-      for (uint32_t i = 0; i < uint32_t(kPacketSize); ++i) {
-        const Ray1& r = rays[order[c + std::min(i, m - 1)]];  // unused lanes: a copy of the last ray
-        for (int a = 0; a < 3; ++a) {
-          rp.o[a][i] = r.o[a];
-          rp.d[a][i] = r.d[a];
-        }
-        rp.tmax[i] = r.tmax;
-      }
-      intersectPacket(bvh, rp, (1u << m) - 1u, hp, tc);
-      for (uint32_t i = 0; i < m; ++i) hits[order[c + i]] = Hit1{hp.t[i], hp.prim[i]};
-    }
+    for (uint32_t c = start[b]; c < start[b + 1]; c += kPacketSize)
+      packet(&order[c], std::min<uint32_t>(kPacketSize, start[b + 1] - c));
   }
-  if (rest.empty()) return;
-  restRays.resize(rest.size());
-  restHits.resize(rest.size());
-  for (size_t i = 0; i < rest.size(); ++i) restRays[i] = rays[rest[i]];
-  intersectRays(bvh, restRays.data(), restHits.data(), rest.size(), tc);
-  for (size_t i = 0; i < rest.size(); ++i) hits[rest[i]] = restHits[i];
+  if (!rest.empty()) single(rest);
+}
+
+// Rays idx[0..m) as a packet; unused lanes: a copy of the last ray.
+void fillPacket(const Ray1* rays, const uint32_t* idx, uint32_t m, RayPacket& rp) {
+  for (uint32_t i = 0; i < uint32_t(kPacketSize); ++i) {
+    const Ray1& r = rays[idx[std::min(i, m - 1)]];
+    for (int a = 0; a < 3; ++a) {
+      rp.o[a][i] = r.o[a];
+      rp.d[a][i] = r.d[a];
+    }
+    rp.tmax[i] = r.tmax;
+  }
+}
+}  // namespace
+
+void intersectRaysCoherent(const Bvh8& bvh, const Ray1* rays, Hit1* hits, size_t n, TraversalCounters& tc) {
+  if (n < size_t(kMinCoherentRays) || bvh.empty()) {
+    intersectRays(bvh, rays, hits, n, tc);
+    return;
+  }
+  thread_local std::vector<Ray1> restRays;
+  thread_local std::vector<Hit1> restHits;
+  RayPacket rp;
+  HitPacket hp;
+  bucketCoherent(
+      rays, n,
+      [&](const uint32_t* idx, uint32_t m) {
+        fillPacket(rays, idx, m, rp);
+        intersectPacket(bvh, rp, (1u << m) - 1u, hp, tc);
+        for (uint32_t i = 0; i < m; ++i) hits[idx[i]] = Hit1{hp.t[i], hp.prim[i]};
+      },
+      [&](const std::vector<uint32_t>& rest) {
+        restRays.resize(rest.size());
+        restHits.resize(rest.size());
+        for (size_t i = 0; i < rest.size(); ++i) restRays[i] = rays[rest[i]];
+        intersectRays(bvh, restRays.data(), restHits.data(), rest.size(), tc);
+        for (size_t i = 0; i < rest.size(); ++i) hits[rest[i]] = restHits[i];
+      });
+}
+
+void occludedRaysCoherent(const Bvh8& bvh, const Ray1* rays, uint8_t* occluded, size_t n, TraversalCounters& tc) {
+  if (n < size_t(kMinCoherentRays) || bvh.empty()) {
+    occludedRays(bvh, rays, occluded, n, tc);
+    return;
+  }
+  thread_local std::vector<Ray1> restRays;
+  thread_local std::vector<uint8_t> restOcc;
+  RayPacket rp;
+  bucketCoherent(
+      rays, n,
+      [&](const uint32_t* idx, uint32_t m) {
+        fillPacket(rays, idx, m, rp);
+        const uint32_t occ = occludedPacket(bvh, rp, (1u << m) - 1u, tc);
+        for (uint32_t i = 0; i < m; ++i) occluded[idx[i]] = uint8_t((occ >> i) & 1u);
+      },
+      [&](const std::vector<uint32_t>& rest) {
+        restRays.resize(rest.size());
+        restOcc.resize(rest.size());
+        for (size_t i = 0; i < rest.size(); ++i) restRays[i] = rays[rest[i]];
+        occludedRays(bvh, restRays.data(), restOcc.data(), rest.size(), tc);
+        for (size_t i = 0; i < rest.size(); ++i) occluded[rest[i]] = restOcc[i];
+      });
 }
 
 }  // namespace tegel

@@ -503,6 +503,58 @@ TEST(Bvh, CoherentBatchesEqualSingleRaysAtEveryTarget) {
   forceSimdTarget("");
 }
 
+// occludedRaysCoherent (a batch of shadow rays bucketed like intersectRaysCoherent) gives
+// occludedRays()'s answers, at every SIMD target and batch length; its work counters are a
+// function of the batches, and the path counters add up to the rays.
+TEST(Bvh, CoherentShadowBatchesEqualSingleRaysAtEveryTarget) {
+  const BvhInput in = randomSoup(29, 3000, 30);
+  Bvh8 bvh;
+  bvh.build(in, 16, 2);
+  std::mt19937 rng(13);
+  std::uniform_real_distribution<float> jit(-0.08f, 0.08f), len(0.05f, 2.0f);
+  std::vector<Ray1> rays;
+  while (rays.size() < 1500) {
+    const Ray1 base = randomRay(rng);
+    const int bundle = int(rng() % 40);
+    for (int i = 0; i < bundle; ++i) {
+      Ray1 r = base;
+      for (int a = 0; a < 3; ++a) {
+        r.o[a] += jit(rng);
+        r.d[a] += jit(rng);
+      }
+      if (i == 5) r.d[2] = 0.0f;
+      r.tmax = i % 3 == 0 ? kRayInf : len(rng);
+      rays.push_back(r);
+    }
+    rays.push_back(randomRay(rng));
+  }
+  std::vector<uint8_t> expect(rays.size());
+  TraversalCounters tc;
+  for (size_t i = 0; i < rays.size(); ++i) occludedRays(bvh, &rays[i], &expect[i], 1, tc);
+  size_t occluded = 0;
+  for (uint8_t o : expect) occluded += o;
+  ASSERT_GT(occluded, 200u);
+  ASSERT_LT(occluded, rays.size() - 200);
+  for (const std::string& target : simdTargets()) {
+    ASSERT_TRUE(forceSimdTarget(target));
+    for (size_t batch : {size_t(3), size_t(8), size_t(33), size_t(64), rays.size()}) {
+      std::vector<uint8_t> got(rays.size(), 2);
+      TraversalCounters c1, c2;
+      for (size_t i = 0; i < rays.size(); i += batch)
+        occludedRaysCoherent(bvh, &rays[i], &got[i], std::min(batch, rays.size() - i), c1);
+      for (size_t i = 0; i < rays.size(); ++i)
+        ASSERT_EQ(got[i], expect[i]) << target << " batch " << batch << " ray " << i;
+      EXPECT_EQ(c1.packetRays + c1.singleRays, rays.size());
+      if (batch >= 33) EXPECT_GT(c1.packetRays, rays.size() / 4) << target << " batch " << batch;
+      for (size_t i = 0; i < rays.size(); i += batch)
+        occludedRaysCoherent(bvh, &rays[i], &got[i], std::min(batch, rays.size() - i), c2);
+      EXPECT_EQ(c1.nodes, c2.nodes);
+      EXPECT_EQ(c1.triangles, c2.triangles);
+    }
+  }
+  forceSimdTarget("");
+}
+
 TEST(Bvh, DegenerateInputs) {
   BvhInput in;
   for (int i = 0; i < 200; ++i)

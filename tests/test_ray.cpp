@@ -529,6 +529,18 @@ TEST(RayCounters, RaysByKindAndSpp) {
   uint64_t costSum = 0;
   for (uint32_t v : r.fb.cost) costSum += v;
   EXPECT_EQ(costSum, c.rays());  // the cost channel counts every ray of its pixel
+  // every ray went by exactly one traversal path, counted per kind (the ray counter group)
+  ASSERT_EQ(r.stats.counterGroup, &rayCounterGroup());
+  const auto& b = c.backend;
+  EXPECT_EQ(b[kPrimaryPacket] + b[kPrimarySingle], c.raysPrimary);
+  EXPECT_EQ(b[kShadowPacket] + b[kShadowSingle], c.raysShadow);
+  EXPECT_EQ(b[kSecondaryPacket] + b[kSecondarySingle], c.raysReflect + c.raysRefract);
+  EXPECT_GT(b[kPrimaryPacket], b[kPrimarySingle]);  // a pinhole camera's 4x4 blocks are coherent
+  nlohmann::json j = r.stats.toJson();
+  const double share = j["ray"]["path_share"]["primary"]["packet"].get<double>() +
+                       j["ray"]["path_share"]["primary"]["single"].get<double>();
+  EXPECT_NEAR(share, 1.0, 1e-12);
+  EXPECT_EQ(j["ray"]["shadow_packet"].get<uint64_t>(), b[kShadowPacket]);
   // max_depth 0: ray casting only
   o.maxDepth = 0;
   const Rendered z = render(s, o);

@@ -5,7 +5,7 @@
 // default build quality. Every row times the same work on both sides: the BVH build from
 // the same vertex array to a BVH ready to trace; packets of 16 (rtcIntersect16 /
 // rtcOccluded16, coherent flag); one ray per call (rtcIntersect1 / rtcOccluded1); 64 rays
-// per call (tegel's automatic pairing against rtcIntersect1M / rtcOccluded1M). Before any
+// per call (tegel's coherent batch calls against rtcIntersect1M / rtcOccluded1M). Before any
 // timing, the hits are compared ray by ray (primitive id and t; occlusion), and the
 // program exits 1 when they disagree beyond edge ties. Each measurement is the best of
 // `reps` runs, tegel and Embree interleaved so that a busy machine slows both alike; the
@@ -367,8 +367,10 @@ int main(int argc, char** argv) {
     };
     // --- single rays, `batch` rays per call: 1 (tegel's intersectRays / occludedRays with
     // n = 1, no pairing or leaf reuse possible, against rtcIntersect1 / rtcOccluded1) or
-    // kBatch (tegel with its automatic pairing and shadow leaf reuse, against Embree's
-    // stream calls rtcIntersect1M / rtcOccluded1M on the same rays)
+    // kBatch (tegel's batch calls intersectRaysCoherent / occludedRaysCoherent: buckets of
+    // one octant and dominant axis as packets, the rest as single rays with pairing and
+    // shadow leaf reuse, against Embree's stream calls rtcIntersect1M / rtcOccluded1M on the
+    // same rays, which gather rays of one octant into packets as well)
     auto embreeSingle = [&](bool shadow, size_t batch) {
       const auto& rays = shadow ? shadow1 : primary1;
       arena.execute([&] {
@@ -402,8 +404,13 @@ int main(int argc, char** argv) {
           uint8_t occ[kBatch];
           for (size_t i = r.begin(); i < r.end(); i += batch) {
             const size_t n = std::min(batch, r.end() - i);
-            if (shadow) occludedRays(w.bvh, &rays[i], occ, n, tc);
-            else intersectRays(w.bvh, &rays[i], hits, n, tc);
+            if (batch == 1) {
+              if (shadow) occludedRays(w.bvh, &rays[i], occ, n, tc);
+              else intersectRays(w.bvh, &rays[i], hits, n, tc);
+            } else {  // the batch calls, which bucket by coherence as Embree's stream calls do
+              if (shadow) occludedRaysCoherent(w.bvh, &rays[i], occ, n, tc);
+              else intersectRaysCoherent(w.bvh, &rays[i], hits, n, tc);
+            }
           }
         });
       });
