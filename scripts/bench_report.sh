@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Measures the results table of docs/benchmarking.md: `tegel bench` on the bundled scenes
 # with every backend, then each peer comparison that is built (bench_embree,
-# bench_llvmpipe_compare, bench_povray_compare; each optional, skipped with a note when its
+# bench_llvmpipe_compare, bench_povray_compare, bench_tachyon_compare; each optional, skipped with a note when its
 # package was not installed at configure time). Writes one Markdown file stamped with the
 # commit (git rev-parse --short HEAD, "-dirty" with uncommitted changes to tracked files),
 # the machine (lscpu model name, nproc) and the load average before and after. The peers'
@@ -56,11 +56,13 @@ if [ "$quick" = 1 ]; then
   embree_args=(bunny --reps 2)
   llvmpipe_args=(5)
   povray_args=(--reps 1 --width 640 --height 360 scenes/whitted.json scenes/cornell.json scenes/bunny.json)
+  tachyon_args=(--reps 1 --size 512)
 else
   reps=5; warmup=1
   embree_args=(bunny terrain --reps 5)
   llvmpipe_args=(20)
   povray_args=(--reps 5 scenes/whitted.json scenes/cornell.json scenes/bunny.json scenes/shading.json)
+  tachyon_args=(--reps 3)
 fi
 
 if [ "$priority" = 1 ] && [ -z "${TEGEL_BENCH_REPORT_PRIORITY:-}" ]; then
@@ -127,6 +129,15 @@ run_peer() {  # name, binary, args...
 run_peer "Embree 3 (bench_embree)" "$build/bench/embree/bench_embree" "${embree_args[@]}"
 run_peer "Mesa llvmpipe (bench_llvmpipe_compare)" "$build/bench/peers/bench_llvmpipe_compare" "${llvmpipe_args[@]}"
 run_peer "POV-Ray 3.7 (bench_povray_compare)" "$build/bench/peers/bench_povray_compare" "${povray_args[@]}"
+# Tachyon's own scenes ship in Debian's tachyon-doc package (or TACHYON_SCENES=DIR)
+tachyon_scenes=${TACHYON_SCENES:-/usr/share/doc/tachyon/examples/scenes}
+if [ -f "$tachyon_scenes/balls.dat" ]; then
+  run_peer "Tachyon 0.99 (bench_tachyon_compare)" "$build/bench/peers/bench_tachyon_compare" "${tachyon_args[@]}" \
+    "$tachyon_scenes/balls.dat" "$tachyon_scenes/820spheres.dat" "$tachyon_scenes/tetra.dat" "$tachyon_scenes/teapot.dat"
+else
+  printf '\n#### Tachyon 0.99 (bench_tachyon_compare)\n\nNot run: no Tachyon scenes in %s (install tachyon-doc or set TACHYON_SCENES).\n' \
+    "$tachyon_scenes" >>"$tmp/peers.md"
+fi
 load_after=$(load)
 
 # --- the report --------------------------------------------------------------------------
