@@ -71,7 +71,6 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <optional>
 #include <regex>
 #include <sstream>
 #include <stdexcept>
@@ -376,13 +375,10 @@ json toTegel(const DatScene& s, int size, std::vector<std::string>& why, std::ve
                       {"shadows", true}});
   j["lights"] = lights;
   // the lights' common colour, if they have one with every component > 0 (METAL highlights)
-  std::optional<V3> metalLight;
-  if (!s.lights.empty()) {
-    metalLight = s.lights[0].color;
-    for (const auto& l : s.lights)
-      if (l.color.x != metalLight->x || l.color.y != metalLight->y || l.color.z != metalLight->z) metalLight.reset();
-    if (metalLight && !(metalLight->x > 0 && metalLight->y > 0 && metalLight->z > 0)) metalLight.reset();
-  }
+  bool oneLight = !s.lights.empty();
+  const V3 L = oneLight ? s.lights[0].color : V3{1, 1, 1};
+  for (const auto& l : s.lights) oneLight = oneLight && l.color.x == L.x && l.color.y == L.y && l.color.z == L.z;
+  oneLight = oneLight && L.x > 0 && L.y > 0 && L.z > 0;
   json mats = json::object();
   bool reflective = false;
   for (const auto& [name, d] : s.textures) {
@@ -395,13 +391,12 @@ json toTegel(const DatScene& s, int size, std::vector<std::string>& why, std::ve
     if (d.phong > 0) {
       // METAL: Tachyon's highlight is the texture colour, not the light's: with lights of one
       // colour L, tegel's ks cl = (ph C / L) L
-      if (d.metal && metalLight) m["specular"] = json::array({d.phong * d.color.x / metalLight->x,
-                                                              d.phong * d.color.y / metalLight->y,
-                                                              d.phong * d.color.z / metalLight->z});
+      if (d.metal && oneLight)
+        m["specular"] = json::array({d.phong * d.color.x / L.x, d.phong * d.color.y / L.y, d.phong * d.color.z / L.z});
       else if (d.metal) why.push_back("texture '" + name + "' has a METAL highlight (the texture's colour, not the "
                                       "light's), which tegel can carry only when every light has one colour");
       else m["specular"] = d.phong;
-      if (!d.metal || metalLight) m["shininess"] = d.phongSize;
+      if (!d.metal || oneLight) m["shininess"] = d.phongSize;
     }
     if (d.specular > 0) {
       m["reflect"] = d.specular;
