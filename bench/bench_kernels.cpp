@@ -30,17 +30,17 @@ constexpr size_t kBatch = 1024;
 // Floating-point operations per sample, counted by hand from the kernel source.
 // Convention: FMA = 2; add, sub, mul, min, max, floor = 1; div, sqrt, rsqrt = 1 (although
 // they cost far more than an FMA); compares, selects, bit and integer ops, conversions = 0.
-//   invSqrt:          exact Div+Sqrt = 2;  fast rsqrt + Newton (4 mul/FMA flops) + mul = 6
-//                     (one-lane targets: Div+Sqrt in fast mode too)
+//   invSqrt:          Div+Sqrt = 2;  rsqrt + Newton (4 mul/FMA flops) + mul = 6: fast mode
+//                     on every target but the one-lane ones, exact mode on AVX3 (16 lanes)
 //   normalise vector: dot (mul + 2 FMA = 5) + invSqrt + 3 mul = 10 exact / 14 fast
 //   per sample:       normalise e and n (2x), n.e (5), output 3 mul (+ 3 FMA = 6 with ks)
 //   per light:        point: 3 sub + normalise; directional: 0
 //                     n.l 5, Lambert accumulate 3 FMA = 6
 //                     Blinn: e+l 3, invSqrt, 3 NegMulAdd 6, |.|^2 5, *0.5 1, min 1 = 16 + invSqrt
 //                     Phong: 2 n.l 1, 3 MulSub 6, 3 sub 3, |.|^2 5, *0.5 1, min 1 = 17
-//                     pow exact: hwy Log1p 23 (Log 19: sub, add+div, poly 9, reconstruction 7;
-//                       add, sub, div, mul), max 1, mul p 1, hwy Exp 24 (FMA, 2 FMA reduce,
-//                       Estrin degree 5 + x^2 step 15, add, 2 mul) = 49
+//                     pow exact: 1 - d 1, Fast2Sum rest 2, max 1, rest * 2^-k 1, r 2 FMA 4,
+//                       Q degree 4 (4 FMA) 8, k + log2 c_i 1, + r Q (FMA) 2, mul p 1, max 1,
+//                       round 1, frac 1, R degree 6 (6 FMA) 12, scale mul 1 = 37
 //                     pow fast: 1 - d 1, 1 - m 1, Q degree 5 (5 FMA) 10, NegMulAdd 2, mul p 1,
 //                       max 1, floor 1, frac 1, R degree 4 (4 FMA) 8, scale mul 1 = 27
 //                     specular accumulate 3 FMA = 6
@@ -49,13 +49,13 @@ constexpr size_t kBatch = 1024;
 double flopsPerSample(SpecularModel model, MathMode math, int pointLights, int dirLights,
                       bool specular, int lanes) {
   const bool fast = math == MathMode::Fast;
-  const double invSqrt = fast && lanes > 1 ? 6 : 2;
+  const double invSqrt = (fast && lanes > 1) || lanes == 16 ? 6 : 2;
   const double normalise = 5 + invSqrt + 3;
   double f = 2 * normalise + 5 + 3 + (specular ? 6 : 0);
   double perLight = 5 + 6;
   if (specular) {
     perLight += model == SpecularModel::Blinn ? 16 + invSqrt : 17;
-    perLight += (fast ? 27 : 49) + 6;
+    perLight += (fast ? 27 : 37) + 6;
   }
   f += (pointLights + dirLights) * perLight + pointLights * (3 + normalise);
   return f;

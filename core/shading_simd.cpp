@@ -21,13 +21,19 @@
 // the unit e and l; large where the eye looks almost against the light). Measured over 10^6
 // random samples per model (tests/test_shading.cpp, max |simd - ref| / max(|ref|, 1e-3)):
 //   exponent        [1,10)   [10,100)  [100,1e3)  [1e3,1e4]
-//   Phong exact     1e-5     3e-6      7e-6       2.1e-5
-//   Blinn exact     2e-6     1.4e-5    5.6e-5     4.9e-4   (the 1/|e + l| cases)
-// 99.93% (Blinn) and 99.996% (Phong) of channels are within 1e-5; every sample is within
-// the conditioned bound the test states (worst error/bound 0.66).
+//   Phong exact     1e-5     4e-6      7e-6       2.2e-5
+//   Blinn exact     2e-6     2.3e-5    5.6e-5     4.9e-4   (the 1/|e + l| cases)
+// (worst target of each column) 99.92% (Blinn) and 99.995% (Phong) of channels are within
+// 1e-5; every sample is within the conditioned bound the test states (worst error/bound
+// 0.65, Phong on the 4-lane targets).
 //
-// Exact mode (MathMode::Exact): normalisation by Div(1, Sqrt(x)); hwy::contrib Log1p and Exp
-// (a few ULP each).
+// Exact mode (MathMode::Exact): no division on AVX-512 and no library transcendental:
+// normalisation by invSqrt (rsqrt14 + a Newton step on AVX-512, within a quarter ULP of a
+// rounded Div(1, Sqrt(x)); Div + Sqrt on the other targets) and the table-driven
+// log2 / exp2 of powOneMinus (about 3 ULP times the conditioning 1 + |y| of 2^y). Div and
+// Sqrt had bounded the AVX-512 kernel: they share one unpipelined divider, and hwy's Log1p
+// added two divisions per light. Materials: a permute per parameter where all of them fit
+// in one vector (up to 16 on AVX-512), not a gather.
 // Fast mode (MathMode::Fast, `--math fast`): no division and no library transcendental:
 //  - normalisation: ApproximateReciprocalSqrt (rsqrt14 on AVX-512: 2^-14 relative;
 //    rsqrtps on SSE4/AVX2: 1.5 * 2^-12) plus one Newton-Raphson step (relative error
@@ -58,21 +64,26 @@
 #define HWY_TARGET_INCLUDE "core/shading_simd.cpp"
 #include <hwy/foreach_target.h>  // IWYU pragma: keep
 #include <hwy/highway.h>
-#include <hwy/contrib/math/math-inl.h>
 
 HWY_BEFORE_NAMESPACE();
 namespace tegel {
 namespace HWY_NAMESPACE {
 namespace hn = hwy::HWY_NAMESPACE;
 
-// 1/sqrt(x): exact (Div + Sqrt) or approximate plus one Newton step.
+// 1/sqrt(x). Fast mode: the hardware estimate plus one Newton-Raphson step. Exact mode: the
+// same where the estimate has 14 bits (AVX-512's rsqrt14: the step leaves at most 1.73 ULP,
+// against 1.49 ULP for a rounded Div(1, Sqrt(x)), mean 0.35 ULP for both, over every float
+// in [1, 4) sampled 1 in 16), Div + Sqrt elsewhere (rsqrtps has 11.6 bits: one step leaves
+// 3.4 ULP). Div and Sqrt share one unpipelined divider: with four to ten normalisations per
+// sample they, not the FMA units, bounded the AVX-512 kernel.
 template <bool kFast, class D, class V>
 HWY_INLINE V invSqrt(D d, V x) {
   // The one-lane targets have no hardware estimate (theirs is the 0x5F3759DF bit trick plus
   // a Newton step, 1.75e-3, which would need two more steps): there scalar sqrt + div is
   // the faster choice in fast mode too.
   constexpr bool kOneLane = HWY_TARGET == HWY_SCALAR || HWY_TARGET == HWY_EMU128;
-  if constexpr (kFast && !kOneLane) {
+  constexpr bool kEstimate14 = HWY_TARGET <= HWY_AVX3;
+  if constexpr ((kFast && !kOneLane) || kEstimate14) {
     const V y = hn::ApproximateReciprocalSqrt(x);
     // Newton: y' = y * (1.5 - 0.5 * x * y^2)
     const V hx = hn::Mul(x, hn::Set(d, 0.5f));
@@ -82,14 +93,78 @@ HWY_INLINE V invSqrt(D d, V x) {
   }
 }
 
+// 16-entry table lookup: one permute where a vector holds 16 floats (AVX-512), a gather
+// from the table elsewhere. `table` has 16 entries, idx is in [0, 16).
+template <class D, class VI>
+HWY_INLINE hn::Vec<D> lookup16(D d, const float* HWY_RESTRICT table, VI idx) {
+  if constexpr (HWY_LANES(float) == 16) {
+    return hn::TableLookupLanes(hn::LoadU(d, table), hn::IndicesFromVec(d, idx));
+  } else {
+    return hn::GatherIndex(d, table, idx);
+  }
+}
+
+// log2 table of the exact-mode pow: z in [0.69921875, 1.3984375) is cut into 16 intervals by
+// the top 4 mantissa bits of z - 0.69921875 (as in glibc's logf); per interval 1/c (c = the
+// interval's centre, c = 1 in the interval holding 1, so that log2 is exact there) and
+// log2(c), rounded to float from double.
+alignas(64) constexpr float kLog2InvC[16] = {
+    1.3989070653915405f, 1.3403141498565674f, 1.286432147026062f,  1.2367149591445923f,
+    1.1906976699829102f, 1.147982120513916f,  1.1082251071929932f, 1.0711296796798706f,
+    1.0364372730255127f, 1.0f,                0.9481481313705444f, 0.8951048851013184f,
+    0.8476821184158325f, 0.805031418800354f,  0.7664670944213867f, 0.7314285635948181f};
+alignas(64) constexpr float kLog2C[16] = {
+    -0.4843001365661621f, -0.42257118225097656f, -0.36337536573410034f, -0.3065130114555359f,
+    -0.25180715322494507f, -0.19910016655921936f, -0.14825095236301422f, -0.09913315623998642f,
+    -0.051632802933454514f, 0.0f, 0.07681562006473541f, 0.15987135469913483f,
+    0.23840473592281342f, 0.31288301944732666f, 0.3837042450904846f, 0.4512111246585846f};
+
 // (1 - dd)^p for dd in [0, 1] (dd = 1 - cos, accurate near 0), p >= 0.
 template <bool kFast, class D, class V>
 HWY_INLINE V powOneMinus(D d, V dd, V p) {
   if constexpr (!kFast) {
-    // log1p(-1) is not -inf in hwy (no subnormal path) but about -88; clamp keeps p = 0 at 1
-    V lg = hn::Log1p(d, hn::Neg(dd));
-    lg = hn::Max(lg, hn::Set(d, -1e30f));
-    return hn::Exp(d, hn::Mul(p, lg));
+    // No division (hwy's Log1p had two, on the divider the normalisations also need):
+    // c = 1 - dd as c + clo exactly (Fast2Sum, |dd| <= 1); c = 2^k z, z in [0.699, 1.398);
+    // r = (z + clo 2^-k) / c_i - 1 by two FMA, |r| < 0.0297; log2(1 + r) = r Q(r), Q of
+    // degree 4 (relative error 2.5e-10); log2(1 - dd) = k + log2(c_i) + r Q(r). Then
+    // 2^y = 2^n R(f), n = round(y), f in [-1/2, 1/2], R of degree 6 (relative error 1.9e-9).
+    // Coefficients: Lawson near-minimax fits of the relative error, rounded to float. clo
+    // keeps dd's relative precision where 1 - dd rounds (the highlight centre, where the
+    // exponent is large). Measured over 2e7 (dd, p) pairs against double pow: within 3 ULP
+    // times (1 + |y|), the conditioning of 2^y in float, about twice a correctly rounded
+    // float log1p, multiply and exp.
+    const hn::RebindToSigned<D> di;
+    V c = hn::Sub(hn::Set(d, 1.0f), dd);
+    const V clo = hn::Sub(hn::Sub(hn::Set(d, 1.0f), c), dd);
+    c = hn::Max(c, hn::Set(d, 1e-30f));  // dd = 1: a large negative log, 0^p = 0 (p > 0)
+    const auto bits = hn::BitCast(di, c);
+    const auto tmp = hn::Sub(bits, hn::Set(di, 0x3f330000));
+    const auto idx = hn::And(hn::ShiftRight<19>(tmp), hn::Set(di, 15));
+    const auto k = hn::ShiftRight<23>(tmp);  // arithmetic
+    const V z = hn::BitCast(d, hn::Sub(bits, hn::And(tmp, hn::Set(di, int32_t(0xff800000u)))));
+    const V invScale = hn::BitCast(d, hn::ShiftLeft<23>(hn::Sub(hn::Set(di, 127), k)));  // 2^-k
+    const V invc = lookup16(d, kLog2InvC, idx);
+    V r = hn::MulAdd(z, invc, hn::Set(d, -1.0f));
+    r = hn::MulAdd(hn::Mul(clo, invScale), invc, r);
+    V q = hn::Set(d, 0.2888084053993225f);
+    q = hn::MulAdd(q, r, hn::Set(d, -0.36094310879707336f));
+    q = hn::MulAdd(q, r, hn::Set(d, 0.48089826107025146f));
+    q = hn::MulAdd(q, r, hn::Set(d, -0.721347451210022f));
+    q = hn::MulAdd(q, r, hn::Set(d, 1.4426950216293335f));
+    const V log2c = hn::MulAdd(r, q, hn::Add(hn::ConvertTo(d, k), lookup16(d, kLog2C, idx)));
+    // y = p log2(1 - dd) <= 0; below -126 the result is 0
+    const V y = hn::Max(hn::Mul(p, log2c), hn::Set(d, -127.0f));
+    const V n = hn::Round(y);
+    const V f = hn::Sub(y, n);
+    V e = hn::Set(d, 0.0001534580806037411f);
+    e = hn::MulAdd(e, f, hn::Set(d, 0.0013399932067841291f));
+    e = hn::MulAdd(e, f, hn::Set(d, 0.009618489071726799f));
+    e = hn::MulAdd(e, f, hn::Set(d, 0.05550328642129898f));
+    e = hn::MulAdd(e, f, hn::Set(d, 0.24022646248340607f));
+    e = hn::MulAdd(e, f, hn::Set(d, 0.6931471824645996f));
+    e = hn::MulAdd(e, f, hn::Set(d, 1.0f));
+    const V scale = hn::BitCast(d, hn::ShiftLeft<23>(hn::Add(hn::ConvertTo(di, n), hn::Set(di, 127))));
+    return hn::IfThenZeroElse(hn::Lt(y, hn::Set(d, -126.0f)), hn::Mul(e, scale));
   } else {
     const hn::RebindToSigned<D> di;
     // cos = 2^k * m, m in (0.5, 1]
@@ -139,6 +214,7 @@ HWY_NOINLINE void shadeKernel(const ShadingSetup& s, const SampleBatch& b) {
   const int32_t* lightMask = reinterpret_cast<const int32_t*>(b.lightMask);
   const auto lastMaterial = hn::Set(hn::RebindToUnsigned<decltype(d)>(),
                                     static_cast<uint32_t>(s.materials.size() - 1));
+  const bool tableMaterials = s.materials.size() <= W;
 
   for (size_t i = 0; i < b.count; i += W) {
     // material ids; padded tail lanes read material 0 (always valid) and are not stored
@@ -189,6 +265,14 @@ HWY_NOINLINE void shadeKernel(const ShadingSetup& s, const SampleBatch& b) {
     if (hn::AllTrue(di, hn::Eq(mid, hn::Set(di, m0)))) {
       fetchAll([&](const float* a) HWY_ATTR { return hn::Set(d, a[m0]); },
                [&](const int32_t* a) HWY_ATTR { return hn::Set(di, a[m0]); });
+    } else if (tableMaterials) {
+      // every material fits one vector: a permute per parameter instead of a gather (on
+      // AVX-512 a 16-lane gather is 16 loads; the parameter arrays are padded to 16)
+      const auto ix = hn::IndicesFromVec(d, mid);
+      fetchAll([&](const float* a) HWY_ATTR { return hn::TableLookupLanes(hn::LoadU(d, a), ix); },
+               [&](const int32_t* a) HWY_ATTR {
+                 return hn::TableLookupLanes(hn::LoadU(di, a), hn::IndicesFromVec(di, mid));
+               });
     } else {
       fetchAll([&](const float* a) HWY_ATTR { return hn::GatherIndex(d, a, mid); },
                [&](const int32_t* a) HWY_ATTR { return hn::GatherIndex(di, a, mid); });
