@@ -9,7 +9,7 @@
 //   uses the vertex).
 // beginFrame(): vertex stage (one SIMD pass over the world positions: p - eye in double,
 //   then float, projection, snapping, clip flags; in parallel over vertex blocks), Gouraud vertex colours (shadeBatch once per vertex),
-//   then culling, clipping and binning in fixed chunks of triangles in parallel; chunk bins
+//   then culling, clipping and binning in chunks of triangles in parallel; chunk bins
 //   are concatenated in chunk order, so every tile lists its triangles in scene order
 //   whatever the thread count and timing.
 // renderTile(): per sample layer (spp), the SIMD visibility rasterizer fills depth and
@@ -47,8 +47,15 @@ namespace {
 using namespace raster;
 using Clock = std::chrono::steady_clock;
 
-constexpr size_t kVertexGrain = 16384;  // vertices per vertex-stage task
-constexpr size_t kChunkTriangles = 16384;  // triangles per binning chunk (fixed: not per thread)
+constexpr size_t kVertexGrain = 16384;  // at most this many vertices per vertex-stage task
+// Triangles per binning chunk: at most kChunkTriangles, at least kMinChunkTriangles, else
+// about nTris / kChunksWanted, a function of the triangle count only (not of the threads).
+// The bins list every tile's triangles in scene order for any chunking; what the chunk size
+// decides is the balance: a fixed 16384 gave the 69k-triangle bunny 5 chunks, 3 on one
+// worker and 2 on the other.
+constexpr size_t kChunkTriangles = 16384;
+constexpr size_t kMinChunkTriangles = 2048;
+constexpr size_t kChunksWanted = 32;
 
 // Sample positions per pixel, offsets from the pixel centre in fixed units (1/256 pixel).
 struct SamplePattern {
@@ -308,7 +315,12 @@ class RasterBackend final : public Backend {
     vj.attr = cfg_.depthOnly ? nullptr : attr_.data();  // depth-only: no resolve stage
     kx_ = 0.5 * cam.width / (cam.tanHalfY * cam.aspect);
     ky_ = 0.5 * cam.height / cam.tanHalfY;
-    sched.parallelFor(nVerts_, kVertexGrain, [&](size_t b, size_t e) {
+    // at least 8 tasks per worker where there are enough vertices (the bunny's 35k vertices
+    // were 3 tasks of 16384: 2 on one worker); the stage is per vertex, so the split does
+    // not change the result
+    const size_t vertexGrain = std::clamp<size_t>(
+        nVerts_ / (8 * size_t(std::max(1, sched.threads()))), 1024, kVertexGrain);
+    sched.parallelFor(nVerts_, vertexGrain, [&](size_t b, size_t e) {
       VertexJob j = vj;
       j.begin = b;
       j.end = e;
@@ -510,7 +522,9 @@ class RasterBackend final : public Backend {
     grid_ = TileGrid::make(opt_.width, opt_.height, opt_.tile);
     const size_t nTiles = size_t(grid_.cols) * grid_.rows;
     const size_t nTris = indices_.size();
-    const size_t nChunks = std::max<size_t>(1, (nTris + kChunkTriangles - 1) / kChunkTriangles);
+    const size_t chunkTris = std::clamp<size_t>((nTris / kChunksWanted + 63) / 64 * 64,
+                                                kMinChunkTriangles, kChunkTriangles);
+    const size_t nChunks = std::max<size_t>(1, (nTris + chunkTris - 1) / chunkTris);
     chunks_.resize(nChunks);
     if (poolSize_ < nTris) {  // one slot per scene triangle (kept for later frames), not
       // zero-filled: each chunk writes its slice before reading it, on its own worker
@@ -535,16 +549,16 @@ class RasterBackend final : public Backend {
     sched.parallelFor(nChunks, 1, [&](size_t cb, size_t ce) {
       for (size_t c = cb; c < ce; ++c) {
         ChunkBins& cbin = chunks_[c];
-        cbin.tris = triPool_.data() + c * kChunkTriangles;
-        cbin.rects = rectPool_.data() + c * kChunkTriangles;
-        cbin.cap = std::min(nTris, (c + 1) * kChunkTriangles) - c * kChunkTriangles;
+        cbin.tris = triPool_.data() + c * chunkTris;
+        cbin.rects = rectPool_.data() + c * chunkTris;
+        cbin.cap = std::min(nTris, (c + 1) * chunkTris) - c * chunkTris;
         cbin.count = 0;
         cbin.extraTris.clear();
         cbin.extraRects.clear();
         cbin.tileCount.assign(nTiles, 0);
         cbin.counters = Counters();
         cbin.missed = 0;
-        const size_t t0 = c * kChunkTriangles, t1 = std::min(nTris, t0 + kChunkTriangles);
+        const size_t t0 = c * chunkTris, t1 = std::min(nTris, t0 + chunkTris);
         auto emit = [&](const BinnedTri& bt) __attribute__((always_inline)) {
           const int32_t xmin = std::min({bt.x[0], bt.x[1], bt.x[2]}), xmax = std::max({bt.x[0], bt.x[1], bt.x[2]});
           const int32_t ymin = std::min({bt.y[0], bt.y[1], bt.y[2]}), ymax = std::max({bt.y[0], bt.y[1], bt.y[2]});
@@ -570,7 +584,7 @@ class RasterBackend final : public Backend {
         };
         // SIMD filter: culled triangles counted, survivors and clip candidates listed
         FilterScratch& fs = tlsFilter;
-        fs.resize(kChunkTriangles + kMaxFilterLanes);
+        fs.resize(chunkTris + kMaxFilterLanes);
         TriFilterJob fj;
         fj.indices = nTris ? indices_[0].data() : nullptr;
         fj.verts = verts_.data();
@@ -621,30 +635,41 @@ class RasterBackend final : public Backend {
       fc += chunks_[c].counters;
       missed += chunks_[c].missed;
     }
+    // merge: each chunk's per-tile counts become its cursors (the offset of its first record
+    // in the tile's bin, chunks in order), in parallel over tiles: tiles x chunks strided
+    // reads (2040 x 80 for the 1.3M-triangle icosphere at 1080p) were a serial part of
+    // every frame.
     binStart_.assign(nTiles + 1, 0);
-    cursor_.resize(nChunks * nTiles);
-    size_t total = 0;
-    for (size_t t = 0; t < nTiles; ++t) {
-      binStart_[t] = total;
-      for (size_t c = 0; c < nChunks; ++c) {
-        cursor_[c * nTiles + t] = uint32_t(total);
-        total += chunks_[c].tileCount[t];
+    sched.parallelFor(nTiles, 64, [&](size_t tb, size_t te) {
+      for (size_t t = tb; t < te; ++t) {
+        uint32_t run = 0;
+        for (size_t c = 0; c < nChunks; ++c) {
+          const uint32_t n = chunks_[c].tileCount[t];
+          chunks_[c].tileCount[t] = run;
+          run += n;
+        }
+        binStart_[t + 1] = run;
       }
-    }
-    binStart_[nTiles] = total;
+    });
+    for (size_t t = 0; t < nTiles; ++t) binStart_[t + 1] += binStart_[t];
+    const size_t total = binStart_[nTiles];
     bins_.resize(total);
     // pass 2: copy the triangles, scatter their indices into the bins
     sched.parallelFor(nChunks, 1, [&](size_t cb, size_t ce) {
       for (size_t c = cb; c < ce; ++c) {
-        const ChunkBins& cbin = chunks_[c];
-        uint32_t* cur = cursor_.data() + c * nTiles;
+        ChunkBins& cbin = chunks_[c];
+        uint32_t* cur = cbin.tileCount.data();
+        const size_t* start = binStart_.data();
         for (size_t k = 0; k < cbin.count; ++k) {
           const BinnedTri& e = cbin.tri(k);
           const uint64_t r = cbin.rect(k);
           const uint32_t tx0 = r & 0xffff, ty0 = (r >> 16) & 0xffff, tx1 = (r >> 32) & 0xffff,
                          ty1 = (r >> 48) & 0xffff;
           for (uint32_t ty = ty0; ty <= ty1; ++ty)
-            for (uint32_t tx = tx0; tx <= tx1; ++tx) bins_[cur[ty * grid_.cols + tx]++] = e;
+            for (uint32_t tx = tx0; tx <= tx1; ++tx) {
+              const size_t t = ty * grid_.cols + tx;
+              bins_[start[t] + cur[t]++] = e;
+            }
         }
       }
     });
@@ -855,7 +880,7 @@ class RasterBackend final : public Backend {
   double kx_ = 1, ky_ = 1;
   ShadingSetup setup_;
   std::vector<float> pcx_, pcy_, pcz_;  // camera-relative positions of Gouraud vertices
-  std::vector<VertexOut> verts_;
+  HugeVector<VertexOut> verts_;  // not zero-filled: the vertex stage writes every entry
   std::vector<float> colR_, colG_, colB_, ex_, ey_, ez_;
   TileGrid grid_;
   std::vector<ChunkBins> chunks_;
@@ -863,7 +888,6 @@ class RasterBackend final : public Backend {
   HugeVector<uint64_t> rectPool_;
   size_t poolSize_ = 0;
   std::vector<size_t> binStart_;
-  std::vector<uint32_t> cursor_;
   HugeVector<BinnedTri> bins_;  // every tile's records, tile after tile
 };
 
