@@ -232,14 +232,22 @@ HWY_INLINE void intersectChunk(const ChunkTriangles& ct, const float* attr, hn::
   // edge-on (det ~ 0): the centroid, at the rasterizer's depth
   const auto bad = hn::Not(hn::And(hn::Lt(hn::Abs(u), inf),
                                    hn::And(hn::Lt(hn::Abs(v), inf), hn::Lt(hn::Abs(t), inf))));
-  u = hn::IfThenElse(bad, third, hn::Max(zero, u));
-  v = hn::IfThenElse(bad, third, hn::Max(zero, v));
-  t = hn::IfThenElse(bad, hn::Div(one, qv), t);
+  // the two rare fix-ups only where a lane needs them: a division per chunk each
+  // otherwise, on the divider the 1 / det above and the lighting kernel also use
+  u = hn::Max(zero, u);
+  v = hn::Max(zero, v);
+  if (!hn::AllFalse(df, bad)) {
+    u = hn::IfThenElse(bad, third, u);
+    v = hn::IfThenElse(bad, third, v);
+    t = hn::IfThenElse(bad, hn::Div(one, qv), t);
+  }
   const auto uv = hn::Add(u, v);
   const auto over = hn::Gt(uv, one);
-  const auto k = hn::IfThenElse(over, hn::Div(one, uv), one);
-  u = hn::Mul(u, k);
-  v = hn::Mul(v, k);
+  if (!hn::AllFalse(df, over)) {
+    const auto k = hn::IfThenElse(over, hn::Div(one, uv), one);
+    u = hn::Mul(u, k);
+    v = hn::Mul(v, k);
+  }
   h.ax = ax; h.ay = ay; h.az = az;
   h.bx = bxv; h.by = byv; h.bz = bz;
   h.cx = cx; h.cy = cy; h.cz = cz;
