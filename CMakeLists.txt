@@ -34,6 +34,14 @@ find_package(nlohmann_json CONFIG REQUIRED)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(assimp CONFIG REQUIRED)
 find_package(hwy CONFIG REQUIRED)
+# Distributed rendering (`mpirun -n N tegel render ...`, docs/distributed.md): on when an MPI
+# implementation is found (Debian: libopenmpi-dev); without it tegel runs in one process.
+set(MPI_CXX_SKIP_MPICXX ON)  # the C API from C++; not the deprecated C++ bindings
+find_package(MPI COMPONENTS CXX)
+option(TEGEL_MPI "Distributed rendering over MPI (tegel render, bench, sweep under mpirun)" ${MPI_CXX_FOUND})
+if(TEGEL_MPI AND NOT MPI_CXX_FOUND)
+  message(FATAL_ERROR "TEGEL_MPI=ON, but no MPI was found (apt-get install libopenmpi-dev openmpi-bin)")
+endif()
 find_package(PkgConfig REQUIRED)
 # OpenImageIO 2.4's CMake config references OpenCV headers; pkg-config works as is.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)

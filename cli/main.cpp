@@ -1,9 +1,11 @@
 // tegel: tile-based multithreaded CPU renderer. Thin main: subcommands live in cli/*_cmd.cpp.
 #include "commands.h"
+#include "distributed.h"
 
 #include <cstdlib>
 #include <cstring>
 #include <new>
+#include <sstream>
 #include <sys/mman.h>
 
 // Transparent huge pages for large C++ allocations of this program. A render touches most
@@ -45,6 +47,7 @@ void operator delete(void* p, size_t) noexcept { std::free(p); }
 void operator delete[](void* p, size_t) noexcept { std::free(p); }
 
 int main(int argc, char** argv) {
+  tegel::dist::init(argc, argv);  // only under mpirun / srun (cli/distributed.h)
   CLI::App app{"tegel: tile-based multithreaded CPU renderer (raster, ray, reference backends)"};
   app.require_subcommand(1);
   int exitCode = 0;
@@ -55,8 +58,11 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? 0 : 2;
+    // every rank parses the same command line: rank 0 alone says what is wrong (or --help)
+    std::ostringstream none;
+    const int rc = tegel::dist::rank() == 0 ? app.exit(e) : app.exit(e, none, none);
+    tegel::dist::agreedExit();
+    return tegel::dist::finish(rc == 0 ? 0 : 2);
   }
-  return exitCode;
+  return tegel::dist::finish(exitCode);
 }

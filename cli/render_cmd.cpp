@@ -8,9 +8,11 @@
 #include "backends.h"
 #include "batch.h"
 #include "commands.h"
+#include "distributed.h"
 #include "options.h"
 #include "resources.h"
 
+#include "core/file_source.h"
 #include "core/files.h"
 #include "core/heatmap.h"
 #include "core/image_io.h"
@@ -21,6 +23,7 @@
 #include <cstdio>
 #include <iostream>
 #include <map>
+#include <optional>
 #include <unistd.h>
 
 namespace tegel {
@@ -39,6 +42,7 @@ struct RenderArgs {
   std::string frames;
   bool quiet = false;
   std::string resume;  // "" (all or nothing), "on" (--resume), "force" (--resume=force)
+  std::string distributed = "auto";  // under mpirun: tiles | frames | auto (distributed.h)
   CliRenderFlags flags;
 };
 
@@ -88,8 +92,11 @@ struct Plan {
   std::vector<std::filesystem::path> outputs;
 };
 
-Plan planJobs(const RenderArgs& a, HeatmapMode& heatmapMode, HeatmapOptions& heatmapOpt) {
+// `checkOutputs` false: the other ranks of a distributed render, whose outputs rank 0 checked.
+Plan planJobs(const RenderArgs& a, HeatmapMode& heatmapMode, HeatmapOptions& heatmapOpt, bool checkOutputs = true) {
   if (a.scenes.empty()) throw InputError("render: no scene file given");
+  if (a.distributed != "tiles" && a.distributed != "frames" && a.distributed != "auto")
+    throw InputError("--distributed: unknown mode '" + a.distributed + "' (tiles, frames or auto)");
   heatmapMode = parseHeatmapMode(a.heatmapMode, "--heatmap-mode");
   heatmapOpt.scale = parseHeatmapScale(a.heatmapScale, "--heatmap-scale");
   std::optional<FrameRange> range;
@@ -131,6 +138,7 @@ Plan planJobs(const RenderArgs& a, HeatmapMode& heatmapMode, HeatmapOptions& hea
     j.loadStart = Clock::now();
     j.scene = loadScene(file);
     j.opt = a.flags.resolve(j.scene);
+    if (dist::active() && !a.flags.threads) j.opt.threads = dist::threadsPerRank();  // the node's cores, shared
     checkRenderMemory(j.scene, j.opt, file);  // refused up front, not OOM-killed half way
     j.loadEnd = Clock::now();
     j.animated = j.scene.animation.frames > 0;
@@ -154,28 +162,29 @@ Plan planJobs(const RenderArgs& a, HeatmapMode& heatmapMode, HeatmapOptions& hea
     for (int f = j.firstFrame; f <= j.lastFrame; ++f) {
       const std::string who = file + (j.animated ? " frame " + std::to_string(f) : std::string());
       const std::string img = substituteFrame(j.imagePattern, f);
-      if (f == j.firstFrame) checkOutputPath(img);
+      if (f == j.firstFrame && checkOutputs) checkOutputPath(img);
       claim(img, "-o", who);
       if (!j.heatmapPattern.empty()) {
         const std::string heat = substituteFrame(j.heatmapPattern, f);
-        if (f == j.firstFrame) checkOutputPath(heat);
+        if (f == j.firstFrame && checkOutputs) checkOutputPath(heat);
         claim(heat, "--heatmap", who);
       }
     }
     if (!j.statsPath.empty()) {
-      checkFolder(j.statsPath, "--stats");
+      if (checkOutputs) checkFolder(j.statsPath, "--stats");
       claim(j.statsPath, "--stats", file);
     }
     if (!j.tracePath.empty()) {
-      checkFolder(j.tracePath, "--trace");
+      if (checkOutputs) checkFolder(j.tracePath, "--trace");
       claim(j.tracePath, "--trace", file);
     }
-    for (const std::string& w : j.scene.warnings) std::cerr << "tegel render: warning: " << w << "\n";
+    if (dist::rank() == 0)
+      for (const std::string& w : j.scene.warnings) std::cerr << "tegel render: warning: " << w << "\n";
     jobs.push_back(std::move(j));
   }
   // after every scene is loaded: a later scene's meshes are inputs for an earlier one's --stats
   for (const Claim& c : claims) {
-    checkNotInput(c.path, c.flag, jobs);
+    if (checkOutputs) checkNotInput(c.path, c.flag, jobs);
     plan.outputs.emplace_back(c.path);
   }
   return plan;
@@ -231,8 +240,14 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
   std::vector<int> todo;
   for (int f = j.firstFrame; f <= j.lastFrame; ++f)
     if (!manifest || !manifest->done(f, frameFiles(f))) todo.push_back(f);
+  const bool distributed = dist::active(), rank0 = dist::rank() == 0;
+  if (distributed) dist::broadcast(todo);  // rank 0's manifest decides
   const int frames = int(todo.size());
-  if (manifest && frames == 0) {
+  // distributed (docs/distributed.md): the tiles of each frame or whole frames across ranks
+  const bool framesMode =
+      distributed && (a.distributed == "frames" || (a.distributed == "auto" && frames >= dist::size()));
+  const bool tilesMode = distributed && !framesMode;
+  if ((manifest || distributed) && frames == 0) {
     if (!a.quiet)
       std::cerr << "tegel render: --resume: every frame of " << j.file << " is already done ("
                 << manifest->path().string() << "); nothing rendered\n";
@@ -263,11 +278,76 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
   size_t framesRendered = 0;
   double renderSum = 0, writeSum = 0;
   Counters total;
-  for (const int f : todo) {
+  // frames mode: rank 0 deals the frames (to itself too); otherwise every rank takes them in order
+  std::optional<dist::FrameDealer> frameDealer;
+  if (framesMode) frameDealer.emplace(dist::nextStep(), todo);
+  size_t cursor = 0;
+  dist::FrameDone lastDone;
+  bool haveDone = false;
+  uint64_t remoteRays = 0, remoteSamples = 0;
+  // rank 0: another rank's finished frame (frames mode): recorded as if rendered here
+  auto onRemoteFrame = [&](const dist::FrameDone& d) {
+    const std::string img = substituteFrame(j.imagePattern, d.frame);
+    if (manifest) manifest->record(d.frame, frameFiles(d.frame));
+    if (staged)
+      for (const std::string& file : frameFiles(d.frame)) staged->adopt(file, dist::pidOf(d.rank));
+    renderSum += d.renderSeconds;
+    writeSum += d.writeSeconds;
+    remoteRays += d.rays;
+    remoteSamples += d.samples;
+    if (!j.statsPath.empty())
+      frameList.push_back({{"frame", d.frame},
+                           {"output", img},
+                           {"rank", d.rank},
+                           {"seconds", {{"render", d.renderSeconds}, {"write", d.writeSeconds}}},
+                           {"rays", d.rays},
+                           {"samples_shaded", d.samples}});
+    progress.frameDone(d.frame, img, d.renderSeconds + d.writeSeconds);
+  };
+  auto nextFrame = [&]() -> int {
+    if (!frameDealer) return cursor < todo.size() ? todo[cursor++] : -1;
+    const int f = frameDealer->next(haveDone ? &lastDone : nullptr);
+    if (rank0)
+      for (const dist::FrameDone& d : frameDealer->drain()) onRemoteFrame(d);
+    return f;
+  };
+  for (int f = nextFrame(); f >= 0; f = nextFrame()) {
     const Camera cam = j.animated ? j.scene.cameraAtFrame(f) : j.scene.camera;
     const auto fs = Clock::now();
-    renderer.renderFrame(cam, fb, stats, [&progress] { progress.tileDone(); });
+    const double idleBefore = dist::localStats().idleSeconds;
+    std::unique_ptr<TileSource> tileSource;
+    dist::TileDealer* tileDealer = nullptr;
+    if (tilesMode) {
+      const int step = dist::nextStep();
+      if (rank0) {
+        auto d = std::make_unique<dist::TileDealer>(step, renderer.scheduler().threads(), &progress);
+        tileDealer = d.get();
+        tileSource = std::move(d);
+      } else {
+        tileSource = std::make_unique<dist::TileWorker>(step, renderer.scheduler().threads(), &prof->tileCpuSeconds());
+      }
+    } else if (framesMode) {
+      dist::failPoint();
+    }
+    if (distributed && rank0)  // a failure another rank reported ends this frame too
+      renderer.renderFrame(cam, fb, stats, [&progress] { progress.tileDone(); dist::checkFailure(); }, tileSource.get());
+    else
+      renderer.renderFrame(cam, fb, stats, [&progress] { progress.tileDone(); }, tileSource.get());
     const auto fe = Clock::now();
+    if (distributed) {
+      dist::localStats().busySeconds += secondsBetween(fs, fe) - (dist::localStats().idleSeconds - idleBefore);
+    }
+    if (tilesMode && !rank0) {  // this rank's tiles went to rank 0, which writes the frame
+      ++framesRendered;
+      if (tracing) {
+        trace.complete("render", "phase", trace.micros(fs), secondsBetween(fs, fe) * 1e6,
+                       {{"frame", f}, {"tiles", stats.tiles.size()}, {"rank", dist::rank()}});
+        if (!stats.tiles.empty())
+          trace.tiles(stats.tiles, trace.micros(prof->schedulerStart(stats.tiles)), f, prof->tileCounters(),
+                      prof->tileCpuSeconds(), stats.counterGroup);
+      }
+      continue;
+    }
 
     // heatmap first: a cost map the backend cannot give is an input error, before writing
     std::optional<HeatmapImage> heat;
@@ -276,8 +356,12 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
         heat = makeTileHeatmap(fb.width, fb.height, stats.tiles, &fb, heatmapOpt);
       } else if (heatmapMode == HeatmapMode::TileCpu) {
         std::vector<TileRecord> cpu = stats.tiles;
+        std::vector<double> cpuSeconds = prof->tileCpuSeconds();
+        if (tileDealer)  // the other ranks' tiles
+          for (const auto& [index, sec] : tileDealer->remoteCpu())
+            if (size_t(index) < cpuSeconds.size()) cpuSeconds[size_t(index)] = sec;
         for (TileRecord& r : cpu)
-          if (size_t(r.index) < prof->tileCpuSeconds().size()) r.seconds = prof->tileCpuSeconds()[r.index];
+          if (size_t(r.index) < cpuSeconds.size()) r.seconds = cpuSeconds[r.index];
         HeatmapOptions o = heatmapOpt;
         o.tileUnit = "cpu ms/tile";
         heat = makeTileHeatmap(fb.width, fb.height, cpu, &fb, o);
@@ -306,13 +390,16 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
     ++framesRendered;
     if (tracing) {
       const nlohmann::json counters = countersToJson(stats.counters, stats.counterGroup);
+      std::vector<TileRecord> mine = stats.tiles;  // the other ranks trace their own tiles
+      std::erase_if(mine, [](const TileRecord& r) { return r.rank != 0; });
       trace.complete("render", "phase", trace.micros(fs), secondsBetween(fs, fe) * 1e6,
                      {{"frame", f}, {"tiles", stats.tiles.size()}, {"counters", counters}});
       trace.complete("setup", "phase", trace.micros(prof->setupStart()),
                      secondsBetween(prof->setupStart(), prof->setupEnd()) * 1e6,
                      {{"frame", f}, {"what", "beginFrame: vertex stage, binning (camera-dependent work)"}});
-      trace.tiles(stats.tiles, trace.micros(prof->schedulerStart(stats.tiles)), f, prof->tileCounters(),
-                  prof->tileCpuSeconds(), stats.counterGroup);
+      if (!mine.empty())
+        trace.tiles(mine, trace.micros(prof->schedulerStart(mine)), f, prof->tileCounters(), prof->tileCpuSeconds(),
+                    stats.counterGroup);
       trace.complete("write", "phase", trace.micros(ws), secondsBetween(ws, we) * 1e6,
                      {{"frame", f}, {"file", img}});
       trace.counter("rays", trace.micros(fe), {{"rays", stats.counters.rays()}});
@@ -329,8 +416,29 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
                            {"rays", stats.counters.rays()},
                            {"samples_shaded", stats.counters.samplesShaded}});
     progress.frameDone(f, img, secondsBetween(fs, we));
+    lastDone = {dist::rank(), f, stats.seconds.render, secondsBetween(ws, we), stats.counters.rays(),
+                stats.counters.samplesShaded};
+    haveDone = true;
+  }
+  if (frameDealer && rank0) {  // the other ranks' last frames
+    frameDealer->wait();
+    for (const dist::FrameDone& d : frameDealer->drain()) onRemoteFrame(d);
   }
   progress.finish();
+  // every rank's counts and trace to rank 0 (--stats "distributed", one trace process per rank)
+  nlohmann::json distSection;
+  std::vector<nlohmann::json> rankTraces;
+  if (distributed) {
+    nlohmann::json mine;
+    if (tracing && !rank0) {
+      trace.nameThreads(renderer.scheduler().threads(), "tegel render " + j.file + " rank " + std::to_string(dist::rank()));
+      mine = trace.toJson()["traceEvents"];
+    }
+    rankTraces = dist::gatherJob(mine, &distSection, framesMode ? "frames" : "tiles");
+    if (!rank0) return;
+    std::sort(frameList.begin(), frameList.end(),
+              [](const nlohmann::json& x, const nlohmann::json& y) { return x["frame"] < y["frame"]; });
+  }
 
   stats.seconds.load = secondsBetween(j.loadStart, j.loadEnd);
   stats.seconds.render = renderSum;
@@ -342,9 +450,10 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
       // counters and tiles above are the last frame's; seconds sum over all frames
       s["frames"] = frameList;
       s["frame_range"] = {j.firstFrame, j.lastFrame};
-      s["rays_all_frames"] = total.rays();
-      s["samples_shaded_all_frames"] = total.samplesShaded;
+      s["rays_all_frames"] = total.rays() + remoteRays;
+      s["samples_shaded_all_frames"] = total.samplesShaded + remoteSamples;
     }
+    if (distributed) s["distributed"] = distSection;
     writeTextAtomic(j.statsPath, s.dump(2) + "\n", staged);
   }
   if (!j.tracePath.empty()) {
@@ -356,21 +465,78 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
     trace.setMetadata("height", opt.height);
     trace.setMetadata("tile", opt.tile);
     trace.setMetadata("frames", framesRendered);
-    writeTextAtomic(j.tracePath, trace.toJson().dump() + "\n", staged);
+    nlohmann::json t = trace.toJson();
+    if (distributed) {  // pid 1 + rank: one process per rank in Perfetto
+      trace.setMetadata("ranks", dist::size());
+      t = trace.toJson();
+      for (size_t r = 1; r < rankTraces.size(); ++r)
+        for (nlohmann::json& ev : rankTraces[r]) {
+          ev["pid"] = int(r) + 1;
+          t["traceEvents"].push_back(std::move(ev));
+        }
+    }
+    writeTextAtomic(j.tracePath, t.dump() + "\n", staged);
   }
   if (!a.quiet) {
     const std::string what = j.animated ? std::to_string(frames) + " frames " + j.imagePattern
                                         : substituteFrame(j.imagePattern, j.firstFrame);
     std::cerr << "tegel render: " << what << " (" << opt.width << "x" << opt.height << ", " << stats.backend
-              << ", " << stats.threads << " threads) in " << stats.seconds.total << " s\n";
+              << ", " << stats.threads << " threads"
+              << (distributed ? " x " + std::to_string(dist::size()) + " ranks, " + (framesMode ? "frames" : "tiles")
+                              : std::string())
+              << ") in " << stats.seconds.total << " s\n";
   }
 }
 
-int runRender(const RenderArgs& a) {
+// Distributed: rank 0 plans (loads and checks every scene, recording the files read) and
+// sends the outcome and the files; the other ranks plan the same jobs from those bytes.
+Plan planEverywhere(const RenderArgs& a, HeatmapMode& heatmapMode, HeatmapOptions& heatmapOpt) {
+  if (!dist::active()) return planJobs(a, heatmapMode, heatmapOpt);
+  if (dist::rank() == 0) {
+    file_source::startRecording();
+    Plan plan;
+    int code = 0;
+    std::exception_ptr error;
+    try {
+      plan = planJobs(a, heatmapMode, heatmapOpt);
+    } catch (const InputError&) {
+      code = 2;
+      error = std::current_exception();
+    } catch (...) {
+      code = 1;
+      error = std::current_exception();
+    }
+    const FileSet files = file_source::stopRecording();
+    dist::shareOutcome(code);
+    if (error) {
+      dist::agreedExit();  // every rank ends with `code`; rank 0 alone prints the message
+      std::rethrow_exception(error);
+    }
+    std::string bytes = file_source::pack(files);
+    dist::broadcast(bytes);
+    return plan;
+  }
+  const int code = dist::shareOutcome(0);
+  if (code != 0) {
+    dist::agreedExit();
+    throw dist::SilentExit{code};
+  }
+  std::string bytes;
+  dist::broadcast(bytes);
+  file_source::startReplay(file_source::unpack(bytes));
+  Plan plan = planJobs(a, heatmapMode, heatmapOpt, false);
+  file_source::reset();
+  return plan;
+}
+
+int runRender(const RenderArgs& given) {
+  RenderArgs a = given;
+  if (dist::rank() != 0) a.quiet = true;  // rank 0 reports for the job
+  dist::barrier();  // every rank's clock starts here (the trace's timelines line up)
   const auto t0 = Clock::now();
   HeatmapMode heatmapMode = HeatmapMode::Tile;
   HeatmapOptions heatmapOpt;
-  Plan plan = planJobs(a, heatmapMode, heatmapOpt);
+  Plan plan = planEverywhere(a, heatmapMode, heatmapOpt);
   ProgressConfig pc;
   pc.quiet = a.quiet;
   pc.terminal = ::isatty(::fileno(stderr)) != 0;
@@ -382,21 +548,33 @@ int runRender(const RenderArgs& a) {
       throw InputError("--resume: unknown value '" + a.resume + "' (--resume, or --resume=force)");
     std::vector<std::filesystem::path> finals = plan.outputs;
     std::vector<ResumeManifest> manifests;
-    for (const Job& j : plan.jobs) {
-      manifests.emplace_back(resumeManifestPath(j.imagePattern), resumeConfig(a, j));
-      finals.push_back(manifests.back().path());
+    if (dist::rank() == 0) {  // the manifests are rank 0's; the others only render
+      for (const Job& j : plan.jobs) {
+        manifests.emplace_back(resumeManifestPath(j.imagePattern), resumeConfig(a, j));
+        finals.push_back(manifests.back().path());
+      }
+      removeStaleTemporaries(finals);  // what killed runs left (SIGKILL runs no handler)
+      for (ResumeManifest& m : manifests) m.open(a.resume == "force");
     }
-    removeStaleTemporaries(finals);  // what killed runs left (SIGKILL runs no handler)
-    for (ResumeManifest& m : manifests) m.open(a.resume == "force");
+    dist::barrier();
     for (size_t i = 0; i < plan.jobs.size(); ++i)
-      renderJob(a, plan.jobs[i], heatmapMode, heatmapOpt, t0, progress, nullptr, &manifests[i]);
+      renderJob(a, plan.jobs[i], heatmapMode, heatmapOpt, t0, progress, nullptr,
+                manifests.empty() ? nullptr : &manifests[i]);
+    dist::barrier();
     return 0;
   }
   // every output goes to its temporary and is renamed into place after the last one: a write
   // failing at frame 900 leaves no 899 frames that look like a finished run (files.h)
-  StagedOutputs staged(plan.outputs);
+  // Distributed: rank 0 also removes, on failure, what the other ranks wrote (frames mode),
+  // and renames those files into place once every rank has handed its temporaries over.
+  std::vector<int> otherPids;
+  if (dist::rank() == 0)
+    for (int r = 1; r < dist::size(); ++r) otherPids.push_back(dist::pidOf(r));
+  StagedOutputs staged(plan.outputs, otherPids);
   for (Job& j : plan.jobs) renderJob(a, j, heatmapMode, heatmapOpt, t0, progress, &staged, nullptr);
-  staged.commit();
+  if (dist::rank() != 0) staged.release();
+  dist::barrier();
+  if (dist::rank() == 0) staged.commit();
   return 0;
 }
 
@@ -443,8 +621,14 @@ void registerRenderCommand(CLI::App& app, int& exitCode) {
                 "the frames whose files match it and renders the rest. A changed scene, mesh or "
                 "render option is refused (exit 2) unless --resume=force. Without it a call's outputs "
                 "appear together or not at all");
+  cmd->add_option("--distributed", args->distributed,
+                  "under mpirun (docs/distributed.md): tiles (each frame's tiles dealt across the ranks; "
+                  "rank 0 writes), frames (whole frames dealt; each rank writes its own, so the output "
+                  "folder must be shared) or auto (frames when there are at least as many frames as "
+                  "ranks, default). Ignored in one process")
+      ->check(nonEmpty());
   args->flags.add(*cmd);
-  cmd->callback([args, &exitCode] { exitCode = runGuarded("render", [&] { return runRender(*args); }); });
+  cmd->callback([args, &exitCode] { exitCode = dist::runRanked("render", [&] { return runRender(*args); }); });
 }
 
 }  // namespace tegel

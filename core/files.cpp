@@ -2,6 +2,7 @@
 
 #include "types.h"
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <cstring>
@@ -44,12 +45,14 @@ void checkWritable(const fs::path& p) {
   ::unlink(probe.c_str());
 }
 
-fs::path temporaryFor(const fs::path& p) {
+fs::path temporaryFor(const fs::path& p) { return temporaryFor(p, int(::getpid())); }
+
+fs::path temporaryFor(const fs::path& p, int pid) {
   const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
   std::string name = ".";  // built with += : GCC 12 warns falsely on operator+ (bug 105329)
   name += p.filename().string();
   name += ".tmp";
-  name += std::to_string(::getpid());
+  name += std::to_string(pid);
   name += p.extension().string();
   return dir / name;
 }
@@ -80,11 +83,14 @@ void writeTextAtomic(const fs::path& p, const std::string& text, StagedOutputs* 
   if (!staged) renameOver(tmp, p);
 }
 
-StagedOutputs::StagedOutputs(const std::vector<fs::path>& finals) {
+StagedOutputs::StagedOutputs(const std::vector<fs::path>& finals, const std::vector<int>& otherPids)
+    : otherPids_(otherPids) {
   entries_.reserve(finals.size());
   for (const fs::path& f : finals) {
     index_.emplace(f.string(), entries_.size());
-    entries_.push_back({f, temporaryFor(f), false});
+    Entry e{f, temporaryFor(f), false, {}, -1};
+    for (const int pid : otherPids_) e.foreign.push_back(temporaryFor(f, pid));
+    entries_.push_back(std::move(e));
   }
   const StagedOutputs* none = nullptr;
   if (!gStaged.compare_exchange_strong(none, this)) throw std::logic_error("StagedOutputs: one at a time");
@@ -114,13 +120,21 @@ fs::path StagedOutputs::temporary(const fs::path& final) {
   return e.tmp;
 }
 
+void StagedOutputs::adopt(const fs::path& final, int pid) {
+  const auto it = index_.find(final.string());
+  const auto p = std::find(otherPids_.begin(), otherPids_.end(), pid);
+  if (it == index_.end() || p == otherPids_.end())
+    throw std::logic_error("StagedOutputs: " + final.string() + " of pid " + std::to_string(pid) + " is not planned");
+  entries_[it->second].adopted = int(p - otherPids_.begin());
+}
+
 void StagedOutputs::commit() {
   size_t renamed = 0, used = 0;
-  for (const Entry& e : entries_) used += e.used ? 1 : 0;
+  for (const Entry& e : entries_) used += e.used || e.adopted >= 0 ? 1 : 0;
   for (const Entry& e : entries_) {
-    if (!e.used) continue;
+    if (!e.used && e.adopted < 0) continue;
     try {
-      renameOver(e.tmp, e.final);
+      renameOver(e.adopted >= 0 ? e.foreign[size_t(e.adopted)] : e.tmp, e.final);
     } catch (const InputError& err) {
       // a rename in the same folder needs no space for data; this is rare, and not undone
       throw InputError(std::string(err.what()) + " (" + std::to_string(renamed) + " of " + std::to_string(used) +
@@ -132,7 +146,10 @@ void StagedOutputs::commit() {
 }
 
 void StagedOutputs::removeTemporaries() const {
-  for (const Entry& e : entries_) ::unlink(e.tmp.c_str());  // the unused ones do not exist: ENOENT
+  for (const Entry& e : entries_) {
+    ::unlink(e.tmp.c_str());  // the unused ones do not exist: ENOENT
+    for (const fs::path& f : e.foreign) ::unlink(f.c_str());
+  }
 }
 
 void StagedOutputs::onSignal(int sig) {

@@ -25,6 +25,8 @@ std::string readTextFile(const std::filesystem::path& p);
 // folder (the same file system, so the rename cannot fail for space; the extension kept, as
 // OIIO picks its writer by it).
 std::filesystem::path temporaryFor(const std::filesystem::path& p);
+// The same for the process `pid` (another rank of a distributed render).
+std::filesystem::path temporaryFor(const std::filesystem::path& p, int pid);
 // Renames the written temporary `tmp` over `p`; InputError naming `p` (and `tmp` removed)
 // when that fails.
 void renameOver(const std::filesystem::path& tmp, const std::filesystem::path& p);
@@ -41,7 +43,10 @@ class StagedOutputs {
  public:
   // `finals`: every file the call may write, known before the first one is (the signal
   // handler reads this list, so it never changes afterwards).
-  explicit StagedOutputs(const std::vector<std::filesystem::path>& finals);
+  // `otherPids`: other processes (ranks of a distributed render) that write some of these
+  // outputs to their own temporaries (temporaryFor(final, pid)); those are removed with this
+  // object's own, and adopt() commits them.
+  explicit StagedOutputs(const std::vector<std::filesystem::path>& finals, const std::vector<int>& otherPids = {});
   ~StagedOutputs();
   StagedOutputs(const StagedOutputs&) = delete;
   StagedOutputs& operator=(const StagedOutputs&) = delete;
@@ -52,12 +57,21 @@ class StagedOutputs {
   // Renames every temporary asked for over its final path, in the constructor's order.
   // InputError naming the file if a rename fails (the outputs renamed before it stay).
   void commit();
+  // `final` was written by the other process `pid` (one of otherPids): commit() renames its
+  // temporary. std::logic_error for a path or pid not given to the constructor.
+  void adopt(const std::filesystem::path& final, int pid);
+  // Hands the written temporaries over to the process that adopts them: they are neither
+  // renamed nor removed here.
+  void release() { committed_ = true; }
 
  private:
   struct Entry {
     std::filesystem::path final, tmp;
     bool used = false;
+    std::vector<std::filesystem::path> foreign;  // temporaryFor(final, otherPids_[i])
+    int adopted = -1;                            // index into foreign, or -1
   };
+  std::vector<int> otherPids_;
   static void onSignal(int sig);  // the handler (files.cpp keeps the previous ones)
   void removeTemporaries() const;  // async-signal-safe: unlink() only
 

@@ -8,10 +8,12 @@
 // trust the raw faces.
 #include "mesh_reader.h"
 
+#include "file_source.h"
 #include "geometry.h"
 
 #include <assimp/DefaultIOSystem.h>
 #include <assimp/Importer.hpp>
+#include <assimp/MemoryIOWrapper.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
@@ -375,9 +377,32 @@ class RecordingIOSystem : public Assimp::DefaultIOSystem {
   explicit RecordingIOSystem(std::vector<std::string>& opened) : opened_(opened) {}
   Assimp::IOStream* Open(const char* file, const char* mode) override {
     Assimp::IOStream* s = DefaultIOSystem::Open(file, mode);
-    if (s && std::find(opened_.begin(), opened_.end(), file) == opened_.end()) opened_.push_back(file);
+    if (s && std::find(opened_.begin(), opened_.end(), file) == opened_.end()) {
+      opened_.push_back(file);
+      file_source::note(file);  // rank 0 of a distributed render: sent to the other ranks
+    }
     return s;
   }
+
+ private:
+  std::vector<std::string>& opened_;
+};
+
+// The same, on the ranks of a distributed render that replay the files rank 0 read
+// (core/file_source.h): assimp opens them from memory, under the names rank 0 opened.
+class ReplayingIOSystem : public Assimp::IOSystem {
+ public:
+  explicit ReplayingIOSystem(std::vector<std::string>& opened) : opened_(opened) {}
+  bool Exists(const char* file) const override { return file_source::replayed(file) != nullptr; }
+  char getOsSeparator() const override { return '/'; }
+  Assimp::IOStream* Open(const char* file, const char* mode) override {
+    if (mode && std::strchr(mode, 'w')) return nullptr;
+    const std::string* bytes = file_source::replayed(file);
+    if (!bytes) return nullptr;
+    if (std::find(opened_.begin(), opened_.end(), file) == opened_.end()) opened_.push_back(file);
+    return new Assimp::MemoryIOStream(reinterpret_cast<const uint8_t*>(bytes->data()), bytes->size());
+  }
+  void Close(Assimp::IOStream* s) override { delete s; }
 
  private:
   std::vector<std::string>& opened_;
@@ -431,7 +456,9 @@ void checkRaw(aiScene* s) {
 MeshFile readAssimp(const fs::path& p, uint64_t maxTriangles) {
   MeshFile out;
   Assimp::Importer importer;
-  importer.SetIOHandler(new RecordingIOSystem(out.opened));  // the importer owns and deletes it
+  // the importer owns and deletes it
+  if (file_source::mode() == file_source::Mode::Replay) importer.SetIOHandler(new ReplayingIOSystem(out.opened));
+  else importer.SetIOHandler(new RecordingIOSystem(out.opened));
   // Keep only triangles: points and lines are removed by SortByPType.
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
   const aiScene* as = importer.ReadFile(p.string(), 0);
@@ -512,14 +539,16 @@ MeshFile readMeshFile(const fs::path& p, uint64_t maxTriangles) {
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
   try {
     if (ext == ".ply") {
-      std::error_code ec;
-      const uintmax_t size = fs::file_size(p, ec);
-      if (ec) fail("cannot get its size: " + ec.message());
+      uintmax_t size = 0;  // on disk, or as rank 0 sent it (core/file_source.h)
+      if (file_source::stat(p, &size) != file_source::Kind::File) fail("cannot get its size");
       // a file of kMaxSceneTriangles triangles and their vertices, binary, is under 2 GiB
       if (size > (uintmax_t(4) << 30)) fail("the file is " + std::to_string(size) + " bytes, more than 4 GiB");
-      std::ifstream f(p, std::ios::binary);
-      std::string data(size, '\0');
-      if (!f.read(data.data(), std::streamsize(size))) fail("cannot read the file");
+      std::string data;
+      try {
+        data = file_source::read(p);
+      } catch (const InputError&) {
+        fail("cannot read the file");
+      }
       MeshFile out = readPly(data, maxTriangles);
       out.opened = {p.string()};
       return out;

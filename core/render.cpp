@@ -1,5 +1,6 @@
 #include "render.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -61,7 +62,7 @@ Renderer::Renderer(const Scene& scene, const RenderOptions& opt, std::unique_ptr
 }
 
 void Renderer::renderFrame(const Camera& camera, Framebuffer& fb, RenderStats& stats,
-                           const std::function<void()>& onTileDone) {
+                           const std::function<void()>& onTileDone, TileSource* source) {
   using Clock = std::chrono::steady_clock;
   const auto t0 = Clock::now();
   stats = base_;
@@ -84,14 +85,32 @@ void Renderer::renderFrame(const Camera& camera, Framebuffer& fb, RenderStats& s
   const bool costKept = keep & Backend::kChannelCost;  // by the backend's contract
   const bool costZeroBefore = fb.costZero;
   if (!writesCost && fb.costZero) keep |= Backend::kChannelCost;
-  stats.tiles = sched_.run(
-      grid,
-      [&](const Tile& t, int) {
-        if (keep != 7) fb.clearRect(bg, t.x0, t.y0, t.x1, t.y1, keep);
-        backend_->renderTile(t, fb, perTile_[t.index]);
-      },
-      onTileDone);
-  if (crop) {
+  const auto tileFn = [&](const Tile& t, int) {
+    if (keep != 7) fb.clearRect(bg, t.x0, t.y0, t.x1, t.y1, keep);
+    backend_->renderTile(t, fb, perTile_[t.index]);
+  };
+  if (!source) {
+    stats.tiles = sched_.run(grid, tileFn, onTileDone);
+  } else {
+    // batch by batch, as the source deals them; records re-based to the frame's start
+    stats.tiles.clear();
+    TileGrid part = grid;
+    source->begin(grid);
+    for (std::vector<int> batch = source->next(); !batch.empty(); batch = source->next()) {
+      part.tiles.clear();
+      for (const int i : batch) part.tiles.push_back(grid.tiles[size_t(i)]);
+      const double offset = std::chrono::duration<double>(Clock::now() - t0).count();
+      std::vector<TileRecord> recs = sched_.run(part, tileFn, onTileDone);
+      for (TileRecord& r : recs) r.start += offset;
+      source->rendered(batch, grid, fb, recs, perTile_);
+      stats.tiles.insert(stats.tiles.end(), recs.begin(), recs.end());
+    }
+    source->finish(grid, fb, stats.tiles, perTile_);
+    std::sort(stats.tiles.begin(), stats.tiles.end(),
+              [](const TileRecord& a, const TileRecord& b) { return a.index < b.index; });
+  }
+  const bool whole = !source || source->assembles();
+  if (crop && whole) {
     const Framebuffer full = fb;
     fb.clear(scene_.image.background);
     for (int y = opt_.cropY; y < cy1; ++y)
@@ -106,7 +125,7 @@ void Renderer::renderFrame(const Camera& camera, Framebuffer& fb, RenderStats& s
   else fb.costZero = costKept ? costZeroBefore : true;  // kept as it was / zero in every tile
   backend_->endFrame(stats);
   for (const Counters& c : perTile_) stats.counters += c;  // merged in tile order
-  if (opt_.validate) {
+  if (opt_.validate && whole) {
     const auto [bx, by] = fb.firstInvalidPixel();
     if (bx >= 0) {
       const float* p = fb.pixel(bx, by);

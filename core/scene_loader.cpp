@@ -4,6 +4,7 @@
 // warnings in Scene::warnings. Every number read is checked with std::isfinite (JSON has no
 // NaN literal, but 1e999 parses as inf).
 #include "geometry.h"
+#include "file_source.h"
 #include "mesh_reader.h"
 #include "scene.h"
 
@@ -467,9 +468,9 @@ Mesh Loader::loadMeshFile(const Json& o, const std::string& path) {
   const std::string fp = key(path, "file");
   const std::string name = string(require(o, path, "file"), fp);
   const fs::path p = fs::path(name).is_absolute() ? fs::path(name) : base_ / name;
-  std::error_code ec;
-  if (!fs::exists(p, ec)) fail(fp, "mesh file not found: " + p.string());
-  if (!fs::is_regular_file(p, ec)) fail(fp, "not a regular file: " + p.string());
+  const file_source::Kind kind = file_source::stat(p);  // on disk, or as rank 0 sent it
+  if (kind == file_source::Kind::Missing) fail(fp, "mesh file not found: " + p.string());
+  if (kind == file_source::Kind::NotRegular) fail(fp, "not a regular file: " + p.string());
   // the documented formats only: assimp reads dozens more (OFF, STL, 3DS, ...), each one more
   // parser to trust with counts from the file (an OFF header of 2e9 vertices: bad_alloc)
   std::string ext = p.extension().string();
@@ -746,20 +747,22 @@ Scene loadSceneFromString(const std::string& text, const fs::path& file) {
 }
 
 Scene loadScene(const fs::path& file) {
-  std::error_code ec;
-  if (!fs::exists(file, ec)) throw InputError(file.string() + ": scene file not found");
-  if (!fs::is_regular_file(file, ec)) throw InputError(file.string() + ": not a regular file");
+  uintmax_t bytes = 0;  // on disk, or as rank 0 sent it (core/file_source.h)
+  const file_source::Kind kind = file_source::stat(file, &bytes);
+  if (kind == file_source::Kind::Missing) throw InputError(file.string() + ": scene file not found");
+  if (kind == file_source::Kind::NotRegular) throw InputError(file.string() + ": not a regular file");
   // read whole and parsed into a DOM (about 10x the text): a 20 GB file ran out of memory
   // (std::bad_alloc, "internal error", exit 1). Large meshes belong in mesh files.
   constexpr uintmax_t kMaxSceneBytes = uintmax_t(1) << 30;
-  const uintmax_t bytes = fs::file_size(file, ec);
-  if (!ec && bytes > kMaxSceneBytes)
+  if (bytes > kMaxSceneBytes)
     throw InputError(file.string() + ": the scene file is " + std::to_string(bytes) + " bytes, more than 1 GiB");
-  std::ifstream f(file, std::ios::binary);
-  if (!f) throw InputError(file.string() + ": cannot open scene file");
-  std::ostringstream ss;
-  ss << f.rdbuf();
-  return loadSceneFromString(ss.str(), file);
+  std::string text;
+  try {
+    text = file_source::read(file);
+  } catch (const InputError&) {
+    throw InputError(file.string() + ": cannot open scene file");
+  }
+  return loadSceneFromString(text, file);
 }
 
 }  // namespace tegel

@@ -23,6 +23,7 @@ struct TileRecord {
   int thread;        // arena slot that rendered the tile
   double start;      // seconds since the frame started
   double seconds;    // time spent in the tile
+  int rank = 0;      // the process that rendered it (distributed rendering; 0 otherwise)
 };
 
 struct TileGrid {
