@@ -13,6 +13,7 @@
 // stdout instead of the table. The scene's camera (frame 0 of an animation) is rendered.
 #include "backends.h"
 #include "commands.h"
+#include "distributed.h"
 #include "options.h"
 
 #include <algorithm>
@@ -144,7 +145,10 @@ int runBench(const BenchArgs& a) {
   std::vector<Scene> scenes;
   scenes.reserve(a.scenes.size());
   std::vector<Config> configs;
-  for (const std::string& f : a.scenes) scenes.push_back(loadScene(f));
+  // distributed: rank 0 loads and checks, the other ranks load from its bytes (distributed.h)
+  dist::planEverywhere([&](bool) {
+    for (const std::string& f : a.scenes) scenes.push_back(loadScene(f));
+  });
   for (size_t i = 0; i < scenes.size(); ++i) {
     if (backends.empty()) {
       configs.push_back({a.scenes[i], &scenes[i], a.flags.resolve(scenes[i])});
@@ -164,16 +168,19 @@ int runBench(const BenchArgs& a) {
   out["hardware_threads"] = hardwareThreads();
   out["results"] = json::array();
   out["skipped"] = json::array();
-  for (const Config& c : configs) {
+  if (dist::active()) out["ranks"] = dist::size();
+  // one configuration (scene x backend): {"result": ...} or {"skipped": ...}; under mpirun the
+  // configurations are dealt across the ranks and rank 0 reports them in order
+  auto runConfig = [&](int index) -> std::string {
+    const Config& c = configs[size_t(index)];
     try {
       (void)createBackend(c.opt);
     } catch (const InputError& e) {
       if (!all) throw;
       std::cerr << "tegel bench: skipping backend " << c.opt.backend << ": " << e.what() << "\n";
-      out["skipped"].push_back({{"scene", c.file}, {"backend", c.opt.backend}, {"reason", e.what()}});
-      continue;
+      return json{{"skipped", {{"scene", c.file}, {"backend", c.opt.backend}, {"reason", e.what()}}}}.dump();
     }
-    if (!a.json) std::cerr << "tegel bench: " << c.file << " " << c.opt.backend << " ...\n";
+    if (!a.json && dist::rank() == 0) std::cerr << "tegel bench: " << c.file << " " << c.opt.backend << " ...\n";
     const Measurement m = measure(*c.scene, c.opt, a.warmup, a.reps);
     const RenderStats& s = m.last;
     const double rt = m.render.median;
@@ -215,7 +222,7 @@ int runBench(const BenchArgs& a) {
       for (int n : scalingThreads()) {
         RenderOptions o = c.opt;
         o.threads = n;
-        if (!a.json) std::cerr << "tegel bench:   scaling, " << n << " thread(s)\n";
+        if (!a.json && dist::rank() == 0) std::cerr << "tegel bench:   scaling, " << n << " thread(s)\n";
         const Measurement mn = measure(*c.scene, o, a.warmup, a.reps);
         if (n == 1) {
           base = mn.render.median;
@@ -233,8 +240,15 @@ int runBench(const BenchArgs& a) {
       }
       r["scaling"] = sc;
     }
-    out["results"].push_back(r);
+    if (dist::active()) r["rank"] = dist::rank();
+    return json{{"result", r}}.dump();
+  };
+  for (const std::string& one : dist::dealItems(int(configs.size()), runConfig)) {
+    json j = json::parse(one);
+    if (j.contains("skipped")) out["skipped"].push_back(j["skipped"]);
+    else out["results"].push_back(j["result"]);
   }
+  if (dist::rank() != 0) return 0;
 
   if (a.json) {
     std::cout << out.dump(2) << "\n";
@@ -297,7 +311,7 @@ void registerBenchCommand(CLI::App& app, int& exitCode) {
   // --backend takes a comma list or `all` here (unavailable backends are skipped with `all`)
   if (auto* o = cmd->get_option_no_throw("--backend"))
     o->description(backendNames(" | ") + ", a comma list, or all (default: the scene's)");
-  cmd->callback([args, &exitCode] { exitCode = runGuarded("bench", [&] { return runBench(*args); }); });
+  cmd->callback([args, &exitCode] { exitCode = dist::runRanked("bench", [&] { return runBench(*args); }); });
 }
 
 }  // namespace tegel

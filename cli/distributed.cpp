@@ -2,6 +2,7 @@
 
 #include "commands.h"
 
+#include "core/file_source.h"
 #include "core/progress.h"
 #include "core/types.h"
 
@@ -196,6 +197,15 @@ bool recvBytes(int source, int tag, std::string& out, int* from, const std::atom
 }
 #endif
 
+void onTerminate(int sig) {
+  static const char msg[] =
+      "tegel: rank 0: the job was ended by the MPI launcher (SIGTERM): another rank failed (mpirun names it "
+      "and the cause); no output is kept\n";
+  [[maybe_unused]] const ssize_t n = ::write(2, msg, sizeof msg - 1);
+  ::signal(sig, SIG_DFL);
+  ::raise(sig);
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------------------------------
@@ -220,6 +230,14 @@ void init(int& argc, char**& argv) {
   if (gSize > 1 && provided < MPI_THREAD_SERIALIZED) {
     if (gRank == 0) std::cerr << "tegel: the MPI library gives no thread support (MPI_THREAD_SERIALIZED needed)\n";
     MPI_Abort(MPI_COMM_WORLD, 1);
+  }
+  if (gRank == 0 && gSize > 1) {
+    // mpirun ends the job with SIGTERM when another rank crashes or is killed: say so here too
+    // (StagedOutputs' handler, installed later, removes the temporaries first, then this runs)
+    struct sigaction sa {};
+    sa.sa_handler = &onTerminate;
+    sigemptyset(&sa.sa_mask);
+    ::sigaction(SIGTERM, &sa, nullptr);
   }
   gPids.assign(size_t(gSize), 0);
   int pid = int(::getpid());
@@ -309,6 +327,142 @@ int runRanked(const char* command, const std::function<int()>& body) {
 #endif
 }
 
+void planEverywhere(const std::function<void(bool)>& plan) {
+  if (gSize == 1) return plan(true);
+  if (gRank == 0) {
+    file_source::startRecording();
+    int code = 0;
+    std::exception_ptr error;
+    try {
+      plan(true);
+    } catch (const InputError&) {
+      code = 2;
+      error = std::current_exception();
+    } catch (...) {
+      code = 1;
+      error = std::current_exception();
+    }
+    const FileSet files = file_source::stopRecording();
+    shareOutcome(code);
+    if (error) {
+      agreedExit();  // every rank ends with `code`; rank 0 alone prints the message
+      std::rethrow_exception(error);
+    }
+    std::string bytes = file_source::pack(files);
+    broadcast(bytes);
+    return;
+  }
+  const int code = shareOutcome(0);
+  if (code != 0) {
+    agreedExit();
+    throw SilentExit{code};
+  }
+  std::string bytes;
+  broadcast(bytes);
+  file_source::startReplay(file_source::unpack(bytes));
+  try {
+    plan(false);
+  } catch (...) {
+    file_source::reset();
+    throw;
+  }
+  file_source::reset();
+}
+
+std::vector<std::string> dealItems(int n, const std::function<std::string(int)>& work) {
+  std::vector<std::string> results;
+  if (gSize == 1) {
+    for (int i = 0; i < n; ++i) results.push_back(work(i));
+    return results;
+  }
+#if TEGEL_HAVE_MPI
+  const int tag = tagOf(nextStep());
+  if (gRank != 0) {
+    // request (i32 the item done, -1 none; its result), reply: i32 the next item or -1
+    int done = -1;
+    std::string result;
+    for (;;) {
+      failPoint();
+      Writer w;
+      w.put<int>(done);
+      w.str(result);
+      sendBytes(w.out, 0, tag);
+      std::string msg;
+      recvBytes(0, tag, msg, nullptr, nullptr, &gStats.idleSeconds);
+      done = Reader{msg}.get<int>();
+      if (done < 0) return results;
+      const auto t0 = Clock::now();
+      result = work(done);
+      gStats.busySeconds += secondsSince(t0);
+      ++gStats.frames;
+    }
+  }
+  results.assign(size_t(n), std::string());
+  std::mutex m;
+  int next = 0;
+  std::atomic<bool> stop{false};
+  std::exception_ptr error;
+  std::thread comm([&] {
+    try {
+      for (int finished = 0; finished < gSize - 1;) {
+        std::string msg;
+        int from = 0;
+        if (!recvBytes(MPI_ANY_SOURCE, tag, msg, &from, &stop)) return;
+        Reader r{msg};
+        const int done = r.get<int>();
+        std::string result = r.str();
+        int item = -1;
+        {
+          std::lock_guard lock(m);
+          if (done >= 0 && done < n) results[size_t(done)] = std::move(result);
+          if (next < n) item = next++;
+        }
+        Writer w;
+        w.put<int>(item);
+        sendBytes(w.out, from, tag);
+        if (item < 0) ++finished;
+      }
+    } catch (...) {
+      std::lock_guard lock(m);
+      if (!stop.load()) error = std::current_exception();
+    }
+  });
+  struct Join {
+    std::thread& t;
+    std::atomic<bool>& stop;
+    ~Join() {
+      stop.store(true);
+      if (t.joinable()) t.join();
+    }
+  };
+  {
+    Join join{comm, stop};
+    for (;;) {
+      int item;
+      {
+        std::lock_guard lock(m);
+        if (error) std::rethrow_exception(error);
+        item = next < n ? next++ : -1;
+      }
+      checkFailure();
+      if (item < 0) break;
+      const auto t0 = Clock::now();
+      std::string r = work(item);
+      gStats.busySeconds += secondsSince(t0);
+      ++gStats.frames;
+      std::lock_guard lock(m);
+      results[size_t(item)] = std::move(r);
+    }
+    const auto t0 = Clock::now();
+    comm.join();  // the other ranks' last items
+    gStats.idleSeconds += secondsSince(t0);
+  }
+  checkFailure();
+  if (error) std::rethrow_exception(error);
+#endif
+  return results;
+}
+
 int shareOutcome(int code) {
 #if TEGEL_HAVE_MPI
   if (gSize == 1) return code;
@@ -360,10 +514,11 @@ void barrier() {
 }
 
 void failPoint() {
-  static bool fired = false;
+  static int calls = 0;
   const char* r = std::getenv("TEGEL_TEST_FAIL_RANK");
-  if (fired || !r || std::atoi(r) != gRank || gRank == 0) return;
-  fired = true;
+  if (!r || std::atoi(r) != gRank || gRank == 0) return;
+  const char* after = std::getenv("TEGEL_TEST_FAIL_AFTER");  // fail at this batch or frame (1 = first)
+  if (++calls != std::max(1, after ? std::atoi(after) : 1)) return;
   const char* m = std::getenv("TEGEL_TEST_FAIL_MODE");
   const std::string mode = m ? m : "throw";
   if (mode == "abort") std::abort();
@@ -483,7 +638,6 @@ std::vector<int> TileDealer::next() {
   checkFailure();
   std::lock_guard lock(mutex_);
   if (error_) std::rethrow_exception(error_);
-  failPoint();
   std::vector<int> b = take(threads_);
   if (!b.empty()) {
     gStats.tiles += int64_t(b.size());
@@ -653,6 +807,7 @@ FrameDealer::~FrameDealer() {
 int FrameDealer::next(const FrameDone* done) {
 #if TEGEL_HAVE_MPI
   if (gRank != 0) {
+    failPoint();
     Writer w;
     w.put<int>(done ? done->frame : -1);
     if (done) w.put(*done);
@@ -661,10 +816,7 @@ int FrameDealer::next(const FrameDone* done) {
     recvBytes(0, tag_, msg, nullptr, nullptr, &gStats.idleSeconds);
     Reader r{msg};
     const int f = r.get<int>();
-    if (f >= 0) {
-      failPoint();
-      ++gStats.frames;
-    }
+    if (f >= 0) ++gStats.frames;
     return f;
   }
 #endif

@@ -75,6 +75,17 @@ void checkFailure();
 // exception is sent to rank 0 (which prints it once and ends the job); nothing is printed here.
 int runRanked(const char* command, const std::function<int()>& body);
 
+// Loads the inputs of a command on every rank: rank 0 runs plan(true) while every file it
+// reads is recorded (core/file_source.h), then sends the outcome and the files' bytes; the
+// other ranks run plan(false) on those bytes (bad input: rank 0 throws it, the others throw
+// SilentExit). One process: plan(true).
+void planEverywhere(const std::function<void(bool rank0)>& plan);
+
+// Deals the items 0..n-1 on demand across the ranks (rank 0 takes items too) and returns,
+// on rank 0, every item's result in item order (empty elsewhere). work(i) runs on the rank
+// that takes item i.
+std::vector<std::string> dealItems(int n, const std::function<std::string(int)>& work);
+
 // Rank 0's result of a step every rank waits for (loading the scenes): `code` from rank 0
 // (0 = go on) on every rank.
 int shareOutcome(int code);
@@ -85,7 +96,9 @@ void broadcast(std::vector<int>& values);
 void barrier();
 
 // Test-only fault injection: with TEGEL_TEST_FAIL_RANK=r (and r > 0), rank r fails at its
-// first tile batch or frame, as TEGEL_TEST_FAIL_MODE says: throw (an exception, the
+// first fail point (or its TEGEL_TEST_FAIL_AFTER-th: tiles mode has one at the start of each
+// frame and one at each batch it is given; frames mode one at each request for a frame), as
+// TEGEL_TEST_FAIL_MODE says: throw (an exception, the
 // default), abort (SIGABRT), kill (SIGKILL to itself), hang (sleeps: the timeouts end it).
 void failPoint();
 
@@ -142,7 +155,7 @@ class TileDealer : public TileSource {
 class TileWorker : public TileSource {
  public:
   TileWorker(int step, int threads, const std::vector<double>* tileCpu);
-  void begin(const TileGrid&) override {}
+  void begin(const TileGrid&) override { failPoint(); }
   std::vector<int> next() override;
   void rendered(const std::vector<int>& batch, const TileGrid& grid, const Framebuffer& fb,
                 const std::vector<TileRecord>& records, const std::vector<Counters>& perTile) override;

@@ -12,7 +12,6 @@
 #include "options.h"
 #include "resources.h"
 
-#include "core/file_source.h"
 #include "core/files.h"
 #include "core/heatmap.h"
 #include "core/image_io.h"
@@ -326,8 +325,6 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
       } else {
         tileSource = std::make_unique<dist::TileWorker>(step, renderer.scheduler().threads(), &prof->tileCpuSeconds());
       }
-    } else if (framesMode) {
-      dist::failPoint();
     }
     if (distributed && rank0)  // a failure another rank reported ends this frame too
       renderer.renderFrame(cam, fb, stats, [&progress] { progress.tileDone(); dist::checkFailure(); }, tileSource.get());
@@ -488,47 +485,6 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
   }
 }
 
-// Distributed: rank 0 plans (loads and checks every scene, recording the files read) and
-// sends the outcome and the files; the other ranks plan the same jobs from those bytes.
-Plan planEverywhere(const RenderArgs& a, HeatmapMode& heatmapMode, HeatmapOptions& heatmapOpt) {
-  if (!dist::active()) return planJobs(a, heatmapMode, heatmapOpt);
-  if (dist::rank() == 0) {
-    file_source::startRecording();
-    Plan plan;
-    int code = 0;
-    std::exception_ptr error;
-    try {
-      plan = planJobs(a, heatmapMode, heatmapOpt);
-    } catch (const InputError&) {
-      code = 2;
-      error = std::current_exception();
-    } catch (...) {
-      code = 1;
-      error = std::current_exception();
-    }
-    const FileSet files = file_source::stopRecording();
-    dist::shareOutcome(code);
-    if (error) {
-      dist::agreedExit();  // every rank ends with `code`; rank 0 alone prints the message
-      std::rethrow_exception(error);
-    }
-    std::string bytes = file_source::pack(files);
-    dist::broadcast(bytes);
-    return plan;
-  }
-  const int code = dist::shareOutcome(0);
-  if (code != 0) {
-    dist::agreedExit();
-    throw dist::SilentExit{code};
-  }
-  std::string bytes;
-  dist::broadcast(bytes);
-  file_source::startReplay(file_source::unpack(bytes));
-  Plan plan = planJobs(a, heatmapMode, heatmapOpt, false);
-  file_source::reset();
-  return plan;
-}
-
 int runRender(const RenderArgs& given) {
   RenderArgs a = given;
   if (dist::rank() != 0) a.quiet = true;  // rank 0 reports for the job
@@ -536,7 +492,9 @@ int runRender(const RenderArgs& given) {
   const auto t0 = Clock::now();
   HeatmapMode heatmapMode = HeatmapMode::Tile;
   HeatmapOptions heatmapOpt;
-  Plan plan = planEverywhere(a, heatmapMode, heatmapOpt);
+  // distributed: rank 0 loads and checks; the others load from its bytes, with no output checks
+  Plan plan;
+  dist::planEverywhere([&](bool rank0) { plan = planJobs(a, heatmapMode, heatmapOpt, rank0); });
   ProgressConfig pc;
   pc.quiet = a.quiet;
   pc.terminal = ::isatty(::fileno(stderr)) != 0;

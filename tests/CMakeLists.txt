@@ -56,6 +56,10 @@ foreach(src ${TEST_SOURCES})
 endforeach()
 
 # Every test carries one of the labels above: lists the tests without one (none may exist).
+if(TEGEL_MPI)
+  add_subdirectory(mpi)
+endif()
+
 add_test(NAME ctest_labels_complete
          COMMAND ${CMAKE_CTEST_COMMAND} --test-dir ${CMAKE_BINARY_DIR} -N -LE "^(unit|image|hard|slow|fuzz|mpi)$")
 set_tests_properties(ctest_labels_complete PROPERTIES LABELS unit PASS_REGULAR_EXPRESSION "Total Tests: 0\n")

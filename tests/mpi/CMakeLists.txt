@@ -1,0 +1,10 @@
+# Distributed rendering under mpirun (label mpi; tests/mpi/mpi_check.sh has the cases).
+find_program(MPIEXEC_PROGRAM NAMES mpirun mpiexec)
+if(NOT MPIEXEC_PROGRAM)
+  message(WARNING "TEGEL_MPI is on but mpirun was not found: the mpi tests are not added")
+  return()
+endif()
+foreach(c identical-ray identical-raster identical-reference frames auto kill throw badinput)
+  add_test(NAME mpi_${c} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/mpi_check.sh $<TARGET_FILE:tegel> ${CMAKE_SOURCE_DIR} ${c})
+  set_tests_properties(mpi_${c} PROPERTIES LABELS mpi TIMEOUT 300 PASS_REGULAR_EXPRESSION "ok: " FAIL_REGULAR_EXPRESSION "FAIL: ")
+endforeach()
