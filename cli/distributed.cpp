@@ -93,7 +93,16 @@ struct Reader {
 };
 
 #if TEGEL_HAVE_MPI
-constexpr int kTagError = 1, kTagEnd = 2, kTagHello = 3;
+constexpr int kTagError = 1, kTagTiles = 4, kTagTilesReply = 5;
+
+// Tiles mode on rank 0: the last frame (step) whose tiles are all in, the requests of ranks
+// already at a later frame than rank 0, and whether a TileDealer's thread answers requests
+// now (otherwise rank 0's waits answer the late ones: answerLateTiles).
+std::atomic<int> gTilesDoneStep{-1};
+std::atomic<bool> gDealerActive{false};
+std::mutex gTilesMutex;
+std::vector<std::pair<int, std::string>> gDeferred;  // (from, request) for a later step
+void answerLateTiles();
 
 void check(int rc, const char* what) {
   if (rc == MPI_SUCCESS) return;
@@ -135,6 +144,34 @@ struct Backoff {
   }
 };
 
+// Rank 0 while no TileDealer runs: a rank asking for tiles of a frame that is finished gets
+// "none" (it was still preparing while the others rendered it); one asking for a later frame
+// waits for that frame's dealer.
+void answerLateTiles() {
+  if (gRank != 0 || gSize == 1 || gDealerActive.load()) return;
+  std::unique_lock lock(gTilesMutex, std::try_to_lock);
+  if (!lock.owns_lock() || gDealerActive.load()) return;
+  for (;;) {
+    int flag = 0;
+    MPI_Status st;
+    check(MPI_Iprobe(MPI_ANY_SOURCE, kTagTiles, MPI_COMM_WORLD, &flag, &st), "MPI_Iprobe");
+    if (!flag) return;
+    int n = 0;
+    MPI_Get_count(&st, MPI_BYTE, &n);
+    std::string msg(size_t(n), '\0');
+    check(MPI_Recv(msg.data(), n, MPI_BYTE, st.MPI_SOURCE, kTagTiles, MPI_COMM_WORLD, MPI_STATUS_IGNORE), "MPI_Recv");
+    gStats.bytesReceived += size_t(n);
+    const int step = Reader{msg}.get<int>();
+    if (step > gTilesDoneStep.load()) {
+      gDeferred.emplace_back(st.MPI_SOURCE, std::move(msg));
+      continue;
+    }
+    const int none = 0;
+    check(MPI_Send(&none, sizeof none, MPI_BYTE, st.MPI_SOURCE, kTagTilesReply, MPI_COMM_WORLD), "MPI_Send");
+    gStats.bytesSent += sizeof none;
+  }
+}
+
 std::string timeoutMessage(const std::string& what) {
   return "rank " + std::to_string(gRank) + ": " + what + " for " + std::to_string(int(timeoutSeconds())) +
          " s (TEGEL_MPI_TIMEOUT): a rank is stuck or gone";
@@ -149,6 +186,7 @@ void waitRequest(MPI_Request& req, const std::string& what, const std::atomic<bo
     check(MPI_Test(&req, &flag, MPI_STATUS_IGNORE), "MPI_Test");
     if (flag) return;
     pollErrors();
+    answerLateTiles();
     checkFailure();
     if ((stop && stop->load()) || secondsSince(t0) > timeoutSeconds()) {
       MPI_Cancel(&req);
@@ -175,6 +213,7 @@ bool recvBytes(int source, int tag, std::string& out, int* from, const std::atom
   for (;;) {
     pollErrors();
     checkFailure();
+    if (tag != kTagTiles) answerLateTiles();
     int flag = 0;
     MPI_Status st;
     check(MPI_Iprobe(source, tag, MPI_COMM_WORLD, &flag, &st), "MPI_Iprobe");
@@ -606,24 +645,24 @@ size_t batchSize(size_t left, int ranks, int threads) {
 }  // namespace
 
 TileDealer::TileDealer(int step, int threads, Progress* progress)
-#if TEGEL_HAVE_MPI
-    : tag_(tagOf(step)),
-#else
-    : tag_(step),
-#endif
-      threads_(threads),
-      progress_(progress) {
-}
+    : step_(step), threads_(threads), progress_(progress) {}
 
 void TileDealer::begin(const TileGrid& grid) {
   total_ = grid.tiles.size();
   nextTile_ = 0;
-  if (gSize > 1) thread_ = std::thread([this] { serve(); });
+  if (gSize > 1) {
+    {
+      std::lock_guard lock(gTilesMutex);  // answerLateTiles is not running after this
+      gDealerActive.store(true);
+    }
+    thread_ = std::thread([this] { serve(); });
+  }
 }
 
 TileDealer::~TileDealer() {
   stop_.store(true);
   if (thread_.joinable()) thread_.join();
+  gDealerActive.store(false);
 }
 
 std::vector<int> TileDealer::take(int threads) {
@@ -646,32 +685,51 @@ std::vector<int> TileDealer::next() {
   return b;
 }
 
+// request (kTagTiles): i32 step, i32 threads, i32 tile count, the tiles (TileWorker::rendered);
+// reply (kTagTilesReply): i32 count and the positions (0: none left in that frame).
 void TileDealer::serve() {
 #if TEGEL_HAVE_MPI
   try {
-    int finished = 0;
-    while (finished < gSize - 1) {
+    std::vector<std::pair<int, std::string>> queue;
+    {
+      std::lock_guard lock(gTilesMutex);
+      queue.swap(gDeferred);
+    }
+    for (;;) {
       std::string msg;
       int from = 0;
-      if (!recvBytes(MPI_ANY_SOURCE, tag_, msg, &from, &stop_)) return;
+      if (!queue.empty()) {
+        from = queue.front().first;
+        msg = std::move(queue.front().second);
+        queue.erase(queue.begin());
+      } else if (!recvBytes(MPI_ANY_SOURCE, kTagTiles, msg, &from, &stop_)) {
+        return;
+      }
       Reader r{msg};
+      const int step = r.get<int>();
       const int threads = r.get<int>();
       const int n = r.get<int>();
-      if (n > 0) {
-        results_.push_back(std::move(msg));  // decoded by finish(), on the main thread
-        if (progress_)
-          for (int i = 0; i < n; ++i) progress_->tileDone();
+      if (step > step_) {  // a rank already at a later frame: that frame's dealer answers it
+        std::lock_guard lock(gTilesMutex);
+        gDeferred.emplace_back(from, std::move(msg));
+        continue;
       }
       std::vector<int> batch;
       {
         std::lock_guard lock(mutex_);
-        batch = take(threads);
+        if (step == step_ && n > 0) {
+          results_.push_back(std::move(msg));  // decoded by finish(), on the main thread
+          --outstanding_;
+        }
+        if (step == step_) batch = take(threads);  // an earlier frame: "none"
+        if (!batch.empty()) ++outstanding_;
       }
+      if (step == step_ && n > 0 && progress_)
+        for (int i = 0; i < n; ++i) progress_->tileDone();
       Writer w;
       w.put<int>(int(batch.size()));
       w.bytes(batch.data(), batch.size() * sizeof(int));
-      sendBytes(w.out, from, tag_);
-      if (batch.empty()) ++finished;
+      sendBytes(w.out, from, kTagTilesReply);
     }
   } catch (...) {
     std::lock_guard lock(mutex_);
@@ -683,15 +741,28 @@ void TileDealer::serve() {
 void TileDealer::finish(const TileGrid&, Framebuffer& fb, std::vector<TileRecord>& records,
                         std::vector<Counters>& perTile) {
   const auto t0 = Clock::now();
-  // the thread ends when every other rank has had its empty batch (so all their tiles are
-  // in), or with the failure it saw (a rank's report, a timeout)
+  // every tile dealt (rank 0's own are done) and every batch of the other ranks back, or the
+  // failure the thread saw (a rank's report, a timeout); a rank that took no tile of this
+  // frame is not waited for
+  for (;;) {
+    checkFailure();
+    {
+      std::lock_guard lock(mutex_);
+      if (error_ || (nextTile_ >= total_ && outstanding_ == 0)) break;
+    }
+    std::this_thread::sleep_for(std::chrono::microseconds(100));
+  }
+  stop_.store(true);
   if (thread_.joinable()) thread_.join();
+  gTilesDoneStep.store(step_);
+  gDealerActive.store(false);
   gStats.idleSeconds += secondsSince(t0);
   checkFailure();
   if (error_) std::rethrow_exception(error_);
   for (const std::string& msg : results_) {
     Reader r{msg};
-    r.get<int>();
+    r.get<int>();  // step
+    r.get<int>();  // threads
     const int n = r.get<int>();
     for (int i = 0; i < n; ++i) {
       TileRecord rec = r.get<TileRecord>();
@@ -719,14 +790,7 @@ void TileDealer::finish(const TileGrid&, Framebuffer& fb, std::vector<TileRecord
 }
 
 TileWorker::TileWorker(int step, int threads, const std::vector<double>* tileCpu)
-#if TEGEL_HAVE_MPI
-    : tag_(tagOf(step)),
-#else
-    : tag_(step),
-#endif
-      threads_(threads),
-      tileCpu_(tileCpu) {
-}
+    : step_(step), threads_(threads), tileCpu_(tileCpu) {}
 
 std::vector<int> TileWorker::next() {
   std::vector<int> batch;
@@ -734,14 +798,15 @@ std::vector<int> TileWorker::next() {
   if (done_) return batch;
   if (pending_.empty()) {
     Writer w;
+    w.put<int>(step_);
     w.put<int>(threads_);
     w.put<int>(0);
     pending_ = std::move(w.out);
   }
-  sendBytes(pending_, 0, tag_);
+  sendBytes(pending_, 0, kTagTiles);
   pending_.clear();
   std::string msg;
-  recvBytes(0, tag_, msg, nullptr, nullptr, &gStats.idleSeconds);
+  recvBytes(0, kTagTilesReply, msg, nullptr, nullptr, &gStats.idleSeconds);
   Reader r{msg};
   const int n = r.get<int>();
   batch.resize(size_t(n));
@@ -759,6 +824,7 @@ std::vector<int> TileWorker::next() {
 void TileWorker::rendered(const std::vector<int>& batch, const TileGrid& grid, const Framebuffer& fb,
                           const std::vector<TileRecord>& records, const std::vector<Counters>& perTile) {
   Writer w;
+  w.put<int>(step_);
   w.put<int>(threads_);
   w.put<int>(int(records.size()));
   (void)batch;

@@ -138,9 +138,10 @@ class TileDealer : public TileSource {
   void serve();
   std::vector<int> take(int threads);  // under mutex_
 
-  int tag_;
+  int step_;
   size_t total_ = 0;
   int threads_;
+  int outstanding_ = 0;  // batches dealt to other ranks and not back yet
   Progress* progress_;
   std::mutex mutex_;
   size_t nextTile_ = 0;
@@ -163,7 +164,7 @@ class TileWorker : public TileSource {
   bool assembles() const override { return false; }
 
  private:
-  int tag_, threads_;
+  int step_, threads_;
   const std::vector<double>* tileCpu_;
   std::string pending_;  // the last batch's pixel blocks, sent with the next request
   bool done_ = false;

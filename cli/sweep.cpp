@@ -1,4 +1,5 @@
 #include "sweep.h"
+#include "distributed.h"
 
 #include "backends.h"
 #include "sweep_internal.h"
@@ -15,6 +16,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -584,6 +586,84 @@ void copyDuplicates(std::vector<SweepPoint>& points, const std::vector<size_t>& 
   }
 }
 
+// Under mpirun: the points dealt across the ranks (dist::dealItems), each timed on its own
+// (renderReps; no round-robin across ranks) and its image sent to rank 0, which scores them
+// all. Dedupe and the skipped backends are decided alike on every rank.
+std::vector<Live> measureDistributed(const SweepConfig& cfg, const Scene& scene, std::vector<SweepPoint>& points,
+                                     std::vector<size_t>& dupOf, const SweepLog& log) {
+  std::vector<size_t> todo;
+  std::map<std::string, size_t> measured;
+  std::map<std::string, std::string> unavailable;
+  dupOf.assign(points.size(), SIZE_MAX);
+  for (size_t i = 0; i < points.size(); ++i) {
+    SweepPoint& p = points[i];
+    const std::string key = optionsKey(p.opt);
+    if (auto it = measured.find(key); it != measured.end()) {
+      dupOf[i] = it->second;
+      continue;
+    }
+    measured[key] = i;
+    if (auto u = unavailable.find(p.opt.backend); u != unavailable.end()) {
+      p.skipped = true;
+      p.skipReason = u->second;
+      continue;
+    }
+    try {
+      (void)createBackend(p.opt);
+    } catch (const InputError& e) {
+      p.skipped = true;
+      p.skipReason = e.what();
+      unavailable[p.opt.backend] = e.what();
+      log("warning: skipping the " + p.opt.backend + " points: " + e.what());
+      continue;
+    }
+    todo.push_back(i);
+  }
+  // one point: a JSON header line, then the image's rgb floats
+  auto work = [&](int k) -> std::string {
+    const SweepPoint& p = points[todo[size_t(k)]];
+    nlohmann::json h;
+    Rendered r;
+    try {
+      r = renderReps(scene, p.opt, cfg.reps);
+    } catch (const InputError& e) {  // a backend refusing a setting: the point is skipped
+      return nlohmann::json{{"skip", e.what()}}.dump() + "\n";
+    }
+    h = {{"prepare", r.prepare}, {"render", r.render},   {"render_min", r.renderMin},
+         {"threads", r.threads}, {"dropped", r.dropped}, {"width", r.fb.width},
+         {"height", r.fb.height}, {"rank", dist::rank()}};
+    std::string out = h.dump() + "\n";
+    out.append(reinterpret_cast<const char*>(r.fb.rgb.data()), r.fb.rgb.size() * sizeof(float));
+    return out;
+  };
+  const std::vector<std::string> results = dist::dealItems(int(todo.size()), work);
+  std::vector<Live> live;
+  for (size_t k = 0; k < results.size(); ++k) {
+    const std::string& msg = results[k];
+    const size_t nl = msg.find('\n');
+    const nlohmann::json h = nlohmann::json::parse(msg.substr(0, nl));
+    SweepPoint& p = points[todo[k]];
+    if (h.contains("skip")) {
+      p.skipped = true;
+      p.skipReason = h["skip"].get<std::string>();
+      log("warning: skipping " + p.label + ": " + p.skipReason);
+      continue;
+    }
+    Live l;
+    l.point = todo[k];
+    l.r.prepare = h["prepare"];
+    l.r.render = h["render"];
+    l.r.renderMin = h["render_min"];
+    l.r.threads = h["threads"];
+    l.r.dropped = h["dropped"].get<std::vector<std::string>>();
+    l.r.fb.resize(h["width"], h["height"]);
+    if (msg.size() - nl - 1 != l.r.fb.rgb.size() * sizeof(float)) throw std::runtime_error("sweep: a damaged result");
+    std::memcpy(l.r.fb.rgb.data(), msg.data() + nl + 1, l.r.fb.rgb.size() * sizeof(float));
+    live.push_back(std::move(l));
+  }
+  return live;
+}
+
 // Measures every point (equal options render once) and scores it against the truth.
 // Scenes too big to keep a prepared backend per point alive are timed point by point.
 void measurePoints(const SweepConfig& cfg, const Scene& scene, const Image& truth, std::vector<SweepPoint>& points,
@@ -635,22 +715,39 @@ void plotResults(const SweepConfig& cfg, const SweepLog& log) {
 }  // namespace
 
 SweepResult runSweep(const SweepConfig& cfg) {
-  checkSweepConfig(cfg);
-  const SweepLog log{cfg.quiet};
-  const Scene scene = loadScene(cfg.scene);
+  const bool rank0 = dist::rank() == 0;
+  const SweepLog log{cfg.quiet || !rank0};
+  // under mpirun: rank 0 loads and checks, the other ranks load from its bytes
+  Scene scene;
+  SweepResult res;
+  std::vector<SweepPoint> points;
+  dist::planEverywhere([&](bool) {
+    checkSweepConfig(cfg);
+    scene = loadScene(cfg.scene);
+    res.baseOptions = cfg.base.resolve(scene);
+    points = buildPoints(cfg, scene, res.baseOptions);
+    if (rank0) prepareOutputFolder(cfg);
+  });
   const double loadStart = loadAverage();
   for (const std::string& w : scene.warnings) log("warning: " + w);
-  SweepResult res;
   res.scene = cfg.scene.string();
-  res.baseOptions = cfg.base.resolve(scene);
   res.width = res.baseOptions.width;
   res.height = res.baseOptions.height;
 
-  std::vector<SweepPoint> points = buildPoints(cfg, scene, res.baseOptions);
-  prepareOutputFolder(cfg);
   RenderOptions truthOpt;
-  const Image truth = groundTruth(cfg, scene, truthOpt, res, log);
-  measurePoints(cfg, scene, truth, points, res, log);
+  Image truth;
+  if (dist::active()) {
+    // the points first (dealt across the ranks), then rank 0 renders the truth and scores
+    std::vector<size_t> dupOf;
+    std::vector<Live> live = measureDistributed(cfg, scene, points, dupOf, log);
+    if (!rank0) return res;
+    truth = groundTruth(cfg, scene, truthOpt, res, log);
+    scorePoints(cfg, truth, live, points, res, log);
+    copyDuplicates(points, dupOf);
+  } else {
+    truth = groundTruth(cfg, scene, truthOpt, res, log);
+    measurePoints(cfg, scene, truth, points, res, log);
+  }
   if (res.threads == 0) res.threads = truthOpt.threads > 0 ? truthOpt.threads : hardwareThreads();
   markPareto(points);
   res.points = std::move(points);

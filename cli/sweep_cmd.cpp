@@ -2,6 +2,7 @@
 // [render flags]`: what accuracy costs in time (cli/sweep.h has the details). Exit 0 ok,
 // 2 bad input (unknown axis or value, bad scene or flag), 1 internal error.
 #include "commands.h"
+#include "distributed.h"
 #include "sweep.h"
 
 #include <iostream>
@@ -64,7 +65,7 @@ void registerSweepCommand(CLI::App& app, int& exitCode) {
   cmd->add_flag("--images", args->images, "also write every point's render to images/");
   cmd->add_flag("-q,--quiet", args->quiet, "no progress on stderr");
   args->flags.add(*cmd);
-  cmd->callback([args, &exitCode] { exitCode = runGuarded("sweep", [&] { return runSweepCommand(*args); }); });
+  cmd->callback([args, &exitCode] { exitCode = dist::runRanked("sweep", [&] { return runSweepCommand(*args); }); });
 }
 
 }  // namespace tegel

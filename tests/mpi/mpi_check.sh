@@ -72,7 +72,12 @@ t = json.load(open(sys.argv[2]))
 pids = {e["pid"] for e in t["traceEvents"]}
 assert pids == {1, 2, 3}, pids
 PY
-    echo "ok: frames mode, 3 ranks, 7 frames identical"
+    # the same animation in tiles mode: ranks join the frames as they are ready
+    mkdir -p "$WORK/c"
+    "${MPIRUN[@]}" 2 "$TEGEL" render scenes/orbit.json -o "$WORK/c/f.exr" --frames 2-8 --width 64 --height 36 -q \
+      --tile 16 --distributed tiles || fail "2 ranks, tiles: exit $?"
+    for f in "$WORK"/a/f_*.exr; do same "$f" "$WORK/c/$(basename "$f")" || fail "tiles: frame $(basename "$f") differs"; done
+    echo "ok: frames mode, 3 ranks, and tiles mode, 2 ranks: 7 frames identical"
     ;;
   auto)
     # a still: tiles; 6 frames on 2 ranks: frames
