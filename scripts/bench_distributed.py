@@ -32,6 +32,8 @@ CASES = [
     ("terrain 1920x1080 raster", "scenes/terrain.json", ["--backend", "raster", "--width", "1920", "--height", "1080"],
      "tiles"),
     ("orbit 16 frames 320x180 ray", "scenes/orbit.json", [], "frames"),
+    # an animation in tiles mode: the prepare is paid once, every frame split across the ranks
+    ("orbit 16 frames 1280x720 ray", "scenes/orbit.json", ["--width", "1280", "--height", "720"], "tiles"),
 ]
 
 
