@@ -25,7 +25,17 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 int gRank = 0, gSize = 1;
-bool gInitialized = false, gAgreed = false;
+bool gAgreed = false;
+#if TEGEL_HAVE_MPI
+bool gInitialized = false;
+#endif
+// Tiles mode on rank 0: the last frame (step) whose tiles are all in, the requests of ranks
+// already at a later frame than rank 0, and whether a TileDealer's thread answers requests
+// now (otherwise rank 0's waits answer the late ones: answerLateTiles).
+std::atomic<int> gTilesDoneStep{-1};
+std::atomic<bool> gDealerActive{false};
+std::mutex gTilesMutex;
+std::vector<std::pair<int, std::string>> gDeferred;  // (from, request) for a later step
 std::vector<int> gPids;
 RankStats gStats;
 int gStep = 0;
@@ -36,7 +46,7 @@ int gFailCode = 1;
 
 double secondsSince(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 
-void setFailure(const std::string& what, int code) {
+[[maybe_unused]] void setFailure(const std::string& what, int code) {
   std::lock_guard lock(gFailMutex);
   if (gFailed.load()) return;
   gFailWhat = what;
@@ -95,13 +105,6 @@ struct Reader {
 #if TEGEL_HAVE_MPI
 constexpr int kTagError = 1, kTagTiles = 4, kTagTilesReply = 5;
 
-// Tiles mode on rank 0: the last frame (step) whose tiles are all in, the requests of ranks
-// already at a later frame than rank 0, and whether a TileDealer's thread answers requests
-// now (otherwise rank 0's waits answer the late ones: answerLateTiles).
-std::atomic<int> gTilesDoneStep{-1};
-std::atomic<bool> gDealerActive{false};
-std::mutex gTilesMutex;
-std::vector<std::pair<int, std::string>> gDeferred;  // (from, request) for a later step
 void answerLateTiles();
 
 void check(int rc, const char* what) {
@@ -236,7 +239,7 @@ bool recvBytes(int source, int tag, std::string& out, int* from, const std::atom
 }
 #endif
 
-void onTerminate(int sig) {
+[[maybe_unused]] void onTerminate(int sig) {
   static const char msg[] =
       "tegel: rank 0: the job was ended by the MPI launcher (SIGTERM): another rank failed (mpirun names it "
       "and the cause); no output is kept\n";
