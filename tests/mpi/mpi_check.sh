@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Distributed rendering checks (ctest label mpi, tests/mpi/CMakeLists.txt):
 #   mpi_check.sh TEGEL SOURCE_DIR CASE
-# CASE: identical-<backend> | frames | auto | kill | throw | badinput
+# CASE: identical-<backend> | frames | auto | commands | kill | throw | badinput
 # Images are written as EXR (linear float) and compared pixel for pixel with one process's
 # (idiff -fail 0: any difference fails; the files differ anyway in their capDate).
 set -uo pipefail
@@ -92,6 +92,28 @@ a = json.load(open('$WORK/s.json'))['distributed']['mode']
 b = json.load(open('$WORK/o/s.json'))['distributed']['mode']
 assert (a, b) == ('tiles', 'frames'), (a, b)" || fail "auto picked the wrong mode"
     echo "ok: auto"
+    ;;
+  commands)
+    # bench: the configurations dealt across 2 ranks, reported in order by rank 0
+    "${MPIRUN[@]}" 2 "$TEGEL" bench scenes/quick.json --backend all --reps 1 --warmup 0 --json --width 32 \
+      --height 24 >"$WORK/bench.json" || fail "bench: exit $?"
+    python3 -c "
+import json
+b = json.load(open('$WORK/bench.json'))
+assert b['ranks'] == 2, b.get('ranks')
+assert [r['backend'] for r in b['results']] == ['raster', 'ray', 'reference'], [r['backend'] for r in b['results']]" ||
+      fail "bench results"
+    # sweep: the points dealt across 2 ranks score as in one process (the same images)
+    common=(scenes/quick.json --axis spp=1,2 --reps 1 --truth-spp 8 --width 48 --height 32 --no-plot --no-maps -q)
+    "$TEGEL" sweep "${common[@]}" --out "$WORK/s1" || fail "sweep, one process: exit $?"
+    "${MPIRUN[@]}" 2 "$TEGEL" sweep "${common[@]}" --out "$WORK/s2" || fail "sweep, 2 ranks: exit $?"
+    python3 -c "
+import json
+a, b = (json.load(open('$WORK/' + d + '/results.json'))['points'] for d in ('s1', 's2'))
+fa = [(p['label'], p['flip_mean']) for p in a]
+fb = [(p['label'], p['flip_mean']) for p in b]
+assert fa == fb and len(fa) == 3, (fa, fb)" || fail "sweep scores differ"
+    echo "ok: bench and sweep under mpirun"
     ;;
   kill | throw)
     # rank 1 fails at the start of its first frame (kill: SIGKILL, no handler runs on it)
