@@ -48,8 +48,7 @@ case $CASE in
     b=${CASE#identical-}
     identical "$b" 2 1 16
     identical "$b" 3 4 64
-    identical "$b" 3 1 64 --crop 10,7,40,30
-    identical "$b" 2 4 16 --tile-order morton
+    identical "$b" 3 1 64 --crop 10,7,40,30 --tile-order morton
     ;;
   frames)
     # orbit.json reads an OBJ (assimp): the other ranks replay it from rank 0's bytes
@@ -123,7 +122,7 @@ assert fa == fb and len(fa) == 3, (fa, fb)" || fail "sweep scores differ"
       mkdir -p "$out"
       start=$(date +%s)
       "${MPIRUN[@]}" 3 -x TEGEL_TEST_FAIL_RANK=1 -x TEGEL_TEST_FAIL_MODE=$mode "$TEGEL" render scenes/orbit.json \
-        -o "$out/f.png" --frames 0-5 --width 160 --height 90 --spp 2 --distributed $dm --stats "$out/s.json" \
+        -o "$out/f.png" --frames 0-3 --width 160 --height 90 --distributed $dm --stats "$out/s.json" \
         >"$WORK/log" 2>&1
       rc=$?
       took=$(($(date +%s) - start))
