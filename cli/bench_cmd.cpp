@@ -144,7 +144,7 @@ int runBench(const BenchArgs& a) {
   std::vector<Scene> scenes;
   scenes.reserve(a.scenes.size());
   std::vector<Config> configs;
-  for (const std::string& f : a.scenes) scenes.push_back(loadScene(f));
+  for (const std::string& f : a.scenes) scenes.push_back(loadScene(f, a.flags.importOptions()));
   for (size_t i = 0; i < scenes.size(); ++i) {
     if (backends.empty()) {
       configs.push_back({a.scenes[i], &scenes[i], a.flags.resolve(scenes[i])});

@@ -52,6 +52,7 @@ int main(int argc, char** argv) {
   tegel::registerBenchCommand(app, exitCode);
   tegel::registerSweepCommand(app, exitCode);
   tegel::registerCompareCommand(app, exitCode);
+  tegel::registerInfoCommand(app, exitCode);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -46,6 +46,10 @@ void CliRenderFlags::add(CLI::App& cmd) {
   cmd.add_flag("--validate", validate, "check every buffer for NaN/Inf; report the first bad pixel (exit 1)");
   cmd.add_option("--crop", crop, "x,y,w,h: render only this rectangle (the rest stays background)");
   cmd.add_option("--pixel", pixel, "x,y: render only this pixel (same as --crop x,y,1,1)");
+  cmd.add_option("--camera", camera,
+                 "an imported scene file's camera: its index (0 is the first, the default) or its name; "
+                 "a file without cameras is framed automatically (docs/scene-format.md)")
+      ->check(nonEmpty());
 }
 
 RenderOptions CliRenderFlags::resolve(const Scene& scene) const {

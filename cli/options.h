@@ -26,8 +26,10 @@ struct CliRenderFlags {
   std::map<std::string, std::optional<int>> knobs;
   bool validate = false;
   std::optional<std::string> crop, pixel;  // "x,y,w,h" and "x,y"
+  std::optional<std::string> camera;        // --camera: an imported file's camera (index or name)
 
   void add(CLI::App& cmd);  // registers the flags on a subcommand
+  ImportOptions importOptions() const { return {camera.value_or("")}; }  // for loadScene
   // Scene defaults with these overrides applied and validated (InputError names the flag).
   RenderOptions resolve(const Scene& scene) const;
 };

@@ -39,6 +39,7 @@ struct RenderArgs {
   std::string frames;
   bool quiet = false;
   std::string resume;  // "" (all or nothing), "on" (--resume), "force" (--resume=force)
+  std::string printScene;  // --print-scene: the resolved scene as tegel JSON ({scene} as for --stats)
   CliRenderFlags flags;
 };
 
@@ -55,7 +56,7 @@ struct Job {
   Clock::time_point loadStart, loadEnd;
   bool animated = false;
   int firstFrame = 0, lastFrame = 0;
-  std::string imagePattern, heatmapPattern, statsPath, tracePath;
+  std::string imagePattern, heatmapPattern, statsPath, tracePath, printScenePath;
 };
 
 void checkFolder(const std::string& p, const std::string& flag) {
@@ -129,7 +130,7 @@ Plan planJobs(const RenderArgs& a, HeatmapMode& heatmapMode, HeatmapOptions& hea
     j.file = file;
     j.stem = std::filesystem::path(file).stem().string();
     j.loadStart = Clock::now();
-    j.scene = loadScene(file);
+    j.scene = loadScene(file, a.flags.importOptions());
     j.opt = a.flags.resolve(j.scene);
     checkRenderMemory(j.scene, j.opt, file);  // refused up front, not OOM-killed half way
     j.loadEnd = Clock::now();
@@ -169,6 +170,11 @@ Plan planJobs(const RenderArgs& a, HeatmapMode& heatmapMode, HeatmapOptions& hea
     if (!j.tracePath.empty()) {
       checkFolder(j.tracePath, "--trace");
       claim(j.tracePath, "--trace", file);
+    }
+    if (!a.printScene.empty()) {
+      j.printScenePath = outputPattern(a.printScene, j.stem, several, false, false, "--print-scene");
+      checkFolder(j.printScenePath, "--print-scene");
+      claim(j.printScenePath, "--print-scene", file);
     }
     for (const std::string& w : j.scene.warnings) std::cerr << "tegel render: warning: " << w << "\n";
     jobs.push_back(std::move(j));
@@ -336,6 +342,7 @@ void renderJob(const RenderArgs& a, Job& j, HeatmapMode heatmapMode, const Heatm
   stats.seconds.render = renderSum;
   stats.seconds.write = writeSum;
   stats.seconds.total = secondsBetween(j.loadStart, Clock::now());
+  if (!j.printScenePath.empty()) writeTextAtomic(j.printScenePath, resolvedSceneJson(j.scene, opt), staged);
   if (!j.statsPath.empty()) {
     nlohmann::json s = stats.toJson();
     if (j.animated) {
@@ -405,7 +412,7 @@ int runRender(const RenderArgs& a) {
 void registerRenderCommand(CLI::App& app, int& exitCode) {
   auto args = std::make_shared<RenderArgs>();
   auto* cmd = app.add_subcommand("render", "render one or more scenes (stills or animations) to images");
-  cmd->add_option("scene", args->scenes, "scene file(s) (JSON, docs/scene-format.md)")->required()->check(nonEmpty());
+  cmd->add_option("scene", args->scenes, "scene file(s): tegel JSON, or .gltf .glb .obj .ply .fbx .nff (docs/scene-format.md)")->required()->check(nonEmpty());
   cmd->add_option("-o,--output", args->output,
                   "output image (.png .jpg .ppm sRGB 8-bit; .exr .tif linear). Patterns: {scene} = the "
                   "scene file's stem, %04d (or %d) = the frame number. Several scenes without {scene}: "
@@ -437,6 +444,11 @@ void registerRenderCommand(CLI::App& app, int& exitCode) {
                   "sequence across jobs, e.g. a Slurm array")
       ->check(nonEmpty());
   cmd->add_flag("-q,--quiet", args->quiet, "no progress or summary on stderr");
+  cmd->add_option("--print-scene", args->printScene,
+                  "also write the resolved scene (an imported file's camera, lights and materials, the "
+                  "flags' overrides) as tegel JSON, to edit and render again ({scene} as for --stats; "
+                  "`tegel info FILE --print-scene OUT` writes it without rendering)")
+      ->check(nonEmpty());
   cmd->add_flag("--resume{on}", args->resume,
                 "resumable batch: each frame is renamed into place as it finishes and recorded in a "
                 "manifest beside the outputs (.<name>.tegel-resume); the same command run again skips "

@@ -637,7 +637,7 @@ void plotResults(const SweepConfig& cfg, const SweepLog& log) {
 SweepResult runSweep(const SweepConfig& cfg) {
   checkSweepConfig(cfg);
   const SweepLog log{cfg.quiet};
-  const Scene scene = loadScene(cfg.scene);
+  const Scene scene = loadScene(cfg.scene, cfg.base.importOptions());
   const double loadStart = loadAverage();
   for (const std::string& w : scene.warnings) log("warning: " + w);
   SweepResult res;

@@ -9,6 +9,7 @@
 #include "mesh_reader.h"
 
 #include "geometry.h"
+#include "scene_import.h"
 
 #include <assimp/DefaultIOSystem.h>
 #include <assimp/Importer.hpp>
@@ -428,10 +429,10 @@ void checkRaw(aiScene* s) {
   }
 }
 
-MeshFile readAssimp(const fs::path& p, uint64_t maxTriangles) {
-  MeshFile out;
-  Assimp::Importer importer;
-  importer.SetIOHandler(new RecordingIOSystem(out.opened));  // the importer owns and deletes it
+}  // namespace
+
+const aiScene* readAssimpScene(Assimp::Importer& importer, const fs::path& p, std::vector<std::string>& opened) {
+  importer.SetIOHandler(new RecordingIOSystem(opened));  // the importer owns and deletes it
   // Keep only triangles: points and lines are removed by SortByPType.
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
   const aiScene* as = importer.ReadFile(p.string(), 0);
@@ -439,65 +440,14 @@ MeshFile readAssimp(const fs::path& p, uint64_t maxTriangles) {
   checkRaw(const_cast<aiScene*>(as));
   as = importer.ApplyPostProcessing(aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType);
   if (!as || !as->mRootNode) fail(std::string("post-processing failed: ") + importer.GetErrorString());
-  if (!out.opened.empty() && out.opened.front() != p.string()) {
-    auto it = std::find(out.opened.begin(), out.opened.end(), p.string());
-    if (it != out.opened.end()) std::rotate(out.opened.begin(), it, it + 1);
+  if (!opened.empty() && opened.front() != p.string()) {
+    auto it = std::find(opened.begin(), opened.end(), p.string());
+    if (it != opened.end()) std::rotate(opened.begin(), it, it + 1);
   }
-
-  Mesh& m = out.mesh;
-  // Walk the node hierarchy so glTF node transforms are honoured. A mesh may be placed by
-  // many nodes: the triangles are bounded as they are added, and so are the visits.
-  struct Item {
-    const aiNode* node;
-    aiMatrix4x4 xf;
-  };
-  std::vector<Item> stack{{as->mRootNode, as->mRootNode->mTransformation}};
-  for (size_t visited = 0; !stack.empty(); ++visited) {
-    if (visited > (1u << 20)) fail("more than 2^20 node placements");
-    const Item it = stack.back();
-    stack.pop_back();
-    for (unsigned c = it.node->mNumChildren; c-- > 0;)
-      stack.push_back({it.node->mChildren[c], it.xf * it.node->mChildren[c]->mTransformation});
-    for (unsigned k = 0; k < it.node->mNumMeshes; ++k) {
-      const aiMesh* am = as->mMeshes[it.node->mMeshes[k]];
-      if (m.indices.size() + am->mNumFaces > maxTriangles)
-        fail("more than " + std::to_string(maxTriangles) + " triangles");
-      if (m.positions.size() + am->mNumVertices > uint64_t(std::numeric_limits<uint32_t>::max()))
-        fail("more than 2^32 - 1 vertices");
-      Mesh sub;
-      sub.positions.reserve(am->mNumVertices);
-      for (unsigned v = 0; v < am->mNumVertices; ++v)
-        sub.positions.push_back({am->mVertices[v].x, am->mVertices[v].y, am->mVertices[v].z});
-      for (unsigned f = 0; f < am->mNumFaces; ++f) {
-        const aiFace& face = am->mFaces[f];
-        if (face.mNumIndices != 3) continue;
-        bool ok = true;
-        for (int q = 0; q < 3; ++q) ok = ok && face.mIndices[q] < am->mNumVertices;
-        if (ok) sub.indices.push_back({face.mIndices[0], face.mIndices[1], face.mIndices[2]});
-      }
-      if (am->HasNormals()) {
-        sub.normals.reserve(am->mNumVertices);
-        for (unsigned v = 0; v < am->mNumVertices; ++v) {
-          const Vec3 n(am->mNormals[v].x, am->mNormals[v].y, am->mNormals[v].z);
-          const double len = glm::length(n);
-          sub.normals.push_back(len > 0 && std::isfinite(len) ? n / len : Vec3(0));
-        }
-      } else {
-        computeVertexNormals(sub);
-      }
-      Mat4 xf(1.0);  // aiMatrix4x4 is row-major (a1..a4 is the first row); glm is column-major
-      for (int r = 0; r < 4; ++r)
-        for (int c = 0; c < 4; ++c) xf[c][r] = it.xf[r][c];
-      if (xf != Mat4(1.0)) transformMesh(sub, xf);
-      const uint32_t offset = uint32_t(m.positions.size());
-      m.positions.insert(m.positions.end(), sub.positions.begin(), sub.positions.end());
-      m.normals.insert(m.normals.end(), sub.normals.begin(), sub.normals.end());
-      for (auto t : sub.indices) m.indices.push_back({t[0] + offset, t[1] + offset, t[2] + offset});
-    }
-  }
-  return out;
+  return as;
 }
 
+namespace {
 }  // namespace
 
 MeshFile readPly(std::string_view data, uint64_t maxTriangles) {
@@ -524,8 +474,28 @@ MeshFile readMeshFile(const fs::path& p, uint64_t maxTriangles) {
       out.opened = {p.string()};
       return out;
     }
-    if (ext == ".obj" || ext == ".gltf" || ext == ".glb") return readAssimp(p, maxTriangles);
-    fail("unsupported mesh format '" + p.extension().string() + "' (OBJ, PLY, glTF: .obj .ply .gltf .glb)");
+    if (ext == ".obj" || ext == ".gltf" || ext == ".glb" || ext == ".fbx" || ext == ".nff") {
+      // every part of the file in one mesh, in the importer's order (scene_import.h), NFF spheres
+      // tessellated at level 3
+      ImportedFile f = importFile(p, maxTriangles);
+      MeshFile out;
+      out.opened = f.opened;
+      out.droppedFaces = f.droppedFaces;
+      Mesh& m = out.mesh;
+      auto append = [&](const Mesh& sub) {
+        if (m.positions.size() + sub.positions.size() > uint64_t(std::numeric_limits<uint32_t>::max()))
+          fail("more than 2^32 - 1 vertices");
+        const uint32_t offset = uint32_t(m.positions.size());
+        m.positions.insert(m.positions.end(), sub.positions.begin(), sub.positions.end());
+        m.normals.insert(m.normals.end(), sub.normals.begin(), sub.normals.end());
+        for (auto t : sub.indices) m.indices.push_back({t[0] + offset, t[1] + offset, t[2] + offset});
+      };
+      for (const Mesh& part : f.parts) append(part);
+      for (const Sphere& s : f.spheres) append(tessellateSphere(s, 3));
+      if (m.indices.size() > maxTriangles) fail("more than " + std::to_string(maxTriangles) + " triangles");
+      return out;
+    }
+    fail("unsupported mesh format '" + p.extension().string() + "' (.obj .ply .gltf .glb .fbx .nff)");
   } catch (const InputError& e) {
     throw InputError(prefix + e.what());
   } catch (const std::runtime_error& e) {  // assimp's DeadlyImportError, Assimp::AssertFailure

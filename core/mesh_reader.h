@@ -12,6 +12,11 @@
 #include <string_view>
 #include <vector>
 
+namespace Assimp {
+class Importer;
+}
+struct aiScene;
+
 namespace tegel {
 
 struct MeshFile {
@@ -26,7 +31,16 @@ struct MeshFile {
 // `maxTriangles` triangles. Throws InputError "<what>" (no file name: the caller adds it).
 MeshFile readPly(std::string_view data, uint64_t maxTriangles);
 
-// Reads a mesh file by its extension (.obj .ply .gltf .glb, any case). Throws InputError
+// Imports `p` with assimp (OBJ, glTF, FBX) into `importer`: every file assimp opens is added
+// to `opened` (the file first), the raw import is checked (face indices, primitive types,
+// node references, 2^20 nodes at most) before triangulation, vertex welding and the removal
+// of points and lines. Throws InputError "<what>" (no file name). The scene lives as long as
+// `importer`.
+const aiScene* readAssimpScene(Assimp::Importer& importer, const std::filesystem::path& p,
+                               std::vector<std::string>& opened);
+
+// Reads a mesh file by its extension (.obj .ply .gltf .glb .fbx .nff, any case): all of the
+// file's parts in one mesh (scene_import.h's order; NFF spheres tessellated at level 3). Throws InputError
 // "cannot read mesh <file>: <what>". Also used by the fuzz targets (fuzz/).
 MeshFile readMeshFile(const std::filesystem::path& file, uint64_t maxTriangles);
 

@@ -124,6 +124,21 @@ struct SceneInput {
   std::string what;  // the JSON path naming it: "objects[2].file", or "objects[2].file, read with meshes/a.obj"
 };
 
+// Where an imported scene's automatic choices came from (core/scene_import.h), for `tegel info`
+// and --print-scene; format "json" and the rest empty for a tegel JSON scene.
+struct ImportNotes {
+  std::string format = "json";
+  bool cameraFramed = false;  // the file has no camera: core/framing.h chose one
+  bool interior = false;      // framed from inside (the interior rule)
+  double enclosed = 0;        // the interior rule's measure (core/framing.h enclosedFraction)
+  bool lightsAdded = false;   // the file has no lights: a headlight and a key light
+  size_t cameras = 0;         // cameras in the file
+  std::string cameraName;     // the one chosen
+  size_t sourceMeshes = 0;    // meshes converted once each; meshes.size() placements share them
+  // per Scene::meshes entry: the file and part it came from (empty for a JSON scene)
+  std::vector<std::pair<std::string, int>> meshSource;
+};
+
 struct Scene {
   std::filesystem::path file;  // where it was loaded from (for messages)
   Camera camera;
@@ -139,6 +154,7 @@ struct Scene {
   size_t invalidDropped = 0;     // triangles with NaN/Inf vertices removed at load time
   std::vector<std::string> warnings;
   std::vector<SceneInput> inputs;  // each file once, in the order first read
+  ImportNotes imported;
 
   size_t triangleCount() const;
   // Axis-aligned bounds of all geometry (mesh vertices, spheres); lo > hi when empty.
@@ -158,7 +174,12 @@ constexpr uint64_t kMaxSceneTriangles = uint64_t(1) << 16;
 
 // Loads a scene file (docs/scene-format.md, version 1). Throws InputError naming file and JSON
 // path (an unknown key too). Warnings (dropped degenerate triangles) go to scene.warnings.
-Scene loadScene(const std::filesystem::path& file);
+// Other formats (glTF, OBJ, PLY, FBX, NFF; chosen by extension, core/scene_import.h) are
+// imported, their camera chosen by `opt`.
+struct ImportOptions {
+  std::string camera;  // --camera: "" the file's first; a number N (0-based) or a camera's name
+};
+Scene loadScene(const std::filesystem::path& file, const ImportOptions& opt = {});
 // Same, from JSON text; `file` names the source in messages and anchors relative paths.
 Scene loadSceneFromString(const std::string& json, const std::filesystem::path& file);
 

@@ -5,6 +5,7 @@
 // NaN literal, but 1e999 parses as inf).
 #include "geometry.h"
 #include "mesh_reader.h"
+#include "scene_import.h"
 #include "scene.h"
 
 #include <cstdio>
@@ -172,6 +173,7 @@ class Loader {
   Scene& scene_;
   uint64_t triangles_ = 0;  // generated and loaded so far (kMaxSceneTriangles)
   std::map<std::string, Mesh> meshFiles_;  // mesh files read so far, before their transforms
+  std::map<std::string, std::vector<Mesh>> imports_;  // files read for their parts ("part")
 };
 
 void Loader::load(const Json& root) {
@@ -474,12 +476,34 @@ Mesh Loader::loadMeshFile(const Json& o, const std::string& path) {
   // parser to trust with counts from the file (an OFF header of 2e9 vertices: bad_alloc)
   std::string ext = p.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
-  if (ext != ".obj" && ext != ".ply" && ext != ".gltf" && ext != ".glb")
+  if (ext != ".obj" && ext != ".ply" && ext != ".gltf" && ext != ".glb" && ext != ".fbx" && ext != ".nff")
     fail(fp, "unsupported mesh format '" + p.extension().string() + "' in " + p.string() +
-                 " (OBJ, PLY, glTF: .obj .ply .gltf .glb)");
+                 " (OBJ, PLY, glTF, FBX, NFF: .obj .ply .gltf .glb .fbx .nff)");
   // one read per file: a scene placing the bunny 1000 times read and welded it 1000 times
   // before kMaxSceneTriangles stopped it
   const std::string cacheKey = p.lexically_normal().string();
+  if (const Json* pj = find(o, "part")) {
+    // one placement of the importer's (scene_import.h), as --print-scene writes them
+    const std::string pp = key(path, "part");
+    const int64_t part = integer(*pj, pp, 0, INT32_MAX);
+    auto it = imports_.find(cacheKey);
+    if (it == imports_.end()) {
+      ImportedFile f;
+      try {
+        f = importFile(p, kMaxSceneTriangles);
+      } catch (const InputError& e) {
+        fail(fp, e.what());
+      }
+      scene_.inputs.push_back({p, fp});
+      for (const std::string& other : f.opened)
+        if (other != p.string()) scene_.inputs.push_back({other, fp + ", read with " + p.string()});
+      it = imports_.emplace(cacheKey, std::move(f.parts)).first;
+    }
+    if (uint64_t(part) >= it->second.size())
+      fail(pp, "part " + std::to_string(part) + " of " + p.string() + ", which has " +
+                   std::to_string(it->second.size()) + " parts (0.." + std::to_string(it->second.size()) + " - 1)");
+    return it->second[size_t(part)];
+  }
   if (auto it = meshFiles_.find(cacheKey); it != meshFiles_.end()) return it->second;
   MeshFile mf;
   try {
@@ -526,7 +550,7 @@ void Loader::loadObject(const Json& o, const std::string& path) {
   Mesh m;
   std::string name = type;
   if (type == "mesh") {
-    checkKeys(o, path, {"type", "file", "material", "transform"});
+    checkKeys(o, path, {"type", "file", "part", "material", "transform"});
     m = loadMeshFile(o, path);
     countTriangles(m.indices.size(), path);
     name = "mesh " + o["file"].get<std::string>();
@@ -745,10 +769,13 @@ Scene loadSceneFromString(const std::string& text, const fs::path& file) {
   return scene;
 }
 
-Scene loadScene(const fs::path& file) {
+Scene loadScene(const fs::path& file, const ImportOptions& opt) {
   std::error_code ec;
   if (!fs::exists(file, ec)) throw InputError(file.string() + ": scene file not found");
   if (!fs::is_regular_file(file, ec)) throw InputError(file.string() + ": not a regular file");
+  if (sceneFormatOf(file) != SceneFormat::Json) return importScene(file, opt);  // scene_import.cpp
+  if (!opt.camera.empty())
+    throw InputError("--camera: " + file.string() + " is a tegel JSON scene, which has one camera");
   // read whole and parsed into a DOM (about 10x the text): a 20 GB file ran out of memory
   // (std::bad_alloc, "internal error", exit 1). Large meshes belong in mesh files.
   constexpr uintmax_t kMaxSceneBytes = uintmax_t(1) << 30;
