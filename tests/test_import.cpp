@@ -20,6 +20,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <random>
 #include <unistd.h>
 
 namespace tegel {
@@ -406,6 +407,40 @@ TEST(ImportNff, HostileInputNamesTheLine) {
       EXPECT_NE(std::string(e.what()).find(c.expect), std::string::npos) << "got: " << e.what();
     }
   }
+}
+
+// Mutations of the corpus NFF (deterministic: byte flips, deleted and duplicated spans,
+// truncations, digits turned huge): each either reads or is an InputError, never a crash,
+// a hang or another exception. The fuzz build (fuzz/) runs the sanitizers; this runs in
+// every build.
+TEST(ImportNff, MutatedFilesReadOrFailCleanly) {
+  std::ifstream f(corpus() / "corpus.nff", std::ios::binary);
+  const std::string seed((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  std::mt19937_64 rng(23);
+  const std::string alphabet = "0123456789-+.eE \n#pcsfvlb9999999999";
+  size_t ok = 0, refused = 0;
+  for (int i = 0; i < 3000; ++i) {
+    std::string t = seed;
+    for (int k = 1 + int(rng() % 4); k > 0 && !t.empty(); --k) {
+      const size_t at = rng() % t.size();
+      switch (rng() % 5) {
+        case 0: t[at] = alphabet[rng() % alphabet.size()]; break;
+        case 1: t.erase(at, 1 + rng() % 16); break;
+        case 2: t.insert(at, t.substr(at, 1 + rng() % 32)); break;
+        case 3: t.resize(at); break;
+        default: t.insert(at, "99999999999"); break;
+      }
+    }
+    try {
+      readNff(t, "m.nff", 1u << 20);
+      ++ok;
+    } catch (const InputError& e) {
+      ASSERT_EQ(std::string(e.what()).rfind("m.nff:", 0), 0u) << e.what();
+      ++refused;
+    }
+  }
+  EXPECT_GT(ok, 0u);
+  EXPECT_GT(refused, 0u);
 }
 
 TEST(ImportNff, CommandLineExitsTwoAndWritesNothing) {
