@@ -477,7 +477,13 @@ MeshFile readMeshFile(const fs::path& p, uint64_t maxTriangles) {
     if (ext == ".obj" || ext == ".gltf" || ext == ".glb" || ext == ".fbx" || ext == ".nff") {
       // every part of the file in one mesh, in the importer's order (scene_import.h), NFF spheres
       // tessellated at level 3
-      ImportedFile f = importFile(p, maxTriangles);
+      ImportedFile f;
+      try {
+        f = importFile(p, maxTriangles);
+      } catch (const InputError& e) {  // "<file>: what": the prefix below names the file
+        const std::string w = e.what(), named = p.string() + ": ";
+        fail(w.rfind(named, 0) == 0 ? w.substr(named.size()) : w);
+      }
       MeshFile out;
       out.opened = f.opened;
       out.droppedFaces = f.droppedFaces;

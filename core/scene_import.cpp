@@ -16,6 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
+#include <functional>
 #include <cmath>
 #include <map>
 #include <set>
@@ -547,7 +548,37 @@ std::string sceneToJson(const Scene& s) {
     for (const CameraKey& k : s.animation.keys) keys.push_back({{"frame", k.frame}, {"eye", v3(k.eye)}, {"target", v3(k.target)}});
     j["animation"] = {{"frames", s.animation.frames}, {"keys", keys}};
   }
-  return j.dump(1) + "\n";
+  // objects indented, arrays of numbers on one line ([x, y, z], [i, j, k]): readable and editable
+  std::string out;
+  std::function<void(const Json&, int)> write = [&](const Json& v, int depth) {
+    const std::string pad(size_t(2 * depth), ' '), inner(size_t(2 * depth + 2), ' ');
+    if (v.is_object() && !v.empty()) {
+      out += "{\n";
+      size_t k = 0;
+      for (auto it = v.begin(); it != v.end(); ++it, ++k) {
+        out += inner + Json(it.key()).dump() + ": ";
+        write(it.value(), depth + 1);
+        out += k + 1 < v.size() ? ",\n" : "\n";
+      }
+      out += pad + "}";
+    } else if (v.is_array() && !v.empty() && !std::all_of(v.begin(), v.end(), [](const Json& e) { return e.is_number(); })) {
+      out += "[\n";
+      for (size_t k = 0; k < v.size(); ++k) {
+        out += inner;
+        write(v[k], depth + 1);
+        out += k + 1 < v.size() ? ",\n" : "\n";
+      }
+      out += pad + "]";
+    } else if (v.is_array()) {
+      out += "[";
+      for (size_t k = 0; k < v.size(); ++k) out += (k ? ", " : "") + v[k].dump();
+      out += "]";
+    } else {
+      out += v.dump();
+    }
+  };
+  write(j, 0);
+  return out + "\n";
 }
 
 }  // namespace tegel

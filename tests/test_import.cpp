@@ -232,6 +232,23 @@ TEST(ImportObj, MtlMapping) {
   EXPECT_TRUE(mtl);
 }
 
+// FBX: the OBJ corpus exported by Debian's assimp-utils (`assimp export`), read back.
+TEST(ImportFbx, TheObjCorpusExportedByAssimp) {
+  if (!fs::exists("/usr/bin/assimp")) GTEST_SKIP() << "assimp-utils (/usr/bin/assimp) is not installed";
+  const fs::path fbx = corpus() / "exported.fbx";
+  const std::string cmd = "/usr/bin/assimp export " + (corpus() / "corpus.obj").string() + " " + fbx.string() + " >/dev/null 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const Scene obj = loadScene(corpus() / "corpus.obj"), s = loadScene(fbx);
+  EXPECT_EQ(s.imported.format, "fbx");
+  EXPECT_EQ(s.triangleCount(), obj.triangleCount());
+  EXPECT_VEC_NEAR(material(s, "shiny").diffuse, material(obj, "shiny").diffuse, 1e-6);
+  EXPECT_VEC_NEAR(material(s, "shiny").specular, material(obj, "shiny").specular, 1e-6);
+  const auto [lo, hi] = s.bounds();
+  const auto [olo, ohi] = obj.bounds();
+  EXPECT_VEC_NEAR(lo, olo, 1e-5);
+  EXPECT_VEC_NEAR(hi, ohi, 1e-5);
+}
+
 // Every corner of the bounds lies inside the view (the bounding sphere fits the narrower side).
 void expectBoundsInView(const Scene& s) {
   const auto [lo, hi] = s.bounds();

@@ -1036,7 +1036,7 @@ TEST(SceneLoaderMesh, OnlyObjPlyGltfByExtension) {
       msg = e.what();
     }
     EXPECT_NE(msg.find("scene.json: objects[0].file: unsupported mesh format"), std::string::npos) << msg;
-    EXPECT_NE(msg.find("(OBJ, PLY, glTF: .obj .ply .gltf .glb)"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("(OBJ, PLY, glTF, FBX, NFF: .obj .ply .gltf .glb .fbx .nff)"), std::string::npos) << msg;
   }
   EXPECT_EQ(loadScene(dir.write("ok.json", withObject({{"type", "mesh"}, {"file", "QUAD.OBJ"}}).dump())).triangleCount(),
             2u);
