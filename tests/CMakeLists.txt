@@ -19,6 +19,7 @@ set(TEGEL_IMAGE_TESTS test_bad_input test_batch test_bench_cmd test_cli_render t
 set(TEGEL_SLOW_TESTS test_sweep)
 set(TEGEL_TESTS_slow_test_image_metrics "TreePair.*")
 set(TEGEL_TESTS_image_test_scene_loader "SceneLoaderCli.*")
+set(TEGEL_TESTS_image_test_import "ImportCli.*:ImportNff.CommandLine*:ImportFraming.SponzaFromInside:ImportDifferential.*")
 
 foreach(src ${TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)

@@ -232,11 +232,14 @@ TEST(ImportObj, MtlMapping) {
   EXPECT_TRUE(mtl);
 }
 
-// FBX: the OBJ corpus exported by Debian's assimp-utils (`assimp export`), read back.
+// FBX: the OBJ corpus exported by Debian's assimp-utils (`assimp export -ffbxa`, ASCII FBX),
+// read back. (assimp 5.2.5 cannot read its own binary FBX export: "FBX-Tokenize ... block
+// offset is out of range", an exit 2 naming the file.)
 TEST(ImportFbx, TheObjCorpusExportedByAssimp) {
   if (!fs::exists("/usr/bin/assimp")) GTEST_SKIP() << "assimp-utils (/usr/bin/assimp) is not installed";
   const fs::path fbx = corpus() / "exported.fbx";
-  const std::string cmd = "/usr/bin/assimp export " + (corpus() / "corpus.obj").string() + " " + fbx.string() + " >/dev/null 2>&1";
+  const std::string cmd =
+      "/usr/bin/assimp export " + (corpus() / "corpus.obj").string() + " " + fbx.string() + " -ffbxa >/dev/null 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
   const Scene obj = loadScene(corpus() / "corpus.obj"), s = loadScene(fbx);
   EXPECT_EQ(s.imported.format, "fbx");
