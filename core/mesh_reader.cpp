@@ -456,24 +456,26 @@ MeshFile readPly(std::string_view data, uint64_t maxTriangles) {
   return out;
 }
 
+MeshFile readPlyFile(const fs::path& p, uint64_t maxTriangles) {
+  std::error_code ec;
+  const uintmax_t size = fs::file_size(p, ec);
+  if (ec) fail("cannot get its size: " + ec.message());
+  // a file of kMaxSceneTriangles triangles and their vertices, binary, is under 2 GiB
+  if (size > (uintmax_t(4) << 30)) fail("the file is " + std::to_string(size) + " bytes, more than 4 GiB");
+  std::ifstream f(p, std::ios::binary);
+  std::string data(size, '\0');
+  if (!f.read(data.data(), std::streamsize(size))) fail("cannot read the file");
+  MeshFile out = readPly(data, maxTriangles);
+  out.opened = {p.string()};
+  return out;
+}
+
 MeshFile readMeshFile(const fs::path& p, uint64_t maxTriangles) {
   const std::string prefix = "cannot read mesh " + p.string() + ": ";
   std::string ext = p.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return char(std::tolower(c)); });
   try {
-    if (ext == ".ply") {
-      std::error_code ec;
-      const uintmax_t size = fs::file_size(p, ec);
-      if (ec) fail("cannot get its size: " + ec.message());
-      // a file of kMaxSceneTriangles triangles and their vertices, binary, is under 2 GiB
-      if (size > (uintmax_t(4) << 30)) fail("the file is " + std::to_string(size) + " bytes, more than 4 GiB");
-      std::ifstream f(p, std::ios::binary);
-      std::string data(size, '\0');
-      if (!f.read(data.data(), std::streamsize(size))) fail("cannot read the file");
-      MeshFile out = readPly(data, maxTriangles);
-      out.opened = {p.string()};
-      return out;
-    }
+    if (ext == ".ply") return readPlyFile(p, maxTriangles);
     if (ext == ".obj" || ext == ".gltf" || ext == ".glb" || ext == ".fbx" || ext == ".nff") {
       // every part of the file in one mesh, in the importer's order (scene_import.h), NFF spheres
       // tessellated at level 3

@@ -31,6 +31,9 @@ struct MeshFile {
 // `maxTriangles` triangles. Throws InputError "<what>" (no file name: the caller adds it).
 MeshFile readPly(std::string_view data, uint64_t maxTriangles);
 
+// Reads the PLY file `p` (any extension) with readPly; InputError "<what>" (no file name).
+MeshFile readPlyFile(const std::filesystem::path& p, uint64_t maxTriangles);
+
 // Imports `p` with assimp (OBJ, glTF, FBX) into `importer`: every file assimp opens is added
 // to `opened` (the file first), the raw import is checked (face indices, primitive types,
 // node references, 2^20 nodes at most) before triangulation, vertex welding and the removal

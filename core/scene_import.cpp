@@ -300,7 +300,7 @@ ImportedFile importAssimp(const fs::path& p, SceneFormat fmt, uint64_t maxTriang
 }
 
 ImportedFile importPly(const fs::path& p, uint64_t maxTriangles) {
-  MeshFile mf = readMeshFile(p, maxTriangles);  // the bounded PLY reader
+  MeshFile mf = readPlyFile(p, maxTriangles);  // the bounded PLY reader, whatever the extension
   ImportedFile out;
   out.format = SceneFormat::Ply;
   Material m;

@@ -96,6 +96,15 @@ TEST(ImportFormat, ChosenByExtensionAndSniffed) {
   fs::copy_file(corpus() / "corpus.glb", corpus() / "binary.model", fs::copy_options::overwrite_existing);
   EXPECT_EQ(sceneFormatOf(corpus() / "binary.model"), SceneFormat::Gltf);
   EXPECT_EQ(sceneFormatOf(writeFile("text.model", "  {\"version\": 1}")), SceneFormat::Json);
+  // a sniffed PLY reads through the PLY reader, whatever its extension
+  const fs::path ply = writeFile("tri.model", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+                                              "property float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+                                              "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  EXPECT_EQ(sceneFormatOf(ply), SceneFormat::Ply);
+  const Scene s = loadScene(ply);
+  EXPECT_EQ(s.imported.format, "ply");
+  EXPECT_EQ(s.triangleCount(), 1u);
+  EXPECT_TRUE(s.imported.cameraFramed);
 }
 
 TEST(ImportGltf, CamerasMapToFovAndImageSize) {
