@@ -147,7 +147,7 @@ int runBench(const BenchArgs& a) {
   std::vector<Config> configs;
   // distributed: rank 0 loads and checks, the other ranks load from its bytes (distributed.h)
   dist::planEverywhere([&](bool) {
-    for (const std::string& f : a.scenes) scenes.push_back(loadScene(f));
+    for (const std::string& f : a.scenes) scenes.push_back(loadScene(f, a.flags.importOptions()));
   });
   for (size_t i = 0; i < scenes.size(); ++i) {
     if (backends.empty()) {

@@ -736,7 +736,7 @@ SweepResult runSweep(const SweepConfig& cfg) {
   std::vector<SweepPoint> points;
   dist::planEverywhere([&](bool) {
     checkSweepConfig(cfg);
-    scene = loadScene(cfg.scene);
+    scene = loadScene(cfg.scene, cfg.base.importOptions());
     res.baseOptions = cfg.base.resolve(scene);
     points = buildPoints(cfg, scene, res.baseOptions);
     if (rank0) prepareOutputFolder(cfg);

@@ -1,5 +1,7 @@
 #include "files.h"
 
+#include "file_source.h"
+
 #include "types.h"
 
 #include <algorithm>
@@ -163,12 +165,7 @@ void StagedOutputs::onSignal(int sig) {
   errno = savedErrno;
 }
 
-std::string readTextFile(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  if (!f) throw InputError(p.string() + ": cannot open file");
-  std::ostringstream ss;
-  ss << f.rdbuf();
-  return ss.str();
-}
+// through core/file_source.h, so that a distributed render's other ranks read what rank 0 read
+std::string readTextFile(const fs::path& p) { return file_source::read(p); }
 
 }  // namespace tegel
