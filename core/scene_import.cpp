@@ -424,10 +424,12 @@ Scene importScene(const fs::path& file, const ImportOptions& opt) {
     if (m.indices.empty()) continue;
     m.closed = isClosedOutward(m);
     m.name = "part " + std::to_string(k) + " (" + m.name + ")";
+    m.object = uint32_t(k);  // AOV object_id: 1 + the part's index in the file
     scene.meshes.push_back(std::move(m));
     notes.meshSource.push_back({fs::absolute(file).lexically_normal().string(), int(k)});
   }
   scene.spheres = std::move(f.spheres);
+  for (size_t k = 0; k < scene.spheres.size(); ++k) scene.spheres[k].object = uint32_t(f.parts.size() + k);  // after the parts
   if (scene.meshes.empty() && scene.spheres.empty()) throw InputError(file.string() + ": the file contains no triangles");
   if (f.droppedFaces)
     scene.warnings.push_back(file.string() + ": dropped " + std::to_string(f.droppedFaces) +

@@ -111,7 +111,7 @@ import json
 a, b = (json.load(open('$WORK/' + d + '/results.json'))['points'] for d in ('s1', 's2'))
 fa = [(p['label'], p['flip_mean']) for p in a]
 fb = [(p['label'], p['flip_mean']) for p in b]
-assert fa == fb and len(fa) == 3, (fa, fb)" || fail "sweep scores differ"
+assert fa == fb and len(fa) == 2, (fa, fb)  # spp=1 is the base point, spp=2" || fail "sweep scores differ"
     echo "ok: bench and sweep under mpirun"
     ;;
   kill | throw)
