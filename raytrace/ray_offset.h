@@ -39,8 +39,10 @@ inline void offsetRayOrigin(const float* p, const float* n, float s, float* out)
   const float step = kOffsetFloatScale * s;
   for (int a = 0; a < 3; ++a) {
     const int32_t of = int32_t(kOffsetIntScale * n[a]);
-    const int32_t bits = std::bit_cast<int32_t>(p[a]);
-    const float pi = std::bit_cast<float>(bits + (p[a] < 0.0f ? -of : of));
+    // in uint32_t: -0.0f is INT32_MIN, and int32_t arithmetic would overflow (UB, found by
+    // UBSan); the wrapped result is a NaN, which the comparisons below never pick
+    const uint32_t bits = std::bit_cast<uint32_t>(p[a]);
+    const float pi = std::bit_cast<float>(bits + uint32_t(p[a] < 0.0f ? -of : of));
     const float pf = p[a] + step * n[a];
     out[a] = n[a] >= 0.0f ? (pi > pf ? pi : pf) : (pi < pf ? pi : pf);  // the farther (ties: pf)
   }
