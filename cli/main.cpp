@@ -39,12 +39,16 @@ void* allocate(size_t n) {
 }
 }  // namespace
 
+// Not under AddressSanitizer: its own operator new and this operator delete met on the same
+// block (alloc-dealloc-mismatch in every test that runs the binary); it needs its allocator.
+#ifndef __SANITIZE_ADDRESS__
 void* operator new(size_t n) { return allocate(n); }
 void* operator new[](size_t n) { return allocate(n); }
 void operator delete(void* p) noexcept { std::free(p); }
 void operator delete[](void* p) noexcept { std::free(p); }
 void operator delete(void* p, size_t) noexcept { std::free(p); }
 void operator delete[](void* p, size_t) noexcept { std::free(p); }
+#endif
 
 int main(int argc, char** argv) {
   tegel::dist::init(argc, argv);  // only under mpirun / srun (cli/distributed.h)
